@@ -1,0 +1,284 @@
+"""Grasp problems: contacts, the grasp matrix G, the problem data (Q, q, f_ext) and the JSON format.
+
+Conventions (SPEC.md section 1):
+- contact i has position p_i, inward unit normal n_i, friction coefficient mu_i and a right-handed
+  frame R_i = [t_i1 t_i2 n_i]; forces x_i = (x_i1, x_i2, x_i3) are in that frame;
+- G (6 x 3m) has blocks [R_i ; skew(p_i) R_i], so G x is the wrench the fingers apply and
+  equilibrium is G x = -f_ext;
+- the default tangent t_i1 is the coordinate axis least aligned with n_i (the lowest index on a
+  tie) with its normal component removed, normalised; t_i2 = n_i x t_i1.
+
+All validation errors are ``ProblemError`` with a message that starts with the offending field.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from circuit.friction import Cone, Paraboloid, Pyramid, parse_friction
+
+UNIT_TOLERANCE = 1e-9  # how far a given normal or tangent may be from unit length / orthogonality
+
+
+class ProblemError(ValueError):
+    """A malformed problem: the message names the field and the problem."""
+
+
+def _vector(value, length, name):
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ProblemError(f"{name}: expected {length} numbers, got {value!r}") from None
+    if arr.shape != (length,):
+        raise ProblemError(f"{name}: expected {length} numbers, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ProblemError(f"{name}: contains NaN or infinite values")
+    return arr
+
+
+def default_tangent(normal):
+    """The documented deterministic first tangent for a unit normal."""
+    axis = np.zeros(3)
+    axis[int(np.argmin(np.abs(normal)))] = 1.0
+    t = axis - (axis @ normal) * normal
+    return t / np.linalg.norm(t)
+
+
+def skew(p):
+    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A point contact with friction. ``normal`` points into the object."""
+
+    position: np.ndarray
+    normal: np.ndarray
+    mu: float
+    tangent: np.ndarray | None = None
+
+    @classmethod
+    def make(cls, position, normal, mu, tangent=None, name="contact"):
+        """Validate and normalise: the normal may have any positive length, mu must be > 0."""
+        position = _vector(position, 3, f"{name}.position")
+        normal = _vector(normal, 3, f"{name}.normal")
+        length = np.linalg.norm(normal)
+        if length < 1e-12:
+            raise ProblemError(f"{name}.normal: must be a non-zero vector, got {normal.tolist()}")
+        normal = normal / length
+        try:
+            mu = float(mu)
+        except (TypeError, ValueError):
+            raise ProblemError(f"{name}.mu: expected a number, got {mu!r}") from None
+        if not math.isfinite(mu) or mu <= 0:
+            raise ProblemError(f"{name}.mu: must be a finite number > 0, got {mu!r}")
+        if tangent is not None:
+            tangent = _vector(tangent, 3, f"{name}.tangent")
+            if abs(np.linalg.norm(tangent) - 1) > 1e-6:
+                raise ProblemError(f"{name}.tangent: must be a unit vector, has length {np.linalg.norm(tangent):.6g}")
+            if abs(tangent @ normal) > 1e-6:
+                raise ProblemError(f"{name}.tangent: must be orthogonal to the normal, dot product is {tangent @ normal:.6g}")
+            tangent = tangent - (tangent @ normal) * normal
+            tangent = tangent / np.linalg.norm(tangent)
+        return cls(position, normal, mu, tangent)
+
+    @property
+    def frame(self):
+        """R = [t1 t2 n] (columns), right-handed."""
+        t1 = self.tangent if self.tangent is not None else default_tangent(self.normal)
+        t2 = np.cross(self.normal, t1)
+        return np.column_stack([t1, t2, self.normal])
+
+
+@dataclass(frozen=True)
+class GraspProblem:
+    """minimise 1/2 x'Qx + q'x  s.t.  G x = -f_ext,  g(x) <= 0  (SPEC.md eq. 1)."""
+
+    contacts: tuple[Contact, ...]
+    wrench: np.ndarray
+    friction: Paraboloid | Cone | Pyramid = field(default_factory=Paraboloid)
+    Q: np.ndarray | None = None
+    q: np.ndarray | None = None
+
+    def __post_init__(self):
+        if not self.contacts:
+            raise ProblemError("contacts: at least one contact is needed")
+        object.__setattr__(self, "wrench", _vector(self.wrench, 6, "wrench"))
+        object.__setattr__(self, "friction", parse_friction(self.friction))
+        n = 3 * len(self.contacts)
+        Q = np.eye(n) if self.Q is None else np.asarray(self.Q, dtype=float)
+        if Q.shape != (n, n):
+            raise ProblemError(f"Q: expected a {n} x {n} matrix (3m = {n}), got shape {Q.shape}")
+        if not np.all(np.isfinite(Q)):
+            raise ProblemError("Q: contains NaN or infinite values")
+        if not np.allclose(Q, Q.T, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(Q).max())):
+            raise ProblemError("Q: must be symmetric")
+        if np.linalg.eigvalsh(Q).min() <= 1e-12 * max(1.0, np.abs(Q).max()):
+            raise ProblemError("Q: must be positive definite (its smallest eigenvalue is not > 0)")
+        object.__setattr__(self, "Q", Q)
+        q = np.zeros(n) if self.q is None else _vector(self.q, n, "q")
+        object.__setattr__(self, "q", q)
+        G = np.hstack([np.vstack([c.frame, skew(c.position) @ c.frame]) for c in self.contacts])
+        object.__setattr__(self, "_G", G)
+
+    # --- sizes and derived data -------------------------------------------------------------
+    @property
+    def m(self) -> int:
+        return len(self.contacts)
+
+    @property
+    def n_g(self) -> int:
+        return self.m * self.friction.per_contact
+
+    @property
+    def state_size(self) -> int:
+        """3m + n_g + 6 integrators."""
+        return 3 * self.m + self.n_g + 6
+
+    @property
+    def G(self) -> np.ndarray:
+        return self._G
+
+    @property
+    def mu(self) -> np.ndarray:
+        return np.array([c.mu for c in self.contacts])
+
+    @property
+    def frames(self) -> np.ndarray:
+        return np.stack([c.frame for c in self.contacts])
+
+    @property
+    def length_scale(self) -> float:
+        """Largest contact distance from the wrench's reference point (1 if all are at it)."""
+        r = max(float(np.linalg.norm(c.position)) for c in self.contacts)
+        return r if r > 0 else 1.0
+
+    @property
+    def force_scale(self) -> float:
+        """A force typical of the problem: the load's force, or its torque over the grasp size."""
+        f = max(float(np.linalg.norm(self.wrench[:3])), float(np.linalg.norm(self.wrench[3:])) / self.length_scale)
+        return f if f > 0 else 1.0
+
+    @property
+    def constraints(self):
+        """The friction model bound to this problem's mu and force scale."""
+        return self.friction.bind(self.mu, self.force_scale)
+
+    def with_wrench(self, wrench) -> "GraspProblem":
+        return GraspProblem(self.contacts, wrench, self.friction, self.Q, self.q)
+
+    def with_friction(self, friction) -> "GraspProblem":
+        return GraspProblem(self.contacts, self.wrench, parse_friction(friction), self.Q, self.q)
+
+    def object_forces(self, x) -> np.ndarray:
+        """Contact-frame forces (3m,) -> object-frame forces, one row per contact (m, 3)."""
+        return np.einsum("mij,mj->mi", self.frames, np.asarray(x).reshape(self.m, 3))
+
+    # --- JSON -------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        contacts = []
+        for c in self.contacts:
+            d = {"position": c.position.tolist(), "normal": c.normal.tolist(), "mu": c.mu}
+            if c.tangent is not None:
+                d["tangent"] = c.tangent.tolist()
+            contacts.append(d)
+        out = {"contacts": contacts, "wrench": self.wrench.tolist(), "friction": self.friction.name}
+        if not np.array_equal(self.Q, np.eye(3 * self.m)):
+            out["Q"] = self.Q.tolist()
+        if np.any(self.q):
+            out["q"] = self.q.tolist()
+        return out
+
+    def save(self, path) -> None:
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+
+
+_TOP_KEYS = {"contacts", "wrench", "friction", "Q", "q"}
+_CONTACT_KEYS = {"position", "normal", "mu", "tangent"}
+
+
+def _check_keys(d, allowed, where):
+    for key in d:
+        if key not in allowed:
+            close = difflib.get_close_matches(key, allowed, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else f" (allowed: {', '.join(sorted(allowed))})"
+            raise ProblemError(f"{where}{key}: unknown key{hint}")
+
+
+def problem_from_dict(d) -> GraspProblem:
+    """Build and validate a problem from the JSON structure of the issue's file format."""
+    if not isinstance(d, dict):
+        raise ProblemError("problem: expected a JSON object")
+    _check_keys(d, _TOP_KEYS, "")
+    for key in ("contacts", "wrench"):
+        if key not in d:
+            raise ProblemError(f"{key}: missing (required)")
+    if not isinstance(d["contacts"], list) or not d["contacts"]:
+        raise ProblemError("contacts: expected a non-empty list of contacts")
+    contacts = []
+    for i, c in enumerate(d["contacts"]):
+        name = f"contacts[{i}]"
+        if not isinstance(c, dict):
+            raise ProblemError(f"{name}: expected an object with position, normal and mu")
+        _check_keys(c, _CONTACT_KEYS, f"{name}.")
+        for key in ("position", "normal", "mu"):
+            if key not in c:
+                raise ProblemError(f"{name}.{key}: missing (required)")
+        if isinstance(c["mu"], bool) or not isinstance(c["mu"], (int, float)):
+            raise ProblemError(f"{name}.mu: expected a number, got {c['mu']!r}")
+        contacts.append(Contact.make(c["position"], c["normal"], c["mu"], c.get("tangent"), name))
+    try:
+        friction = parse_friction(d.get("friction", "paraboloid"))
+    except ValueError as err:
+        raise ProblemError(str(err)) from None
+    return GraspProblem(tuple(contacts), d["wrench"], friction, d.get("Q"), d.get("q"))
+
+
+def load_problem(path) -> GraspProblem:
+    try:
+        text = Path(path).read_text()
+    except OSError as err:
+        raise ProblemError(f"problem file: cannot read {path}: {err.strerror}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise ProblemError(f"problem file: not valid JSON ({err.msg} at line {err.lineno}, column {err.colno})") from None
+    return problem_from_dict(data)
+
+
+# --- the paper's example (SPEC.md section 3) ------------------------------------------------
+PAPER_MASS = 0.1  # kg
+PAPER_GRAVITY = 9.8  # m/s^2
+PAPER_RADIUS = 0.5  # m, radius of the hand's circular path
+PAPER_SPEED = 0.2  # m/s
+PAPER_MU = 0.6
+
+
+def paper_wrench(theta: float) -> np.ndarray:
+    """f_ext(theta) = (0, f_c sin theta, M g + f_c cos theta, 0, 0, 0), f_c = M v^2 / r."""
+    fc = PAPER_MASS * PAPER_SPEED**2 / PAPER_RADIUS
+    return np.array([0.0, fc * np.sin(theta), PAPER_MASS * PAPER_GRAVITY + fc * np.cos(theta), 0, 0, 0])
+
+
+def paper_theta(t):
+    """theta(t) = v t / r."""
+    return PAPER_SPEED * np.asarray(t) / PAPER_RADIUS
+
+
+PAPER_DURATION = 2 * np.pi * PAPER_RADIUS / PAPER_SPEED  # s, one full circle
+
+
+def paper_example(friction="paraboloid", theta: float = 0.0) -> GraspProblem:
+    """Three fingers on a box: faces y = +1, x = +1, y = -1, inward normals, mu = 0.6, Q = I."""
+    contacts = (
+        Contact.make([0, 1, 0], [0, -1, 0], PAPER_MU),
+        Contact.make([1, 0.5, 0], [-1, 0, 0], PAPER_MU),
+        Contact.make([0, -1, 0], [0, 1, 0], PAPER_MU),
+    )
+    return GraspProblem(contacts, paper_wrench(theta), parse_friction(friction))

@@ -1,0 +1,144 @@
+"""Simulation of the network: continuous time (scipy) and the discrete-time map the C core runs.
+
+Continuous time is integrated in the dimensionless time tau = lam * t, so lam only rescales the
+time axis (Theorem 2: a larger lam converges faster, to the same answer); results are reported in
+seconds.
+
+Convergence criterion (both simulations): the natural residual |F(u)| / force_scale, i.e. how fast
+the state still moves for lam = 1, is at most ``tol``. It is zero exactly at an equilibrium, and
+equilibria are exactly the KKT points (Lemma 1). A wrench the grasp cannot resist has no
+equilibrium: z then drifts for ever, the criterion is never met and the status is ``not_settled``
+after ``max_time`` (never a hang, never a converged answer).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from circuit.network import (
+    KKTResiduals,
+    initial_state,
+    kkt_residuals,
+    natural_residual,
+    network_rhs,
+    split_state,
+)
+from circuit.problem import GraspProblem
+
+DEFAULT_TOL = 1e-10
+DEFAULT_MAX_TIME = 2e4  # in time constants 1/lam
+
+
+@dataclass
+class SettleResult:
+    """How a run ended. ``status`` is 'converged' or 'not_settled'."""
+
+    status: str
+    message: str
+    u: np.ndarray
+    time: float  # seconds (continuous) or steps (discrete)
+    residual: float
+    kkt: KKTResiduals
+
+    @property
+    def success(self) -> bool:
+        return self.status == "converged"
+
+
+def _wrench_function(problem, wrench):
+    if wrench is None:
+        return lambda t: problem.wrench
+    if callable(wrench):
+        return wrench
+    fixed = np.asarray(wrench, dtype=float)
+    return lambda t: fixed
+
+
+def _check_start(problem, u0):
+    u0 = initial_state(problem) if u0 is None else np.asarray(u0, dtype=float)
+    if u0.shape != (problem.state_size,):
+        raise ValueError(f"u0: expected {problem.state_size} values (3m + n_g + 6), got shape {u0.shape}")
+    _, y0, _ = split_state(problem, u0)
+    if np.any(y0 < 0):
+        raise ValueError("u0: the multipliers y must start >= 0")
+    return u0
+
+
+def _check_lam(lam):
+    if not (np.isfinite(lam) and lam > 0):
+        raise ValueError(f"lam: must be a finite number > 0, got {lam!r}")
+
+
+def simulate(problem: GraspProblem, t_span, lam: float = 1.0, u0=None, wrench=None, t_eval=None,
+             method: str = "LSODA", rtol: float = 1e-10, atol: float | None = None):
+    """Integrate equation (4) over ``t_span`` seconds; ``wrench`` is None, a 6-vector or f(t).
+
+    Returns scipy's OdeResult with dense output (``sol``), times in seconds. Any start with
+    y >= 0 is allowed; y stays >= 0 (Theorem 1) up to the integrator's round-off.
+    """
+    _check_lam(lam)
+    return _integrate(problem, t_span, lam, _check_start(problem, u0), _wrench_function(problem, wrench),
+                      t_eval, method, rtol, atol)
+
+
+def _integrate(problem, t_span, lam, u0, wrench_of_t, t_eval, method, rtol=1e-10, atol=None):
+    atol = 1e-13 * problem.force_scale if atol is None else atol
+    t0, t1 = t_span
+
+    def rhs(tau, u):
+        return network_rhs(problem, u, wrench_of_t(tau / lam), 1.0)
+
+    tau_eval = None if t_eval is None else lam * np.asarray(t_eval)
+    sol = solve_ivp(rhs, (lam * t0, lam * t1), u0, method=method, t_eval=tau_eval,
+                    rtol=rtol, atol=atol, dense_output=True)
+    sol.t = sol.t / lam
+    dense = sol.sol
+    sol.sol = lambda t: dense(lam * np.asarray(t))
+    return sol
+
+
+def settle(problem: GraspProblem, lam: float = 1.0, u0=None, tol: float = DEFAULT_TOL,
+           max_time: float = DEFAULT_MAX_TIME, method: str = "LSODA") -> SettleResult:
+    """Run the network under the problem's constant wrench until it settles or ``max_time``
+    (in units of 1/lam) has passed; time in the result is in seconds."""
+    _check_lam(lam)
+    u = _check_start(problem, u0)
+    constant = _wrench_function(problem, None)
+    tau, chunk = 0.0, 10.0
+    while True:
+        sol = _integrate(problem, (tau / lam, (tau + chunk) / lam), lam, u, constant, None, method)
+        if not sol.success:
+            res = float(natural_residual(problem, u))
+            return SettleResult("not_settled", f"integrator failed: {sol.message}", u, tau / lam, res,
+                                kkt_residuals(problem, u))
+        u, tau = sol.y[:, -1], tau + chunk
+        res = float(natural_residual(problem, u))
+        if res <= tol:
+            return SettleResult("converged", f"settled to residual {res:.2e}", u, tau / lam, res,
+                                kkt_residuals(problem, u))
+        if tau >= max_time:
+            kkt = kkt_residuals(problem, u)
+            return SettleResult(
+                "not_settled",
+                f"no equilibrium reached after {tau:g} time constants: residual {res:.2e}, "
+                f"equilibrium error {kkt.equilibrium:.2e} (the grasp may not resist this wrench)",
+                u, tau / lam, res, kkt)
+        chunk = min(2 * chunk, max_time - tau)
+
+
+def tracking(problem: GraspProblem, wrench_of_t, t_end: float, lam: float, optimum_of_t,
+             n_samples: int = 200, u0=None):
+    """Follow a moving load: the network's forces against the instantaneous optimum.
+
+    ``optimum_of_t(t)`` gives the optimal forces (3m) at time t (for example from a reference
+    solver). Returns (t, x(t), x*(t), relative error |x - x*| / |x*|).
+    """
+    t = np.linspace(0.0, t_end, n_samples)
+    sol = simulate(problem, (0.0, t_end), lam, u0, wrench_of_t, t_eval=t)
+    x = sol.y[: 3 * problem.m].T
+    x_star = np.array([optimum_of_t(ti) for ti in t])
+    err = np.linalg.norm(x - x_star, axis=1) / np.maximum(np.linalg.norm(x_star, axis=1), 1e-300)
+    return t, x, x_star, err
