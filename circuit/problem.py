@@ -180,15 +180,17 @@ class GraspProblem:
         """Contact-frame forces (3m,) -> object-frame forces, one row per contact (m, 3)."""
         return np.einsum("mij,mj->mi", self.frames, np.asarray(x).reshape(self.m, 3))
 
-    def coulomb_ratio(self, x) -> np.ndarray:
+    def coulomb_ratio(self, x, unloaded: float = 1e-9) -> np.ndarray:
         """Per contact |tangential| / (mu * normal force): <= 1 holds under Coulomb friction,
-        > 1 slips (inf for a tangential force with no normal force to carry it)."""
+        > 1 slips (inf for a tangential force with no normal force to carry it). A contact whose
+        force is below ``unloaded * force_scale`` carries nothing and gets 0."""
         xc = np.asarray(x, dtype=float).reshape(self.m, 3)
         tangential = np.hypot(xc[:, 0], xc[:, 1])
         capacity = self.mu * xc[:, 2]
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(capacity > 0, tangential / np.where(capacity > 0, capacity, 1.0), np.inf)
-        return np.where((tangential == 0) & (capacity >= 0), 0.0, ratio)
+        idle = (tangential == 0) & (capacity >= 0) | (np.linalg.norm(xc, axis=1) <= unloaded * self.force_scale)
+        return np.where(idle, 0.0, ratio)
 
     # --- JSON -------------------------------------------------------------------------------
     def to_dict(self) -> dict:

@@ -1,0 +1,171 @@
+"""The ``gfonet`` command."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from circuit.problem import ProblemError, load_problem, paper_example
+
+EXIT_SOLVED, EXIT_NOT_SOLVED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _friction_violation(problem, x):
+    """Largest constraint violation of the model (for ``cone``: of the exact Coulomb cone)."""
+    xc = x.reshape(problem.m, 3)
+    if problem.friction.name == "cone":
+        g = np.hypot(xc[:, 0], xc[:, 1]) - problem.mu * xc[:, 2]
+    else:
+        g = problem.constraints.g(xc)
+    return float(max(np.max(g), 0.0))
+
+
+def _solve(problem, method, lam):
+    """Run one method; returns (status, x, details)."""
+    from circuit.network import split_state
+
+    if method == "reference":
+        from circuit.reference import reference_solve
+
+        ref = reference_solve(problem)
+        return ("solved" if ref.status == "optimal" else ref.status), ref.x, {"message": ref.message}
+    if method == "network":
+        from circuit.simulate import settle
+
+        result = settle(problem, lam=lam)
+        details = {"message": result.message, "settle_time_s": result.time, "lam": lam}
+    elif method == "discrete":
+        from circuit.discrete import run_discrete, stable_scheme
+        from circuit.reference import reference_solve
+
+        ref = reference_solve(problem)
+        if ref.status != "optimal":
+            return ref.status, np.zeros(3 * problem.m), {"message": ref.message}
+        scheme = stable_scheme(problem, ref.state)
+        result = run_discrete(problem, scheme)
+        details = {"message": result.message, "steps": int(result.time),
+                   "scheme": {"step_x": scheme.step_x, "step_y": scheme.step_y, "step_z": scheme.step_z}}
+    else:
+        raise ValueError(f"--method: unknown method {method!r}")
+    x, _, _ = split_state(problem, result.u)
+    if result.success:
+        return "solved", x, details
+    from circuit.reference import reference_solve
+
+    if reference_solve(problem).status == "infeasible":
+        details["message"] += "; the reference solver confirms the grasp cannot resist this wrench"
+        return "infeasible", x, details
+    return "not_settled", x, details
+
+
+def _report(problem, method, status, x, details):
+    local = x.reshape(problem.m, 3)
+    world = problem.object_forces(x)
+    slip = problem.coulomb_ratio(x)
+    return {
+        "status": status,
+        "friction": problem.friction.name,
+        "method": method,
+        "forces": [{"local": local[i].tolist(), "object": world[i].tolist(), "slip_ratio": float(slip[i])}
+                   for i in range(problem.m)],
+        "force_norm": float(np.linalg.norm(x)),
+        "residuals": {
+            "equilibrium": float(np.linalg.norm(problem.G @ x + problem.wrench)),
+            "friction": _friction_violation(problem, x),
+            "coulomb_slip_ratio_max": float(np.max(slip)),
+        },
+        **details,
+    }
+
+
+def _print_table(report):
+    print(f"status   {report['status']}    method {report['method']}    friction {report['friction']}")
+    if report.get("message"):
+        print(f"         {report['message']}")
+    print(f"{'contact':>7}  {'t1':>11} {'t2':>11} {'n':>11}  |  {'fx':>11} {'fy':>11} {'fz':>11}  slip ratio")
+    for i, f in enumerate(report["forces"]):
+        cells = " ".join(f"{v:11.6f}" for v in f["local"])
+        world = " ".join(f"{v:11.6f}" for v in f["object"])
+        print(f"{i + 1:>7}  {cells}  |  {world}  {f['slip_ratio']:10.4f}")
+    r = report["residuals"]
+    print(f"|x| = {report['force_norm']:.9f}   |Gx + f_ext| = {r['equilibrium']:.2e}   "
+          f"friction violation = {r['friction']:.2e}   max Coulomb slip ratio = {r['coulomb_slip_ratio_max']:.4f}")
+
+
+def cmd_solve(args):
+    problem = load_problem(args.problem)
+    if args.friction:
+        try:
+            problem = problem.with_friction(args.friction)
+        except ValueError as err:
+            raise ProblemError(f"--{err}") from None
+    status, x, details = _solve(problem, args.method, args.lam)
+    report = _report(problem, args.method, status, x, details)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        _print_table(report)
+    return EXIT_SOLVED if status == "solved" else EXIT_NOT_SOLVED
+
+
+def cmd_example(args):
+    try:
+        problem = paper_example(args.friction)
+    except ValueError as err:
+        raise ProblemError(f"--{err}") from None
+    print(json.dumps(problem.to_dict(), indent=2))
+    return EXIT_SOLVED
+
+
+def cmd_reproduce(args):
+    from circuit.reproduce import reproduce
+
+    reproduce(args.out, progress=lambda message: print(message, file=sys.stderr, flush=True))
+    print(f"wrote {args.out}/report.md, summary.json and figures")
+    return EXIT_SOLVED
+
+
+def _positive(text):
+    value = float(text)
+    if not (np.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog="gfonet", description="Grasping-force optimisation with the "
+                                     "Xia-Wang-Fok recurrent neural network.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    solve = sub.add_parser("solve", help="solve one problem file")
+    solve.add_argument("problem", help="problem JSON file")
+    solve.add_argument("--friction", help="override the model: paraboloid, cone or pyramid:K")
+    solve.add_argument("--method", default="network", choices=["network", "discrete", "reference"])
+    solve.add_argument("--lam", type=_positive, default=1000.0, help="network gain 1/RC in 1/s (default 1000, as in the paper's Fig. 6)")
+    solve.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    solve.set_defaults(run=cmd_solve)
+
+    example = sub.add_parser("example", help="print the paper's example as a problem file")
+    example.add_argument("--friction", default="paraboloid")
+    example.set_defaults(run=cmd_example)
+
+    reproduce = sub.add_parser("reproduce", help="reproduce the paper's figures and report")
+    reproduce.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
+    reproduce.set_defaults(run=cmd_reproduce)
+    return parser
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except ProblemError as err:
+        print(f"gfonet: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())
