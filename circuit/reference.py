@@ -1,0 +1,515 @@
+"""Independent reference solvers for the grasping-force problem (SPEC.md section 1).
+
+Nothing here uses the network. Three entry points:
+
+- ``reference_solve``: Clarabel's conic interior-point method on the problem's model, then a
+  Newton refinement on the KKT system of the identified active set, checked before it is kept;
+- ``general_solve``: scipy's SLSQP on the same model, the "general-purpose solver" of the paper's
+  Fig. 7 (it stands in for the Matlab optimisation toolbox);
+- ``can_resist``: whether any admissible contact forces balance the wrench (a Clarabel feasibility
+  problem).
+
+Models, written here from SPEC.md rather than taken from ``circuit.friction``, so that the tests
+that compare the two catch a drift:
+
+- ``paraboloid``: g_i = x_i1^2 + x_i2^2 - mu_i x_i3, the same g as the network;
+- ``cone``: the EXACT Coulomb cone, g_i = |t_i| - mu_i x_i3 with t_i = (x_i1, x_i2). The network
+  solves a smoothed cone strictly inside this one, so the network's answer is near, not equal to,
+  this reference. g_i is not differentiable at t_i = 0; at a contact with zero force the
+  multiplier y_i goes with a subgradient (s, -mu_i), |s| <= 1;
+- ``pyramid:K``: g_ij = cos(a_j) x_i1 + sin(a_j) x_i2 - mu_i cos(pi/K) x_i3, a_j = 2 pi j / K,
+  angles from the contact's first tangent t1, multipliers ordered contact by contact, facet j
+  within a contact, as in ``circuit.friction``.
+
+Sign conventions are the network's: g(x) <= 0 with y >= 0, and stationarity
+Q x + q + grad_g(x) y - G' z = 0 with G x = -f_ext. Forces are in the problem's force unit, so y is
+dimensionless for the paraboloid and a force for the cone and the pyramid, and z is a force
+(its torque rows a force per length unit).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import lsq_linear, minimize
+
+from circuit.friction import Cone, Paraboloid, Pyramid
+from circuit.network import KKTResiduals, join_state, kkt_residuals
+from circuit.problem import GraspProblem
+
+# A contact is taken to be at the vertex (zero force), or a constraint to be active, when it is
+# within delta * force_scale of it in the IPM answer. The refinement tries these deltas, largest
+# first, and keeps the candidate whose KKT residual is smallest; a wrong guess shows up as a
+# negative multiplier, a violated constraint or a stationarity residual, so it is never kept.
+ACTIVE_SET_DELTAS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
+NEWTON_MAX_STEPS = 30
+NEWTON_TOL = 1e-15  # relative KKT equation residual at which Newton stops
+
+
+class ReferenceSolverError(RuntimeError):
+    """The reference solver could not give a trustworthy answer (the message says why)."""
+
+
+# --- the friction models, written for the reference -------------------------------------------
+class _ParaboloidModel:
+    """g_i = |t_i|^2 - mu_i x_i3; as a cone: |(t_i, (mu_i x_i3 - 1)/2)| <= (mu_i x_i3 + 1)/2."""
+
+    per_contact = 1
+    smooth_at_vertex = True
+    multiplier_power = 0  # y does not change when forces are scaled
+
+    def __init__(self, mu):
+        self.mu = mu
+
+    def g(self, x):
+        return (x[:, 0] ** 2 + x[:, 1] ** 2 - self.mu * x[:, 2])[:, None]
+
+    def grad(self, x):
+        return np.stack([2 * x[:, 0], 2 * x[:, 1], -self.mu], axis=-1)[:, None, :]
+
+    def curvature(self, x, y):
+        """sum_j y_ij Hessian(g_ij), per contact (m, 3, 3)."""
+        h = np.zeros((len(self.mu), 3, 3))
+        h[:, 0, 0] = h[:, 1, 1] = 2 * y[:, 0]
+        return h
+
+    def cone_rows(self, i, scale):
+        """Clarabel rows (A, b, cone) with s = b - A x_i in the cone, forces in units of scale."""
+        half_mu = self.mu[i] / scale / 2
+        A = np.array([[0, 0, -half_mu], [-1, 0, 0], [0, -1, 0], [0, 0, -half_mu]])
+        return A, np.array([0.5, 0, 0, -0.5]), clarabel.SecondOrderConeT(4)
+
+    def multipliers_from_dual(self, w):
+        # A' w = -(w1, w2, mu/2 (w0 + w3)) must be y * grad g = y (2 t, -mu) at the optimum
+        return np.array([(w[0] + w[3]) / 2])
+
+
+class _CoulombModel:
+    """g_i = |t_i| - mu_i x_i3, the exact cone; as a cone: |t_i| <= mu_i x_i3."""
+
+    per_contact = 1
+    smooth_at_vertex = False
+    multiplier_power = 1
+
+    def __init__(self, mu):
+        self.mu = mu
+
+    def g(self, x):
+        return (np.hypot(x[:, 0], x[:, 1]) - self.mu * x[:, 2])[:, None]
+
+    def grad(self, x):
+        """The gradient where t_i != 0; at t_i = 0 the subgradient (0, 0, -mu_i)."""
+        r = np.hypot(x[:, 0], x[:, 1])
+        r = np.where(r > 0, r, 1.0)
+        return np.stack([x[:, 0] / r, x[:, 1] / r, -self.mu], axis=-1)[:, None, :]
+
+    def curvature(self, x, y):
+        r = np.hypot(x[:, 0], x[:, 1])
+        r = np.where(r > 0, r, 1.0)
+        u = x[:, :2] / r[:, None]
+        h = np.zeros((len(self.mu), 3, 3))
+        h[:, :2, :2] = (np.eye(2) - u[:, :, None] * u[:, None, :]) * (y[:, 0] / r)[:, None, None]
+        return h
+
+    def cone_rows(self, i, scale):
+        A = np.array([[0, 0, -self.mu[i]], [-1, 0, 0], [0, -1, 0]])
+        return A, np.zeros(3), clarabel.SecondOrderConeT(3)
+
+    def multipliers_from_dual(self, w):
+        # A' w = -(w1, w2, mu w0) must be y * (t/|t|, -mu)
+        return np.array([w[0]])
+
+
+class _PyramidModel:
+    """g_ij = n_j . x_i with n_j = (cos a_j, sin a_j, -mu_i cos(pi/K)), a_j = 2 pi j / K."""
+
+    smooth_at_vertex = True
+    multiplier_power = 1
+
+    def __init__(self, mu, facets):
+        self.mu = mu
+        self.per_contact = facets
+        angles = 2 * np.pi * np.arange(facets) / facets
+        self.normals = np.empty((len(mu), facets, 3))
+        self.normals[:, :, 0] = np.cos(angles)
+        self.normals[:, :, 1] = np.sin(angles)
+        self.normals[:, :, 2] = -mu[:, None] * np.cos(np.pi / facets)
+
+    def g(self, x):
+        return np.einsum("mkc,mc->mk", self.normals, x)
+
+    def grad(self, x):
+        return self.normals
+
+    def curvature(self, x, y):
+        return np.zeros((len(self.mu), 3, 3))
+
+    def cone_rows(self, i, scale):
+        # s = -n_j . x_i >= 0
+        return self.normals[i], np.zeros(self.per_contact), clarabel.NonnegativeConeT(self.per_contact)
+
+    def multipliers_from_dual(self, w):
+        return np.asarray(w)
+
+
+def _model(problem: GraspProblem):
+    friction = problem.friction
+    if isinstance(friction, Paraboloid):
+        return _ParaboloidModel(problem.mu)
+    if isinstance(friction, Cone):
+        return _CoulombModel(problem.mu)
+    if isinstance(friction, Pyramid):
+        return _PyramidModel(problem.mu, friction.facets)
+    raise ReferenceSolverError(f"friction: no reference model for {friction!r}")
+
+
+# --- results ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ReferenceSolution:
+    """The reference optimum, or the finding that the wrench cannot be resisted.
+
+    status     'optimal' or 'infeasible' (then x, y, z, objective and kkt are None)
+    x          (3m,) contact-frame forces
+    y          (n_g,) friction multipliers, convention of the module docstring
+    z          (6,) equilibrium multipliers
+    objective  1/2 x'Qx + q'x
+    kkt        KKT residuals (``circuit.network.KKTResiduals``; for the exact cone computed here,
+               with the best subgradient at zero-force contacts and ``dual`` divided by the
+               force scale since y is a force)
+    refined    whether the Newton refinement was kept (False: the IPM answer, see message)
+    """
+
+    status: str
+    model: str
+    x: np.ndarray | None
+    y: np.ndarray | None
+    z: np.ndarray | None
+    objective: float | None
+    kkt: KKTResiduals | None
+    refined: bool
+    message: str
+
+    @property
+    def success(self) -> bool:
+        return self.status == "optimal"
+
+    @property
+    def state(self) -> np.ndarray:
+        """The network state u = (x, y, z) at this optimum (paraboloid and pyramid models only)."""
+        if self.status != "optimal":
+            raise ValueError(f"state: the problem is {self.status}, there is no optimum")
+        if self.model == "cone":
+            raise ValueError(
+                "state: the reference solves the exact Coulomb cone, the network a smoothed one; "
+                "their multipliers differ, so this is not an equilibrium of the network"
+            )
+        return join_state(self.x, self.y, self.z)
+
+
+@dataclass(frozen=True)
+class GeneralSolution:
+    """The answer of the general-purpose solver (SLSQP); ``success`` is SLSQP's own verdict."""
+
+    x: np.ndarray
+    objective: float
+    success: bool
+    iterations: int
+    message: str
+
+
+# --- Clarabel -------------------------------------------------------------------------------
+def _conic_data(problem: GraspProblem, model, scale):
+    """Constraint rows for Clarabel in scaled forces x / scale: equilibrium, then the contacts."""
+    n = 3 * problem.m
+    blocks, rhs, cones = [problem.G], [-problem.wrench / scale], [clarabel.ZeroConeT(6)]
+    for i in range(problem.m):
+        rows, b, cone = model.cone_rows(i, scale)
+        block = np.zeros((rows.shape[0], n))
+        block[:, 3 * i : 3 * i + 3] = rows
+        blocks.append(block)
+        rhs.append(b)
+        cones.append(cone)
+    return sp.csc_matrix(np.vstack(blocks)), np.concatenate(rhs), cones
+
+
+def _clarabel(problem, model, scale, with_objective):
+    A, b, cones = _conic_data(problem, model, scale)
+    n = 3 * problem.m
+    if with_objective:
+        P, c = sp.csc_matrix(np.triu(problem.Q)), problem.q / scale
+    else:
+        P, c = sp.csc_matrix((n, n)), np.zeros(n)
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    return clarabel.DefaultSolver(P, c, A, b, cones, settings).solve()
+
+
+def _infeasible_or_raise(status, what):
+    """True for primal infeasibility, False for a solved problem; anything else raises."""
+    if status == clarabel.SolverStatus.Solved:
+        return False
+    if status == clarabel.SolverStatus.PrimalInfeasible:
+        return True
+    raise ReferenceSolverError(f"{what}: Clarabel stopped with status {status}; no reference answer")
+
+
+def can_resist(problem: GraspProblem) -> bool:
+    """Whether some forces inside the problem's friction model (the exact cone for ``cone``)
+    balance the wrench: Clarabel on the feasibility problem. Raises ReferenceSolverError if
+    Clarabel reaches neither verdict."""
+    model = _model(problem)
+    solution = _clarabel(problem, model, problem.force_scale, with_objective=False)
+    return not _infeasible_or_raise(solution.status, "feasibility")
+
+
+# --- KKT residuals --------------------------------------------------------------------------
+def _coulomb_kkt(problem, x, y, z):
+    """KKT residuals of the exact cone, same scaling as ``kkt_residuals``; y is divided by the
+    force scale in ``dual`` because it is a force here. At a contact with t_i = 0 the
+    stationarity residual uses the subgradient (s, -mu_i), |s| <= 1, that fits best."""
+    m, f = problem.m, problem.force_scale
+    xc = x.reshape(m, 3)
+    r = (problem.Q @ x + problem.q - problem.G.T @ z).reshape(m, 3)
+    tangential = np.hypot(xc[:, 0], xc[:, 1])
+    g = tangential - problem.mu * xc[:, 2]
+    residual = np.empty((m, 3))
+    residual[:, 2] = r[:, 2] - problem.mu * y
+    smooth = tangential > 0
+    unit = xc[:, :2] / np.where(smooth, tangential, 1.0)[:, None]
+    residual[:, :2] = r[:, :2] + y[:, None] * unit
+    # t_i = 0: the tangential part r_t + y s can vanish for |s| <= 1 when |r_t| <= y
+    excess = np.maximum(np.hypot(r[:, 0], r[:, 1]) - np.maximum(y, 0.0), 0.0)
+    residual[~smooth, :2] = 0.0
+    residual[~smooth, 0] = excess[~smooth]
+    return KKTResiduals(
+        stationarity=float(np.linalg.norm(residual)) / f,
+        equilibrium=float(np.linalg.norm(problem.G @ x + problem.wrench)) / f,
+        friction=float(np.max(g, initial=0.0)) / f,
+        dual=float(np.max(-y, initial=0.0)) / f,
+        complementarity=float(np.max(np.abs(y * g), initial=0.0)) / f,
+    )
+
+
+def _kkt(problem, model, x, y, z):
+    if isinstance(model, _CoulombModel):
+        return _coulomb_kkt(problem, x, y, z)
+    return kkt_residuals(problem, join_state(x, y, z))
+
+
+# --- refinement -------------------------------------------------------------------------------
+def _active_set(problem, model, x, delta):
+    """(vertex contacts, active constraints as an (m, k) mask) for threshold delta."""
+    scale = problem.force_scale
+    xc = x.reshape(problem.m, 3)
+    vertex = np.linalg.norm(xc, axis=1) <= delta * scale
+    g, grad = model.g(xc), model.grad(xc)
+    distance = -g / np.linalg.norm(grad, axis=-1)  # to the constraint surface, to first order
+    active = (distance <= delta * scale) & ~vertex[:, None]
+    if model.smooth_at_vertex:
+        active |= vertex[:, None]
+    return vertex, active
+
+
+def _newton(problem, model, x, y, z, vertex, active):
+    """Newton (Gauss-Newton with least-squares steps) on the KKT equations of one active set:
+
+        Q x + q + sum_active y_j grad g_j(x) - G' z - [vertex, cone] r_i = 0
+        G x + f_ext = 0,   g_j(x) = 0 (active, not at a vertex),   x_i = 0 (vertex contacts)
+
+    r_i is the free multiplier vector of a zero-force contact of the exact cone, whose g has no
+    gradient there. The system may be over- or under-determined (a degenerate vertex has more
+    active equations than unknowns, a pyramid vertex more multipliers); least-squares steps are
+    the smallest corrections, so non-unique multipliers stay near the IPM's.
+    Returns (x, y, z, r) with y as an (m, k) array (zero off the active set)."""
+    m, k, n = problem.m, model.per_contact, 3 * problem.m
+    free_vertex = np.flatnonzero(vertex) if not model.smooth_at_vertex else np.array([], dtype=int)
+    active_idx = np.argwhere(active)  # rows (contact, facet)
+    equation_idx = np.argwhere(active & ~vertex[:, None])
+    vertex_idx = np.flatnonzero(vertex)
+    n_y, n_r = len(active_idx), 3 * len(free_vertex)
+    x = x.copy()
+    x.reshape(m, 3)[vertex] = 0.0
+    ya = y.reshape(m, k)[active].copy()
+    stationarity0 = problem.Q @ x + problem.q - problem.G.T @ z
+    r = np.concatenate([stationarity0[3 * i : 3 * i + 3] for i in free_vertex]) if n_r else np.zeros(0)
+    z = z.copy()
+    for _ in range(NEWTON_MAX_STEPS):
+        xc = x.reshape(m, 3)
+        yfull = np.zeros((m, k))
+        yfull[active] = ya
+        grad = model.grad(xc)
+        g = model.g(xc)
+        # equations
+        stationarity = problem.Q @ x + problem.q + np.einsum("mkc,mk->mc", grad, yfull).ravel() - problem.G.T @ z
+        for j, i in enumerate(free_vertex):
+            stationarity[3 * i : 3 * i + 3] -= r[3 * j : 3 * j + 3]
+        residual = np.concatenate([
+            stationarity,
+            problem.G @ x + problem.wrench,
+            g[tuple(equation_idx.T)] if len(equation_idx) else np.zeros(0),
+            xc[vertex_idx].ravel(),
+        ])
+        if np.linalg.norm(residual) <= NEWTON_TOL * problem.force_scale * (1 + np.linalg.norm(z)):
+            break
+        # Jacobian, unknowns (x, y_active, z, r)
+        J = np.zeros((len(residual), n + n_y + 6 + n_r))
+        curvature = model.curvature(xc, yfull)
+        for i in range(m):
+            J[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = curvature[i]
+        J[:n, :n] += problem.Q
+        for col, (i, j) in enumerate(active_idx):
+            J[3 * i : 3 * i + 3, n + col] = grad[i, j]
+        J[:n, n + n_y : n + n_y + 6] = -problem.G.T
+        for j, i in enumerate(free_vertex):
+            J[3 * i : 3 * i + 3, n + n_y + 6 + 3 * j : n + n_y + 9 + 3 * j] = -np.eye(3)
+        J[n : n + 6, :n] = problem.G
+        row = n + 6
+        for i, j in equation_idx:
+            J[row, 3 * i : 3 * i + 3] = grad[i, j]
+            row += 1
+        for i in vertex_idx:
+            J[row : row + 3, 3 * i : 3 * i + 3] = np.eye(3)
+            row += 3
+        step = np.linalg.lstsq(J, -residual, rcond=None)[0]
+        x = x + step[:n]
+        ya = ya + step[n : n + n_y]
+        z = z + step[n + n_y : n + n_y + 6]
+        r = r + step[n + n_y + 6 :]
+    x.reshape(m, 3)[vertex] = 0.0
+    yfull = np.zeros((m, k))
+    yfull[active] = ya
+    return x, yfull, z, r, free_vertex
+
+
+def _recover_multipliers(problem, model, x, active):
+    """Multipliers y_active >= 0 and z that fit stationarity best at fixed x (bounded least
+    squares; used when the Newton multipliers of a degenerate point came out negative)."""
+    m, k, n = problem.m, model.per_contact, 3 * problem.m
+    grad = model.grad(x.reshape(m, 3))
+    active_idx = np.argwhere(active)
+    J = np.zeros((n, len(active_idx) + 6))
+    for col, (i, j) in enumerate(active_idx):
+        J[3 * i : 3 * i + 3, col] = grad[i, j]
+    J[:, len(active_idx) :] = -problem.G.T
+    lower = np.concatenate([np.zeros(len(active_idx)), np.full(6, -np.inf)])
+    fit = lsq_linear(J, -(problem.Q @ x + problem.q), bounds=(lower, np.inf), method="bvls")
+    y = np.zeros((m, k))
+    y[active] = fit.x[: len(active_idx)]
+    return y, fit.x[len(active_idx) :]
+
+
+def _refine(problem, model, x, y, z):
+    """Try each active-set guess; return (kkt, x, y, z) of the best refined point."""
+    best, seen = None, set()
+    for delta in ACTIVE_SET_DELTAS:
+        vertex, active = _active_set(problem, model, x, delta)
+        key = (vertex.tobytes(), active.tobytes())
+        if key in seen:
+            continue
+        seen.add(key)
+        xr, yr, zr, r, free_vertex = _newton(problem, model, x, y, z, vertex, active)
+        if not np.all(np.isfinite(np.concatenate([xr, yr.ravel(), zr]))):
+            continue
+        for j, i in enumerate(free_vertex):
+            # a zero-force contact of the exact cone: y_i is the normal part of r_i / mu_i
+            yr[i, 0] = r[3 * j + 2] / problem.mu[i]
+        if model.smooth_at_vertex and np.any(yr < 0):
+            yr, zr = _recover_multipliers(problem, model, xr, active)
+        kkt = _kkt(problem, model, xr, yr.ravel(), zr)
+        if best is None or kkt.worst < best[0].worst:
+            best = (kkt, xr, yr.ravel(), zr)
+    return best
+
+
+def reference_solve(problem: GraspProblem, refine: bool = True) -> ReferenceSolution:
+    """The optimum of the problem's model by Clarabel, refined (see module docstring).
+
+    Raises ReferenceSolverError when Clarabel ends in anything but 'solved' or 'primal
+    infeasible' (an 'almost solved' answer is not a reference). The refinement is kept only if
+    its KKT residual is smaller than the IPM's; ``refined`` and ``message`` say which was kept."""
+    model = _model(problem)
+    scale = problem.force_scale
+    solution = _clarabel(problem, model, scale, with_objective=True)
+    if _infeasible_or_raise(solution.status, "optimisation"):
+        return ReferenceSolution(
+            "infeasible", problem.friction.name, None, None, None, None, None, False,
+            "Clarabel: primal infeasible, no admissible contact forces balance the wrench",
+        )
+    x = scale * np.asarray(solution.x)
+    dual = np.asarray(solution.z)
+    z = -scale * dual[:6]
+    y, row = [], 6
+    for i in range(problem.m):
+        size = model.cone_rows(i, scale)[0].shape[0]
+        y.append(model.multipliers_from_dual(dual[row : row + size]))
+        row += size
+    y = scale**model.multiplier_power * np.concatenate(y)
+    kkt = _kkt(problem, model, x, y, z)
+    message = f"Clarabel solved in {solution.iterations} iterations, KKT residual {kkt.worst:.2e}"
+    refined = False
+    if refine:
+        candidate = _refine(problem, model, x, y, z)
+        if candidate is not None and candidate[0].worst < kkt.worst:
+            kkt, x, y, z = candidate
+            refined = True
+            message += f"; refined to {kkt.worst:.2e}"
+        else:
+            message += "; refinement did not improve it, the IPM answer is kept"
+    objective = float(0.5 * x @ problem.Q @ x + problem.q @ x)
+    return ReferenceSolution("optimal", problem.friction.name, x, y, z, objective, kkt, refined, message)
+
+
+# --- the general-purpose solver -------------------------------------------------------------
+def general_solve(problem: GraspProblem, x0=None, max_iterations: int = 500) -> GeneralSolution:
+    """SLSQP on the problem's model, in forces scaled by the force scale.
+
+    Constraints: G x = -f_ext and -g(x) >= 0 with the g of the module docstring. For the exact
+    cone, g is not differentiable at t_i = 0 and SLSQP is given the subgradient (0, 0, -mu_i)
+    there; the squared form mu_i^2 x_i3^2 - |t_i|^2 >= 0, x_i3 >= 0 is smooth but fails from
+    the default start (its linearisation at the vertex is empty). The default start x0 is the
+    least-norm solution of G x = -f_ext."""
+    scale = problem.force_scale
+    model = _model(problem)
+    m = problem.m
+    G, f = problem.G, problem.wrench / scale
+    if x0 is None:
+        start = np.linalg.lstsq(G, -f, rcond=None)[0]
+    else:
+        start = np.asarray(x0, dtype=float) / scale
+        if start.shape != (3 * m,) or not np.all(np.isfinite(start)):
+            raise ValueError(f"x0: expected {3 * m} finite numbers, got shape {start.shape}")
+    Q, q = problem.Q, problem.q / scale
+    g_unit = scale ** (2 - model.multiplier_power)  # g is quadratic (paraboloid) or linear in x
+
+    def friction(xs):
+        return -model.g(scale * xs.reshape(m, 3)).ravel() / g_unit
+
+    def friction_jacobian(xs):
+        grad = -model.grad(scale * xs.reshape(m, 3)) * scale / g_unit
+        J = np.zeros((m * model.per_contact, 3 * m))
+        for i in range(m):
+            J[i * model.per_contact : (i + 1) * model.per_contact, 3 * i : 3 * i + 3] = grad[i]
+        return J
+
+    result = minimize(
+        lambda xs: 0.5 * xs @ Q @ xs + q @ xs,
+        start,
+        jac=lambda xs: Q @ xs + q,
+        method="SLSQP",
+        constraints=[
+            {"type": "eq", "fun": lambda xs: G @ xs + f, "jac": lambda xs: G},
+            {"type": "ineq", "fun": friction, "jac": friction_jacobian},
+        ],
+        options={"maxiter": max_iterations, "ftol": 1e-14},
+    )
+    x = scale * result.x
+    return GeneralSolution(
+        x=x,
+        objective=float(0.5 * x @ problem.Q @ x + problem.q @ x),
+        success=bool(result.success),
+        iterations=int(result.nit),
+        message=str(result.message),
+    )
