@@ -47,6 +47,7 @@ from circuit.problem import GraspProblem
 ACTIVE_SET_DELTAS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
 NEWTON_MAX_STEPS = 30
 NEWTON_TOL = 1e-15  # relative KKT equation residual at which Newton stops
+ACCURATE_KKT = 1e-10  # a refined KKT residual above this is flagged in the message
 
 
 class ReferenceSolverError(RuntimeError):
@@ -59,7 +60,7 @@ class _ParaboloidModel:
 
     per_contact = 1
     smooth_at_vertex = True
-    multiplier_power = 0  # y does not change when forces are scaled
+    g_force_power = 2  # g is in force^2, so y (force / gradient of g) is dimensionless
 
     def __init__(self, mu):
         self.mu = mu
@@ -92,7 +93,7 @@ class _CoulombModel:
 
     per_contact = 1
     smooth_at_vertex = False
-    multiplier_power = 1
+    g_force_power = 1
 
     def __init__(self, mu):
         self.mu = mu
@@ -127,7 +128,7 @@ class _PyramidModel:
     """g_ij = n_j . x_i with n_j = (cos a_j, sin a_j, -mu_i cos(pi/K)), a_j = 2 pi j / K."""
 
     smooth_at_vertex = True
-    multiplier_power = 1
+    g_force_power = 1
 
     def __init__(self, mu, facets):
         self.mu = mu
@@ -198,14 +199,12 @@ class ReferenceSolution:
 
     @property
     def state(self) -> np.ndarray:
-        """The network state u = (x, y, z) at this optimum (paraboloid and pyramid models only)."""
+        """The network state u = (x, y, z) at this optimum: an equilibrium of the network for the
+        paraboloid and the pyramid. For ``cone`` it is the exact cone's optimum, which the
+        network's smoothed cone only approaches (within its smoothing error), so it is a close
+        start or comparison point, not an exact equilibrium."""
         if self.status != "optimal":
             raise ValueError(f"state: the problem is {self.status}, there is no optimum")
-        if self.model == "cone":
-            raise ValueError(
-                "state: the reference solves the exact Coulomb cone, the network a smoothed one; "
-                "their multipliers differ, so this is not an equilibrium of the network"
-            )
         return join_state(self.x, self.y, self.z)
 
 
@@ -323,7 +322,8 @@ def _newton(problem, model, x, y, z, vertex, active):
     gradient there. The system may be over- or under-determined (a degenerate vertex has more
     active equations than unknowns, a pyramid vertex more multipliers); least-squares steps are
     the smallest corrections, so non-unique multipliers stay near the IPM's.
-    Returns (x, y, z, r) with y as an (m, k) array (zero off the active set)."""
+    Returns (x, y, z) with y as an (m, k) array, zero off the active set; at a zero-force
+    contact of the exact cone y_i = r_i3 / mu_i goes with the subgradient -r_it / y_i."""
     m, k, n = problem.m, model.per_contact, 3 * problem.m
     free_vertex = np.flatnonzero(vertex) if not model.smooth_at_vertex else np.array([], dtype=int)
     active_idx = np.argwhere(active)  # rows (contact, facet)
@@ -381,7 +381,9 @@ def _newton(problem, model, x, y, z, vertex, active):
     x.reshape(m, 3)[vertex] = 0.0
     yfull = np.zeros((m, k))
     yfull[active] = ya
-    return x, yfull, z, r, free_vertex
+    for j, i in enumerate(free_vertex):
+        yfull[i, 0] = r[3 * j + 2] / problem.mu[i]
+    return x, yfull, z
 
 
 def _recover_multipliers(problem, model, x, active):
@@ -410,12 +412,13 @@ def _refine(problem, model, x, y, z):
         if key in seen:
             continue
         seen.add(key)
-        xr, yr, zr, r, free_vertex = _newton(problem, model, x, y, z, vertex, active)
+        try:
+            xr, yr, zr = _newton(problem, model, x, y, z, vertex, active)
+        except np.linalg.LinAlgError:  # a diverging guess; the others are still tried
+            continue
         if not np.all(np.isfinite(np.concatenate([xr, yr.ravel(), zr]))):
             continue
-        for j, i in enumerate(free_vertex):
-            # a zero-force contact of the exact cone: y_i is the normal part of r_i / mu_i
-            yr[i, 0] = r[3 * j + 2] / problem.mu[i]
+        # (the exact cone's vertex multiplier is a vector in a second-order cone, not a bound)
         if model.smooth_at_vertex and np.any(yr < 0):
             yr, zr = _recover_multipliers(problem, model, xr, active)
         kkt = _kkt(problem, model, xr, yr.ravel(), zr)
@@ -446,7 +449,7 @@ def reference_solve(problem: GraspProblem, refine: bool = True) -> ReferenceSolu
         size = model.cone_rows(i, scale)[0].shape[0]
         y.append(model.multipliers_from_dual(dual[row : row + size]))
         row += size
-    y = scale**model.multiplier_power * np.concatenate(y)
+    y = scale ** (2 - model.g_force_power) * np.concatenate(y)
     kkt = _kkt(problem, model, x, y, z)
     message = f"Clarabel solved in {solution.iterations} iterations, KKT residual {kkt.worst:.2e}"
     refined = False
@@ -456,6 +459,8 @@ def reference_solve(problem: GraspProblem, refine: bool = True) -> ReferenceSolu
             kkt, x, y, z = candidate
             refined = True
             message += f"; refined to {kkt.worst:.2e}"
+            if kkt.worst > ACCURATE_KKT:
+                message += " (short of full accuracy: an ill-conditioned, nearly unresistible grasp?)"
         else:
             message += "; refinement did not improve it, the IPM answer is kept"
     objective = float(0.5 * x @ problem.Q @ x + problem.q @ x)
@@ -468,9 +473,10 @@ def general_solve(problem: GraspProblem, x0=None, max_iterations: int = 500) -> 
 
     Constraints: G x = -f_ext and -g(x) >= 0 with the g of the module docstring. For the exact
     cone, g is not differentiable at t_i = 0 and SLSQP is given the subgradient (0, 0, -mu_i)
-    there; the squared form mu_i^2 x_i3^2 - |t_i|^2 >= 0, x_i3 >= 0 is smooth but fails from
-    the default start (its linearisation at the vertex is empty). The default start x0 is the
-    least-norm solution of G x = -f_ext."""
+    there, so SLSQP may stop near an unloaded contact without certifying the answer (success
+    False). The smooth squared form mu_i^2 x_i3^2 - |t_i|^2 >= 0, x_i3 >= 0 does worse: its
+    gradient vanishes at the vertex and SLSQP often fails on it or stops at a wrong point.
+    The default start x0 is the least-norm solution of G x = -f_ext."""
     scale = problem.force_scale
     model = _model(problem)
     m = problem.m
@@ -479,10 +485,12 @@ def general_solve(problem: GraspProblem, x0=None, max_iterations: int = 500) -> 
         start = np.linalg.lstsq(G, -f, rcond=None)[0]
     else:
         start = np.asarray(x0, dtype=float) / scale
-        if start.shape != (3 * m,) or not np.all(np.isfinite(start)):
+        if start.shape != (3 * m,):
             raise ValueError(f"x0: expected {3 * m} finite numbers, got shape {start.shape}")
+        if not np.all(np.isfinite(start)):
+            raise ValueError("x0: contains NaN or infinite values")
     Q, q = problem.Q, problem.q / scale
-    g_unit = scale ** (2 - model.multiplier_power)  # g is quadratic (paraboloid) or linear in x
+    g_unit = scale**model.g_force_power
 
     def friction(xs):
         return -model.g(scale * xs.reshape(m, 3)).ravel() / g_unit
