@@ -128,6 +128,26 @@ def test_refinement_beats_the_interior_point_answer():
     np.testing.assert_allclose(raw.x, refined.x, atol=1e-3)
 
 
+@pytest.mark.parametrize("model", MODELS)
+def test_interior_point_answer_alone_is_a_kkt_point_to_ipm_accuracy(model):
+    # Without refinement the multipliers come straight from Clarabel's duals: their conversion to
+    # our signs and units must already satisfy the KKT conditions to the IPM's accuracy.
+    for theta in (0.7, 3.5):
+        problem = paper_example(model, theta)
+        raw = reference_solve(problem, refine=False)
+        assert raw.status == "optimal" and not raw.refined
+        assert raw.kkt.worst < 1e-4
+        check_kkt(problem, raw, 1e-4)
+
+
+def test_general_solver_rejects_a_bad_start():
+    problem = paper_example("paraboloid", 0.0)
+    with pytest.raises(ValueError, match="x0: expected 9"):
+        general_solve(problem, x0=np.zeros(8))
+    with pytest.raises(ValueError, match="x0: contains NaN"):
+        general_solve(problem, x0=np.full(9, np.nan))
+
+
 def test_cone_reference_is_homogeneous_in_the_load():
     # Coulomb's cone and the pyramid are cones: scaling the load scales the optimal forces.
     for model in ("cone", "pyramid:20"):
