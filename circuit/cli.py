@@ -43,7 +43,7 @@ def _solve(problem, method, lam):
 
         ref = reference_solve(problem)
         if ref.status != "optimal":
-            return ref.status, np.zeros(3 * problem.m), {"message": ref.message}
+            return ref.status, None, {"message": ref.message}
         scheme = stable_scheme(problem, ref.state)
         result = run_discrete(problem, scheme)
         details = {"message": result.message, "steps": int(result.time),
@@ -62,6 +62,11 @@ def _solve(problem, method, lam):
 
 
 def _report(problem, method, status, x, details):
+    """The JSON report; a solver that proved infeasibility has no forces (x is None)."""
+    if x is None:
+        return {"status": status, "friction": problem.friction.name, "method": method, "forces": [],
+                "force_norm": None, "residuals": {"equilibrium": None, "friction": None,
+                                                  "coulomb_slip_ratio_max": None}, **details}
     local = x.reshape(problem.m, 3)
     world = problem.object_forces(x)
     slip = problem.coulomb_ratio(x)
@@ -85,6 +90,8 @@ def _print_table(report):
     print(f"status   {report['status']}    method {report['method']}    friction {report['friction']}")
     if report.get("message"):
         print(f"         {report['message']}")
+    if report["force_norm"] is None:
+        return
     print(f"{'contact':>7}  {'t1':>11} {'t2':>11} {'n':>11}  |  {'fx':>11} {'fy':>11} {'fz':>11}  slip ratio")
     for i, f in enumerate(report["forces"]):
         cells = " ".join(f"{v:11.6f}" for v in f["local"])

@@ -1,6 +1,25 @@
 #!/usr/bin/env bash
 # Set up everything the test suite needs on a fresh machine, then run the whole suite.
+# On Debian/Ubuntu as root it installs the system tools (compilers); elsewhere it says what to install.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+SYSTEM_PACKAGES=(clang)
+
+missing=()
+for pkg in "${SYSTEM_PACKAGES[@]}"; do
+  dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "installing system packages: ${missing[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -q >/dev/null
+    apt-get install -y -q "${missing[@]}" >/dev/null
+  else
+    echo "please install these system packages (Debian names): ${missing[*]}" >&2
+  fi
+fi
+
 python3 -m pip install --quiet --disable-pip-version-check -e '.[all]'
 python3 -m pytest -n 2 "$@"
