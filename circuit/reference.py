@@ -306,9 +306,11 @@ def _active_set(problem, model, x, delta):
     vertex = np.linalg.norm(xc, axis=1) <= delta * scale
     g, grad = model.g(xc), model.grad(xc)
     distance = -g / np.linalg.norm(grad, axis=-1)  # to the constraint surface, to first order
-    active = (distance <= delta * scale) & ~vertex[:, None]
-    if model.smooth_at_vertex:
-        active |= vertex[:, None]
+    # at a vertex |g| <= |grad g| |x_i| (to first order), so every constraint there is active;
+    # the exact cone's vertex gets a free multiplier vector instead (see _newton)
+    active = distance <= delta * scale
+    if not model.smooth_at_vertex:
+        active &= ~vertex[:, None]
     return vertex, active
 
 
