@@ -46,6 +46,7 @@ import re
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 class DiagramError(ValueError):
@@ -62,11 +63,11 @@ class NonIdeal:
     rail_low, rail_high   saturation limits of the output (of the state, for an integrator)
     """
 
-    gain_error: object = 0.0
-    offset: object = 0.0
-    leakage: object = 0.0
-    rail_low: object = -np.inf
-    rail_high: object = np.inf
+    gain_error: ArrayLike = 0.0
+    offset: ArrayLike = 0.0
+    leakage: ArrayLike = 0.0
+    rail_low: ArrayLike = -np.inf
+    rail_high: ArrayLike = np.inf
 
     def departures(self) -> dict:
         """The fields that differ from an ideal component, {name: value}."""
@@ -231,23 +232,20 @@ class Source(Block):
     def __init__(self, name, size, value, nonideal=None):
         super().__init__(name, {}, size, nonideal)
         self._stage = self._output_stage((size,))
-        if callable(value):
-            self._function = value
-            self.description = f"source of {size}, a function of time"
-        else:
+        self.function = value if callable(value) else None
+        self.constant = None
+        if self.function is None:
             constant = self._param(value, (size,), "value")
             if constant.ndim == 0:
                 raise DiagramError(f"{name}.value: expected {size} numbers, got a single number")
-            constant = constant if self._stage is None else self._stage(constant)
-            self._function = lambda t: constant
-            self.description = f"source of {size}, constant"
-        self.constant = not callable(value)
+            self.constant = constant if self._stage is None else self._stage(constant)
+        self.description = f"source of {size}, " + ("constant" if self.function is None else "a function of time")
 
     def value(self, t, rows):
         """The output at time t; ``rows`` is the batch of states being evaluated (None for one)."""
-        if self.constant:
-            return self._function(t)
-        out = np.asarray(self._function(t), dtype=float)
+        if self.function is None:
+            return self.constant
+        out = np.asarray(self.function(t), dtype=float)
         if out.shape not in ((self.size,), (rows, self.size)):
             expected = f"({self.size},)" + ("" if rows is None else f" or ({rows}, {self.size})")
             raise DiagramError(f"{self.name}.value: the function returned shape {out.shape} at t = {t!r}, "
@@ -258,16 +256,20 @@ class Source(Block):
 
 
 class Weights(Block):
-    """A matrix of connection weights (rows, cols) or (B, rows, cols): out = W @ in.
+    """A matrix of connection weights, (rows, cols) or one per circuit (B, rows, cols): out = W in.
 
     With non-ideal gain errors the effective weights are W * (1 + gain_error), one error per
     weight; offset and rails act on the summed output.
     """
 
     def __init__(self, name, matrix, nonideal=None):
-        matrix = np.array(matrix, dtype=float)  # a private copy
+        try:
+            matrix = np.array(matrix, dtype=float)  # a private copy
+        except (TypeError, ValueError):
+            raise DiagramError(f"{name}.matrix: expected a matrix of numbers, got {matrix!r}") from None
         if matrix.ndim not in (2, 3):
-            raise DiagramError(f"{name}.matrix: expected a (rows, cols) or (B, rows, cols) array, got shape {matrix.shape}")
+            raise DiagramError(f"{name}.matrix: expected a (rows, cols) or (B, rows, cols) array, "
+                               f"got shape {matrix.shape}")
         rows, cols = matrix.shape[-2:]
         super().__init__(name, {"in": cols}, rows, nonideal)
         matrix = self._param(matrix, (rows, cols), "matrix")
@@ -598,8 +600,8 @@ class CompiledCircuit:
         self.state_slices = slices
         self.state_size = start
         blocks = diagram.blocks
-        self._states = [(integ, slices[integ.name], f"{integ.name}.out", _gatherer(diagram.source_of(f"{integ.name}.in")))
-                        for integ in diagram.integrators]
+        self._states = [(integ, slices[integ.name], f"{integ.name}.out",
+                         _gatherer(diagram.source_of(f"{integ.name}.in"))) for integ in diagram.integrators]
         self._sources = [(b, f"{b.name}.out") for b in blocks.values() if b.kind == "source"]
         self._plan = [(blocks[name].compute,
                        [_gatherer(diagram.source_of(f"{name}.{port}")) for port in blocks[name].inputs],

@@ -113,7 +113,10 @@ def fig1_diagram(problem: GraspProblem, lam: float = 1.0, wrench=None, q=None,
 # --- inventory -----------------------------------------------------------------------------
 ZERO_WEIGHT = 1e-12  # a weight below this fraction of its matrix's largest is no component
 
-WEIGHT_NOTE = """\
+INVENTORY_NOTE = """\
+Summers. The diagram has a summer before each integrator bank and one for y + g(x). In an
+op-amp realisation an inverting integrator adds its input currents itself, so sum_x, sum_dy and
+sum_z merge into the integrators and only sum_y (n_g channels) is a separate amplifier.
 Connection weights. The paper counts 9m^2 + 12m. Q is 3m x 3m, which is the paper's 9m^2; G
 (6 x 3m) and G' (3m x 6) have 18m entries each, so the dense circuit needs 9m^2 + 36m. The
 paper's 12m matches neither G nor G': it is what the two would need if each were 6 x m (one
@@ -185,9 +188,10 @@ class Inventory:
                      f"dense = 9m^2 + 36m = {9 * m * m + 36 * m}"))
         header = ("component", "paper", "built", "note")
         widths = [max(len(r[i]) for r in rows + [header]) for i in range(4)]
-        lines = [f"Fig. 1 circuit, m = {m} contacts, friction {self.friction} (n_g = {self.n_g})"]
+        lines = [f"Fig. 1 circuit, m = {m} contacts, friction {self.friction} (n_g = {self.n_g}); "
+                 "the paper counts for one constraint per contact (n_g = m)"]
         lines += ["  ".join(cell.ljust(w) for cell, w in zip(r, widths)).rstrip() for r in [header] + rows]
-        return "\n".join(lines) + "\n\n" + WEIGHT_NOTE
+        return "\n".join(lines) + "\n\n" + INVENTORY_NOTE
 
 
 def _nonzero(matrix) -> int:

@@ -87,17 +87,18 @@ def test_probed_signals_are_the_terms_of_equation_4():
 
 
 # --- batches ------------------------------------------------------------------------------
-def test_batch_of_wrenches_equals_separate_circuits():
+def test_batch_of_loads_and_costs_equals_separate_circuits():
     p = paper_example()
     wrenches = np.array([paper_wrench(theta) for theta in np.linspace(0, 2 * np.pi, 40)])
-    circuit = fig1_diagram(p, lam=10.0, wrench=wrenches).compile()
+    costs = np.random.default_rng(4).normal(size=(40, 9))
+    circuit = fig1_diagram(p, lam=10.0, wrench=wrenches, q=costs).compile()
     assert circuit.batch == 40
     u = random_states(p, 40, seed=4)
     batch = circuit.rhs(u)
     for b in range(40):
+        single = GraspProblem(p.contacts, wrenches[b], p.friction, p.Q, costs[b])
         # shared weights: one matrix product for the batch, one matrix-vector product here
-        assert_equal_to_rounding(batch[b], network_rhs(p.with_wrench(wrenches[b]), u[b], lam=10.0),
-                                 10.0 * p.force_scale)
+        assert_equal_to_rounding(batch[b], network_rhs(single, u[b], lam=10.0), 10.0 * p.force_scale)
 
 
 def test_batch_of_weight_errors_equals_separate_circuits():
@@ -186,13 +187,20 @@ def test_integrator_gain_error_scales_speed_not_equilibrium(paper_optimum):
     assert np.max(np.abs(circuit.rhs(u_star))) < 1e-9 * 20.0 * p.force_scale
 
 
-def test_z_summer_offset_is_a_wrong_load():
+OFFSET = np.array([0.01, -0.02, 0.03, 0.0, 0.001, 0.0])
+
+
+@pytest.mark.parametrize("flaw, load", [
     # sum_z gives -G x - f_ext + d: the circuit balances the load f_ext - d
+    ({"sum_z": NonIdeal(offset=OFFSET)}, lambda f: f - OFFSET),
+    # a load source 2 % strong with an offset d feeds (1.02 f_ext + d)
+    ({"f_ext": NonIdeal(gain_error=0.02, offset=OFFSET)}, lambda f: 1.02 * f + OFFSET),
+])
+def test_z_path_flaws_are_a_wrong_load(flaw, load):
     p = paper_example()
-    d = np.array([0.01, -0.02, 0.03, 0.0, 0.001, 0.0])
-    circuit = fig1_diagram(p, nonideal={"sum_z": NonIdeal(offset=d)}).compile()
+    circuit = fig1_diagram(p, nonideal=flaw).compile()
     u = random_states(p, 10, seed=13)
-    assert_equal_to_rounding(circuit.rhs(u), network_rhs(p, u, wrench=p.wrench - d), 10 * p.force_scale)
+    assert_equal_to_rounding(circuit.rhs(u), network_rhs(p, u, wrench=load(p.wrench)), 10 * p.force_scale)
 
 
 def test_rails_clip_outputs_and_are_reported():
@@ -244,17 +252,21 @@ def test_tiny_diagram_by_hand():
     assert np.array_equal(circuit.rhs(np.array([3.0, 5.0])), np.array([-2.0, -3.0]))
 
 
+def rewired(target, terms):
+    """TINY with the connection into ``target`` replaced."""
+    return [(t, terms if t == target else source) for t, source in TINY]
+
+
 @pytest.mark.parametrize("wiring, message", [
     (TINY[:2], "s.in: input port not connected"),
-    ([("w.in", "s.out"), ("add.in", "b.out"), ("s.in", "add.out")], "w.out: output not connected"),
-    ([("w.in", "s.out"), ("add.in", ("-ww.out", "b.out")), ("s.in", "add.out")], "add.in <- -ww.out: no block named 'ww' (did you mean 'w'?)"),
-    ([("w.in", "s.out"), ("add.in", ("-w.y", "b.out")), ("s.in", "add.out")], "add.in <- -w.y: w has no output port 'y' (outputs: out)"),
+    (rewired("add.in", "b.out"), "w.out: output not connected to anything"),
+    (rewired("add.in", ("-ww.out", "b.out")), "add.in <- -ww.out: no block named 'ww' (did you mean 'w'?)"),
+    (rewired("add.in", ("-w.y", "b.out")), "add.in <- -w.y: w has no output port 'y' (outputs: out)"),
     ([("w.x", "s.out")] + TINY[1:], "w.x: w has no input port 'x' (inputs: in)"),
     (TINY + [("w.in", "b.out")], "w.in: connected twice"),
-    ([("w.in", ("s.out", "b.out"))] + TINY[1:], "only a summer adds signals"),
-    ([("w.in", "s.out"), ("add.in", ("-w.out", "b.out", "add.out")), ("s.in", "add.out")],
-     "algebraic loop add -> add"),
-    ([("w.in", "s.out"), ("add.in", ("-w.out", "2*-b.out")), ("s.in", "add.out")], "add.in: cannot read the term '2*-b.out'"),
+    (rewired("w.in", ("s.out", "b.out")), "w.in: several signals wired to one port of a Weights"),
+    (rewired("add.in", ("-w.out", "b.out", "add.out")), "algebraic loop add -> add"),
+    (rewired("add.in", ("-w.out", "2*-b.out")), "add.in: cannot read the term '2*-b.out'"),
 ])
 def test_wiring_errors_name_the_port(wiring, message):
     with pytest.raises(DiagramError, match=re.escape(message)):
