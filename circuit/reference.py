@@ -46,7 +46,7 @@ from circuit.problem import GraspProblem
 # negative multiplier, a violated constraint or a stationarity residual, so it is never kept.
 ACTIVE_SET_DELTAS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
 NEWTON_MAX_STEPS = 30
-NEWTON_TOL = 1e-15  # relative KKT equation residual at which Newton stops
+NEWTON_STEP_TOL = 1e-14  # Newton stops when a step is this small relative to the unknowns
 ACCURATE_KKT = 1e-10  # a refined KKT residual above this is flagged in the message
 
 
@@ -354,8 +354,6 @@ def _newton(problem, model, x, y, z, vertex, active):
             g[tuple(equation_idx.T)] if len(equation_idx) else np.zeros(0),
             xc[vertex_idx].ravel(),
         ])
-        if np.linalg.norm(residual) <= NEWTON_TOL * problem.force_scale * (1 + np.linalg.norm(z)):
-            break
         # Jacobian, unknowns (x, y_active, z, r)
         J = np.zeros((len(residual), n + n_y + 6 + n_r))
         curvature = model.curvature(xc, yfull)
@@ -380,6 +378,8 @@ def _newton(problem, model, x, y, z, vertex, active):
         ya = ya + step[n : n + n_y]
         z = z + step[n + n_y : n + n_y + 6]
         r = r + step[n + n_y + 6 :]
+        if np.linalg.norm(step) <= NEWTON_STEP_TOL * np.linalg.norm(np.concatenate([x, ya, z, r])):
+            break
     x.reshape(m, 3)[vertex] = 0.0
     yfull = np.zeros((m, k))
     yfull[active] = ya
