@@ -1,6 +1,7 @@
 """Independent reference solvers for the grasping-force problem (SPEC.md section 1).
 
-Nothing here uses the network. Three entry points:
+Nothing here runs the network (only its KKT measure ``circuit.network.kkt_residuals`` is reused,
+for the paraboloid and the pyramid). Three entry points:
 
 - ``reference_solve``: Clarabel's conic interior-point method on the problem's model, then a
   Newton refinement on the KKT system of the identified active set, checked before it is kept;
@@ -42,8 +43,8 @@ from circuit.problem import GraspProblem
 
 # A contact is taken to be at the vertex (zero force), or a constraint to be active, when it is
 # within delta * force_scale of it in the IPM answer. The refinement tries these deltas, largest
-# first, and keeps the candidate whose KKT residual is smallest; a wrong guess shows up as a
-# negative multiplier, a violated constraint or a stationarity residual, so it is never kept.
+# first, and keeps the candidate whose KKT residual is smallest: a wrong guess shows up as a
+# negative multiplier, a violated constraint or a stationarity residual, so it loses.
 ACTIVE_SET_DELTAS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
 NEWTON_MAX_STEPS = 30
 NEWTON_STEP_TOL = 1e-14  # Newton stops when a step is this small relative to the unknowns
