@@ -421,6 +421,8 @@ class Diagram:
             if block.name in self.blocks:
                 raise DiagramError(f"{block.name}: two blocks have this name")
             self.blocks[block.name] = block
+        if not any(b.kind == "integrator" for b in self.blocks.values()):
+            raise DiagramError("blocks: a diagram needs at least one integrator (it holds the state)")
         self.connections: tuple[Connection, ...] = tuple(self._parse(c) for c in connections)
         self._check_complete()
         self.order = self._algebraic_order()
@@ -446,6 +448,8 @@ class Diagram:
         if "." not in target:
             raise DiagramError(f"{target}: a connection's target must be 'block.port'")
         size = self._port(target, target, "input")
+        if not isinstance(terms, (str, tuple, list)):
+            raise DiagramError(f"{target}: expected a term 'block.port' or a sequence of terms, got {terms!r}")
         terms = (terms,) if isinstance(terms, str) else tuple(terms)
         if not terms:
             raise DiagramError(f"{target}: a connection needs at least one term")

@@ -274,6 +274,8 @@ def test_wiring_errors_name_the_port(wiring, message):
 
 
 def test_size_mismatch_and_algebraic_loop_through_two_blocks():
+    with pytest.raises(DiagramError, match="blocks: a diagram needs at least one integrator"):
+        Diagram([Source("b", 2, [1.0, 2.0])], [])
     blocks = [Integrator("s", 2), Summer("add", 2), Limiter("lim", 2), Source("b", 3, [1.0, 2.0, 3.0])]
     with pytest.raises(DiagramError, match=r"add.in <- \+b.out: sizes differ"):
         Diagram(blocks, [("add.in", ("s.out", "b.out")), ("lim.in", "add.out"), ("s.in", "lim.out")])
