@@ -102,13 +102,19 @@ def _print_table(report):
           f"friction violation = {r['friction']:.2e}   max Coulomb slip ratio = {r['coulomb_slip_ratio_max']:.4f}")
 
 
-def cmd_solve(args):
-    problem = load_problem(args.problem)
+def _load(args):
+    """The problem of ``args.problem`` (the paper's example when absent), with ``--friction``."""
+    problem = paper_example() if args.problem is None else load_problem(args.problem)
     if args.friction:
         try:
             problem = problem.with_friction(args.friction)
         except ValueError as err:
             raise ProblemError(f"--{err}") from None
+    return problem
+
+
+def cmd_solve(args):
+    problem = _load(args)
     status, x, details = _solve(problem, args.method, args.lam)
     report = _report(problem, args.method, status, x, details)
     if args.json:
@@ -124,6 +130,16 @@ def cmd_example(args):
     except ValueError as err:
         raise ProblemError(f"--{err}") from None
     print(json.dumps(problem.to_dict(), indent=2))
+    return EXIT_SOLVED
+
+
+def cmd_circuit(args):
+    from circuit.diagram import fig1_diagram, inventory
+
+    problem = _load(args)
+    print(inventory(problem).table())
+    print()
+    print(fig1_diagram(problem).connection_table())
     return EXIT_SOLVED
 
 
@@ -158,6 +174,11 @@ def build_parser():
     example = sub.add_parser("example", help="print the paper's example as a problem file")
     example.add_argument("--friction", default="paraboloid")
     example.set_defaults(run=cmd_example)
+
+    circuit = sub.add_parser("circuit", help="the Fig. 1 circuit of a problem: component inventory and wiring")
+    circuit.add_argument("problem", nargs="?", help="problem JSON file (default: the paper's example)")
+    circuit.add_argument("--friction", help="override the model: paraboloid, cone or pyramid:K")
+    circuit.set_defaults(run=cmd_circuit)
 
     reproduce = sub.add_parser("reproduce", help="reproduce the paper's figures and report")
     reproduce.add_argument("--out", default="out/paper", help="output folder (default out/paper)")

@@ -88,3 +88,10 @@ def test_example_prints_a_loadable_problem(capsys, tmp_path):
     path.write_text(capsys.readouterr().out)
     code, report = run_json(capsys, path, "--method", "reference")
     assert code == 0 and report["force_norm"] == pytest.approx(HAND_NORM["paraboloid"], rel=1e-6)
+
+
+def test_circuit_prints_the_paper_counts(capsys):
+    assert main(["circuit"]) == 0
+    out = capsys.readouterr().out
+    assert "4m+6 = 18" in out and "9m^2+12m = 117" in out
+    assert "sum_z.in       6  <- -G.out -f_ext.out" in out
