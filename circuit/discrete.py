@@ -26,19 +26,33 @@ from circuit.simulate import DEFAULT_TOL, SettleResult
 
 @dataclass(frozen=True)
 class DiscreteScheme:
-    """Per-block steps h*lam of the x, y and z integrators."""
+    """Steps h*lam of the x, y and z integrators: each a number (one time constant for the whole
+    group) or an array with one step per integrator (3m, n_g and 6 values)."""
 
-    step_x: float
-    step_y: float
-    step_z: float
+    step_x: float | np.ndarray
+    step_y: float | np.ndarray
+    step_z: float | np.ndarray
 
     def __post_init__(self):
         for name in ("step_x", "step_y", "step_z"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
-        if self.step_y > 1:
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.ndim > 1 or value.size == 0:
+                raise ValueError(f"{name}: expected a number or a 1-D array of steps, got shape {value.shape}")
+            if not (np.all(np.isfinite(value)) and np.all(value > 0)):
+                raise ValueError(f"{name}: every step must be a finite number > 0, got {value!r}")
+            object.__setattr__(self, name, float(value) if value.ndim == 0 else value)
+        if np.any(np.asarray(self.step_y) > 1):
             raise ValueError(f"step_y: must be <= 1 so that y stays >= 0, got {self.step_y!r}")
+
+    def per_integrator(self, problem: GraspProblem):
+        """The steps as three arrays of lengths 3m, n_g and 6 (checked against the problem)."""
+        out = []
+        for name, size in (("step_x", 3 * problem.m), ("step_y", problem.n_g), ("step_z", 6)):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.ndim == 1 and value.shape != (size,):
+                raise ValueError(f"{name}: expected {size} steps for this problem, got {value.shape[0]}")
+            out.append(np.broadcast_to(value, (size,)).copy())
+        return tuple(out)
 
 
 def discrete_step(problem: GraspProblem, u, scheme: DiscreteScheme, wrench=None):
@@ -74,63 +88,103 @@ def run_discrete(problem: GraspProblem, scheme: DiscreteScheme, max_steps: int =
                         f"{kkt.equilibrium:.2e} (the grasp may not resist this wrench)", u, steps, res, kkt)
 
 
-def linearised_map(problem: GraspProblem, u_star, scheme: DiscreteScheme):
-    """Jacobian of one step at an equilibrium u*, on the active set (y*_i > 0 or g_i = 0 taken as
-    active, the conservative choice)."""
-    n_x, n_g = 3 * problem.m, problem.n_g
+def _linearisation(problem: GraspProblem, u_star):
+    """At an equilibrium u*: the x-curvature H = Q + sum y*_i Hess g_i (3m x 3m), the constraint
+    Jacobian J (n_g x 3m) and the active set (y*_i > 0 or g_i = 0, the conservative choice)."""
+    n_x = 3 * problem.m
     x, y, _ = split_state(problem, u_star)
     cons = problem.constraints
     xc = x.reshape(problem.m, 3)
     k = cons.per_contact
     blocks = cons.grad(xc)
-    J = np.zeros((n_g, n_x))
-    for i in range(problem.m):
-        J[i * k : (i + 1) * k, 3 * i : 3 * i + 3] = blocks[i]
+    J = np.zeros((problem.n_g, n_x))
     H = problem.Q.copy()
     curv = cons.hessian_weighted(xc, y.reshape(problem.m, k))
     for i in range(problem.m):
+        J[i * k : (i + 1) * k, 3 * i : 3 * i + 3] = blocks[i]
         H[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] += curv[i]
-    g = cons.g(xc).reshape(n_g)
+    g = cons.g(xc).reshape(problem.n_g)
     active = (y > 0) | (g >= -1e-9 * problem.force_scale)
+    return H, J, active
+
+
+def linearised_map(problem: GraspProblem, u_star, scheme: DiscreteScheme, active_only: bool = False):
+    """Jacobian of one step at an equilibrium u*.
+
+    An inactive multiplier only decays, y+ = (1 - hy) y, and nothing feeds back into it, so its row
+    holds only the diagonal entry 1 - hy: the Jacobian is block triangular and ``active_only=True``
+    drops those rows and columns (the remaining eigenvalues are the same) to keep it small.
+    """
+    n_x, n_g = 3 * problem.m, problem.n_g
+    H, J, active = _linearisation(problem, u_star)
+    hx, hy, hz = scheme.per_integrator(problem)
     G = problem.G
-    dx = np.hstack([np.eye(n_x) - scheme.step_x * H, -scheme.step_x * J.T, scheme.step_x * G.T])
+    dx = np.hstack([np.eye(n_x) - hx[:, None] * H, -hx[:, None] * J.T, hx[:, None] * G.T])
     dy = np.zeros((n_g, n_x + n_g + 6))
     dy[:, n_x : n_x + n_g] = np.eye(n_g)
-    dy[active] += scheme.step_y * (J[active] @ dx)
-    dy[~active, n_x : n_x + n_g] = (1 - scheme.step_y) * np.eye(n_g)[~active]
-    dz = np.hstack([np.zeros((6, n_x + n_g)), np.eye(6)]) - scheme.step_z * (G @ dx)
-    return np.vstack([dx, dy, dz])
+    dy[active] += hy[active, None] * (J[active] @ dx)
+    dy[~active, n_x : n_x + n_g] = ((1 - hy)[:, None] * np.eye(n_g))[~active]
+    dz = np.hstack([np.zeros((6, n_x + n_g)), np.eye(6)]) - hz[:, None] * (G @ dx)
+    full = np.vstack([dx, dy, dz])
+    if not active_only:
+        return full
+    keep = np.concatenate([np.ones(n_x, bool), active, np.ones(6, bool)])
+    return full[np.ix_(keep, keep)]
 
 
 def spectral_radius(problem: GraspProblem, u_star, scheme: DiscreteScheme) -> float:
-    return float(np.max(np.abs(np.linalg.eigvals(linearised_map(problem, u_star, scheme)))))
+    """Largest |eigenvalue| of the linearised map at u* (< 1: locally convergent)."""
+    _, _, active = _linearisation(problem, u_star)
+    reduced = linearised_map(problem, u_star, scheme, active_only=True)
+    inactive = 1 - scheme.per_integrator(problem)[1][~active]
+    return float(max(np.max(np.abs(np.linalg.eigvals(reduced))), np.max(np.abs(inactive), initial=0.0)))
 
 
-def stable_scheme(problem: GraspProblem, u_star, safety: float = 0.5) -> DiscreteScheme:
-    """A safe default: steps proportional to (1/|H|, 1, 1/|G|^2) at the optimum u*, scaled by the
-    largest factor that keeps the linearised map's spectral radius <= 1 (bisection), times
-    ``safety``.
+# Candidate (x factor, dual factor) pairs of the step rule, fastest-looking first.
+_STEP_FACTORS = tuple((a, b) for a in (0.5, 0.25, 0.125) for b in (1.0, 0.5, 0.25))
 
-    H = Q + sum_i y*_i Hess g_i is the x-curvature at the optimum. The margin ``safety`` covers
-    the change of curvature along a moving load's path and the transient far from u*.
-    """
-    x, y, _ = split_state(problem, u_star)
-    cons = problem.constraints
-    curv = cons.hessian_weighted(x.reshape(problem.m, 3), y.reshape(problem.m, cons.per_contact))
-    h_norm = np.linalg.eigvalsh(problem.Q).max() + max(float(np.abs(curv).sum(axis=-1).max()), 0.0)
-    base = np.array([1.0 / h_norm, 1.0, 1.0 / np.linalg.norm(problem.G, 2) ** 2])
 
-    def contracting(factor):
-        sx, sy, sz = factor * base
-        # <= 1, not < 1: at a degenerate optimum (a contact at the vertex, all pyramid facets
-        # active) the multipliers have neutral directions with eigenvalue exactly 1.
-        return spectral_radius(problem, u_star, DiscreteScheme(sx, min(sy, 1.0), sz)) <= 1 + 1e-9
+def jacobi_scheme(problem: GraspProblem, u_star, x_factor: float, dual_factor: float) -> DiscreteScheme:
+    """Per-integrator steps from the diagonals of the linearisation at u* (Jacobi scaling):
 
-    lo, hi = 0.0, 2.0
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if contracting(mid) else (lo, mid)
-    if lo == 0.0:
-        raise ValueError("no stable step found for this problem")
-    sx, sy, sz = safety * lo * base
-    return DiscreteScheme(sx, min(sy, 1.0), sz)
+        hx_i = x_factor / H_ii,   hz_r = dual_factor / S_rr,   hy_j = min(1, dual_factor / S_jj)
+
+    with S = A diag(hx) A' for the dual rows A = [J; G]: each integrator gets a time constant
+    matched to its own loop gain, as a circuit designer would choose each RC."""
+    H, J, _ = _linearisation(problem, u_star)
+    hx = x_factor / np.diag(H)
+    s_z = np.einsum("rc,c,rc->r", problem.G, hx, problem.G)
+    s_y = np.einsum("rc,c,rc->r", J, hx, J)
+    return DiscreteScheme(hx, np.minimum(1.0, dual_factor / s_y), dual_factor / s_z)
+
+
+def stable_scheme(problem: GraspProblem, u_star, safety: float = 1.0, tol: float = 1e-9,
+                  max_steps: int = 5000) -> DiscreteScheme:
+    """The step rule: of the Jacobi-scaled schemes (``jacobi_scheme``) for a few factor pairs
+    whose linearisation at u* is stable (spectral radius <= 1; = 1 allowed for the neutral
+    multiplier directions of a degenerate optimum), the one that first settles the float map
+    from the cold start to natural residual ``tol``, all candidates run side by side. Every step
+    is multiplied by ``safety`` (<= 1), a margin for loads other than this problem's.
+
+    Raises ValueError if none settles within ``max_steps``."""
+    if not (0 < safety <= 1):
+        raise ValueError(f"safety: must be in (0, 1], got {safety!r}")
+    candidates = [jacobi_scheme(problem, u_star, a * safety, b * safety) for a, b in _STEP_FACTORS]
+    candidates = [c for c in candidates if spectral_radius(problem, u_star, c) <= 1 + 1e-9]
+    if candidates:
+        steps = [np.stack(parts) for parts in zip(*(c.per_integrator(problem) for c in candidates))]
+        hx, hy, hz = steps
+        u = np.zeros((len(candidates), problem.state_size))
+        n_x, n_g = 3 * problem.m, problem.n_g
+        with np.errstate(all="ignore"):
+            for _ in range(max_steps):
+                stationarity, _, _, _ = _parts(problem, u, problem.wrench)
+                x_new = u[:, :n_x] - hx * stationarity
+                u = join_state(x_new, u[:, n_x : n_x + n_g], u[:, n_x + n_g :])
+                _, projection, equilibrium, _ = _parts(problem, u, problem.wrench)
+                u = join_state(x_new, u[:, n_x : n_x + n_g] + hy * projection, u[:, n_x + n_g :] - hz * equilibrium)
+                settled = np.nonzero(natural_residual(problem, u) <= tol)[0]
+                if settled.size:
+                    return candidates[int(settled[0])]
+    raise ValueError(f"no stable step found: no candidate scheme settles within {max_steps} steps "
+                     "(the grasp may not resist this wrench)")
