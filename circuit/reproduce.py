@@ -135,8 +135,10 @@ def _equilibrium_residual(problem, times, xs):
 
 
 def _number(value):
-    """A float for JSON (None for inf or NaN, which JSON cannot hold)."""
+    """A float for JSON, None for inf (a Coulomb ratio with no normal force), which JSON cannot hold."""
     value = float(value)
+    if np.isnan(value):
+        raise ReproduceError("summary: a NaN where a number was expected")
     return value if np.isfinite(value) else None
 
 
@@ -225,7 +227,7 @@ def _track(problem, start, lam, times):
 
 
 def _slsqp_along_path(model, instants):
-    """SLSQP at a few instants: forces, and how many SLSQP itself calls failed."""
+    """SLSQP at a few instants: the forces, and the instants where SLSQP reported failure."""
     forces, failures = [], []
     for t in instants:
         result = general_solve(_problem_at(model, t))
