@@ -144,9 +144,13 @@ def cmd_circuit(args):
 
 
 def cmd_reproduce(args):
-    from circuit.reproduce import reproduce
+    from circuit.reproduce import ReproduceError, reproduce
 
-    reproduce(args.out, progress=lambda message: print(message, file=sys.stderr, flush=True))
+    try:
+        reproduce(args.out, progress=lambda message: print(message, file=sys.stderr, flush=True))
+    except ReproduceError as err:
+        print(f"gfonet: reproduce failed: {err}", file=sys.stderr)
+        return EXIT_NOT_SOLVED
     print(f"wrote {args.out}/report.md, summary.json and figures")
     return EXIT_SOLVED
 

@@ -214,10 +214,7 @@ def _settled_at_start(model):
 def _track(problem, start, lam, times):
     """Follow the moving load from a settled start: the forces at ``times``, the instantaneous
     optima and the relative error between them."""
-    u0 = start.u.copy()
-    _, y0, _ = split_state(problem, u0)
-    # settle ends with y >= 0 up to the integrator's round-off (~1e-17); simulate wants y >= 0
-    np.maximum(y0, 0.0, out=y0)
+    u0 = start.u
     model = problem.friction.name
     t, x, x_star, error = tracking(problem, wrench_at, float(times[-1]), lam,
                                    lambda ti: _reference_at(model, float(ti)).x, len(times), u0)

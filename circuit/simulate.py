@@ -114,7 +114,10 @@ def settle(problem: GraspProblem, lam: float = 1.0, u0=None, tol: float = DEFAUL
             res = float(natural_residual(problem, u))
             return SettleResult("not_settled", f"integrator failed: {sol.message}", u, tau / lam, res,
                                 kkt_residuals(problem, u))
-        u, tau = sol.y[:, -1], tau + chunk
+        u, tau = sol.y[:, -1].copy(), tau + chunk
+        # Theorem 1: y stays >= 0; the integrator's round-off can leave -1e-17, which is not a state
+        _, y, _ = split_state(problem, u)
+        np.maximum(y, 0.0, out=y)
         res = float(natural_residual(problem, u))
         if res <= tol:
             return SettleResult("converged", f"settled to residual {res:.2e}", u, tau / lam, res,
@@ -138,6 +141,8 @@ def tracking(problem: GraspProblem, wrench_of_t, t_end: float, lam: float, optim
     """
     t = np.linspace(0.0, t_end, n_samples)
     sol = simulate(problem, (0.0, t_end), lam, u0, wrench_of_t, t_eval=t)
+    if not sol.success:
+        raise RuntimeError(f"tracking: the integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
     x = sol.y[: 3 * problem.m].T
     x_star = np.array([optimum_of_t(ti) for ti in t])
     err = np.linalg.norm(x - x_star, axis=1) / np.maximum(np.linalg.norm(x_star, axis=1), 1e-300)
