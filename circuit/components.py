@@ -1,0 +1,420 @@
+"""From a grasp problem to real components: time and magnitude scaling, the op-amp circuit's
+resistors, E-series rounding and the bill of materials.
+
+Scaling (as on an analog computer). Node voltages are the network's signals times a scale:
+
+    X = a x,   Z = a z,   Y = b y        a = volts_per_newton (V/N), b = volts_per_multiplier
+
+(z's torque rows, in N per length unit, use the same a; y is dimensionless for the paraboloid and
+a force for the cone and the pyramid). Equation (4) in volts, with lam = 1/(R0 C):
+
+    dX/dt = lam ( -Q X - a q - a grad_g(x) y + G' Z )
+    dY/dt = lam ( max(Y + b g(x), 0) - Y )
+    dZ/dt = lam ( -G X - a f_ext )
+
+Every integrator is an inverting op-amp integrator (capacitor C in the feedback path, the
+non-inverting input grounded). A term c * s of its rate equation (c a dimensionless weight,
+s a node voltage) is a resistor R0 / |c| from s itself when c < 0, or from the inverted signal
+-s (a unity inverter) when c > 0: the integrator adds its input currents, so the summers of
+Fig. 1 before the integrators (sum_x, sum_dy, sum_z) are its virtual ground. The only separate
+summer is sum_y: an inverting summer S = -(Y + b g) followed by the limiter L = min(S, 0) =
+-max(Y + b g, 0) (a precision half-wave rectifier), which int_y reads through R0.
+
+Processors (paraboloid): g_i = (b Vm / a^2) (X1 X1 / Vm + X2 X2 / Vm) - (mu b / a) X3 and
+a grad_g y = ((2 Vm / b) X1 Y / Vm, (2 Vm / b) X2 Y / Vm, -(mu a / b) Y), with analog multipliers
+of scale Vm (an AD633 gives X Y / 10 V). The cone needs a square root and two dividers per
+contact; the pyramid's processors are resistor networks (g and grad_g are linear).
+
+Finite op-amp gain A (the model used to predict the op-amp circuit, ``opamp_nonideal``). For an
+inverting integrator with input conductances G_j, KCL at the inverting input (at -Vout/A) gives
+
+    dVout/dt = lam * A / (A + 1) * ( sum_j c_j s_j - (R0 sum_j G_j / A) Vout )
+
+a gain error A/(A+1) - 1 and a leak R0 sum_j G_j / A (in units of lam); an inverter or summer of
+noise gain NG = 1 + sum Rf/R_j has gain -(Rf/R_j) / (1 + NG/A). These are the ``NonIdeal``
+fields of ``circuit.blocks``; an input offset voltage Vos of an integrator adds R0 sum_j G_j Vos
+to its input, of an inverter NG Vos to its output.
+
+Units: ohms, farads, volts, seconds; lam in 1/s.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from circuit.blocks import NonIdeal
+from circuit.diagram import ZERO_WEIGHT, fig1_diagram
+from circuit.problem import GraspProblem, ProblemError
+
+# --- E-series ----------------------------------------------------------------------------------
+# E12 and E24 keep historical values that the formula 10^(i/N) does not give (2.7, 3.3, 4.7, ...),
+# so they are listed; E48 and E96 are the formula rounded to three significant digits.
+E12 = (1.0, 1.2, 1.5, 1.8, 2.2, 2.7, 3.3, 3.9, 4.7, 5.6, 6.8, 8.2)
+E24 = (1.0, 1.1, 1.2, 1.3, 1.5, 1.6, 1.8, 2.0, 2.2, 2.4, 2.7, 3.0,
+       3.3, 3.6, 3.9, 4.3, 4.7, 5.1, 5.6, 6.2, 6.8, 7.5, 8.2, 9.1)
+E_SERIES = {
+    "E12": E12,
+    "E24": E24,
+    "E48": tuple(round(10 ** (i / 48), 2) for i in range(48)),
+    "E96": tuple(round(10 ** (i / 96), 2) for i in range(96)),
+}
+SERIES_TOLERANCE = {"E12": 0.10, "E24": 0.05, "E48": 0.02, "E96": 0.01}  # the usual part tolerance
+
+
+def e_series_round(value, series: str = "E96"):
+    """The nearest value of the series (nearest in ratio), for a number or an array of them > 0."""
+    if series not in E_SERIES:
+        raise ProblemError(f"series: expected one of {', '.join(E_SERIES)}, got {series!r}")
+    value = np.asarray(value, dtype=float)
+    if np.any(~np.isfinite(value)) or np.any(value <= 0):
+        raise ProblemError("value: E-series rounding needs finite values > 0")
+    decade = np.floor(np.log10(value))
+    mantissa = value / 10.0**decade
+    table = np.array(E_SERIES[series] + (10.0,))  # 10 closes the decade
+    ratio = np.abs(np.log(mantissa[..., None] / table))
+    rounded = table[np.argmin(ratio, axis=-1)] * 10.0**decade
+    return float(rounded) if rounded.ndim == 0 else rounded
+
+
+# --- design limits -----------------------------------------------------------------------------
+R_MIN, R_MAX = 1e3, 10e6  # ohms: below, op-amp outputs overload; above, bias currents and leakage dominate
+C_MIN, C_MAX = 100e-12, 10e-6  # farads: below, stray capacitance; above, no film capacitors
+R0_TARGET = 47e3  # ohms, where the unit resistor is placed by default (the middle of the usual range)
+BANDWIDTH_MARGIN = 100  # lam must be this far below the op-amp's unity-gain frequency (rad/s)
+
+
+@dataclass(frozen=True)
+class Scaling:
+    """The designer's choices.
+
+    lam                    1/RC of the integrators (1/s)
+    volts_per_newton       a: node volts per newton of force (and per unit of z)
+    volts_per_multiplier   b: node volts per unit of y (default: a numerically)
+    rail                   the op-amps' output swing, +-rail volts (e.g. 12 V on +-15 V supplies)
+    multiplier_scale       Vm: an analog multiplier gives X Y / Vm (10 V for an AD633)
+    capacitor              the integrators' C (F); default: the E12 value putting R0 nearest 47 kOhm
+    gbw                    op-amps' unity-gain frequency (Hz), to check that lam is slow enough
+    """
+
+    lam: float = 1000.0
+    volts_per_newton: float = 1.0
+    volts_per_multiplier: float | None = None
+    rail: float = 12.0
+    multiplier_scale: float = 10.0
+    capacitor: float | None = None
+    gbw: float = 1e6
+
+    def checked(self) -> "Scaling":
+        for name in ("lam", "volts_per_newton", "rail", "multiplier_scale", "gbw"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ProblemError(f"{name}: must be a finite number > 0, got {value!r}")
+        for name in ("volts_per_multiplier", "capacitor"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ProblemError(f"{name}: must be a finite number > 0, got {value!r}")
+        if self.lam > 2 * math.pi * self.gbw / BANDWIDTH_MARGIN:
+            raise ProblemError(f"lam: {self.lam:g} 1/s is too fast for op-amps of {self.gbw:g} Hz unity-gain "
+                               f"frequency (keep lam <= 2 pi GBW / {BANDWIDTH_MARGIN} = "
+                               f"{2 * math.pi * self.gbw / BANDWIDTH_MARGIN:g} 1/s)")
+        return self
+
+    @property
+    def b(self) -> float:
+        return self.volts_per_newton if self.volts_per_multiplier is None else self.volts_per_multiplier
+
+
+@dataclass(frozen=True)
+class Resistor:
+    """One resistor of the op-amp circuit.
+
+    ref      reference designator, R1, R2, ...
+    amp      the amplifier it feeds: 'int:<node>' (integrator), 'inv:<node>' (inverter of a node),
+             'sumy:<k>' (the y summer)
+    role     'in' (input resistor) or 'fb' (feedback resistor)
+    source   the netlist node it comes from ('x3', 'xn3' = -x3, 'zn2', 'p1', 'l1', 'q1', 'f4', ...)
+    signal   the signal it carries ('x3' for both x3 and xn3; source != signal: inverted)
+    weight   the signed weight c it realises (R = R0 / |c|); for inverters and summers, the gain
+    ohms     the exact value; ``rounded`` its E-series value
+    """
+
+    ref: str
+    amp: str
+    role: str
+    source: str
+    signal: str
+    weight: float
+    ohms: float
+    rounded: float
+
+
+def state_nodes(problem: GraspProblem) -> list[str]:
+    """Netlist node names of the integrators' outputs, in the order of u = (x, y, z)."""
+    return ([f"x{j + 1}" for j in range(3 * problem.m)] + [f"y{k + 1}" for k in range(problem.n_g)]
+            + [f"z{r + 1}" for r in range(6)])
+
+
+def integrator_inputs(problem: GraspProblem):
+    """For each state node, the terms (weight c, source node) of its rate equation in volts,
+    before the choice of polarity: 'x<j>', 'z<r>', 'p<i>' (a grad_g y), 'l<k>' (max(Y + b g, 0)),
+    'y<k>', 'q<i>' (a q) and 'f<r>' (a f_ext). Zero weights (below ZERO_WEIGHT of the matrix's
+    largest) are left out: they are no component."""
+    m, n_g = problem.m, problem.n_g
+    Q, G = problem.Q, problem.G
+    q_small = ZERO_WEIGHT * np.abs(Q).max()
+    g_small = ZERO_WEIGHT * np.abs(G).max()
+    terms = {}
+    for i in range(3 * m):
+        row = [(-Q[i, j], f"x{j + 1}") for j in range(3 * m) if abs(Q[i, j]) > q_small]
+        row.append((-1.0, f"p{i + 1}"))
+        if problem.q[i] != 0:
+            row.append((-1.0, f"q{i + 1}"))
+        row += [(G[r, i], f"z{r + 1}") for r in range(6) if abs(G[r, i]) > g_small]
+        terms[f"x{i + 1}"] = row
+    for k in range(n_g):
+        terms[f"y{k + 1}"] = [(1.0, f"l{k + 1}"), (-1.0, f"y{k + 1}")]
+    for r in range(6):
+        row = [(-G[r, j], f"x{j + 1}") for j in range(3 * m) if abs(G[r, j]) > g_small]
+        row.append((-1.0, f"f{r + 1}"))
+        terms[f"z{r + 1}"] = row
+    return terms
+
+
+def driving_node(weight: float, source: str) -> str:
+    """The node an integrator input resistor hangs from: the signal itself for c < 0, its
+    inverse '<letter>n<index>' for c > 0. x and z get unity inverters; the limiter's inverse
+    ln<k> = -max(Y + b g, 0) is what the rectifier gives; y, p, q and f only have c < 0."""
+    return f"{source[0]}n{source[1:]}" if weight > 0 else source
+
+
+@dataclass
+class Design:
+    """The Fig. 1 circuit with components for one problem (see the module docstring)."""
+
+    problem: GraspProblem
+    scaling: Scaling
+    capacitor: float  # F, every integrator
+    r0: float  # ohms, the unit resistor: lam = 1 / (r0 C)
+    resistors: list[Resistor]
+    inverted: list[str]  # nodes that get a unity inverter (their inverse is '<letter>n<index>')
+    series: str
+    multipliers_per_contact: int
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def a(self) -> float:
+        return self.scaling.volts_per_newton
+
+    @property
+    def b(self) -> float:
+        return self.scaling.b
+
+    def resistor_values(self, rounded: bool) -> np.ndarray:
+        return np.array([r.rounded if rounded else r.ohms for r in self.resistors])
+
+    def state_scale(self) -> np.ndarray:
+        """Volts per unit of each state (a for x and z, b for y), in the order of u."""
+        p = self.problem
+        return np.concatenate([np.full(3 * p.m, self.a), np.full(p.n_g, self.b), np.full(6, self.a)])
+
+
+def _choose_capacitor(scaling: Scaling) -> float:
+    if scaling.capacitor is not None:
+        c = scaling.capacitor
+        if not C_MIN <= c <= C_MAX:
+            raise ProblemError(f"capacitor: {c:g} F is outside the practical range {C_MIN:g}..{C_MAX:g} F")
+        return c
+    candidates = [v * 10.0**e for e in range(-10, -4) for v in E12]
+    candidates = [c for c in candidates if C_MIN <= c <= C_MAX]
+    best = min(candidates, key=lambda c: abs(math.log(1.0 / (scaling.lam * c) / R0_TARGET)))
+    return best
+
+
+def design(problem: GraspProblem, scaling: Scaling | None = None, series: str = "E96", strict: bool = True) -> Design:
+    """Every component of the op-amp circuit for ``problem``; refuses impossible choices.
+
+    A weight whose resistor R0 / |c| falls outside R_MIN..R_MAX is refused when ``strict``; with
+    ``strict=False`` it is kept and listed in ``notes`` (the behavioural netlist, which has no
+    resistors, does not care)."""
+    if not isinstance(problem, GraspProblem):
+        raise ProblemError(f"problem: expected a GraspProblem, got {type(problem).__name__}")
+    scaling = (scaling or Scaling()).checked()
+    if series not in E_SERIES:
+        raise ProblemError(f"series: expected one of {', '.join(E_SERIES)}, got {series!r}")
+    capacitor = _choose_capacitor(scaling)
+    r0 = 1.0 / (scaling.lam * capacitor)
+    if not R_MIN <= r0 <= R_MAX:
+        raise ProblemError(f"lam: {scaling.lam:g} 1/s with C = {capacitor:g} F needs R0 = {r0:.4g} ohm, outside "
+                           f"{R_MIN:g}..{R_MAX:g} ohm; choose another capacitor or lam")
+    a = scaling.volts_per_newton
+    load = a * np.abs(problem.wrench).max()
+    if load >= scaling.rail:
+        raise ProblemError(f"rail: the load alone needs {load:.3g} V (a |f_ext| at {a:g} V/N) but the rails are "
+                           f"+-{scaling.rail:g} V; lower volts_per_newton below {scaling.rail / np.abs(problem.wrench).max():.3g}")
+    resistors, inverted, notes = [], [], []
+
+    def add(amp, role, source, weight, ohms, signal=None):
+        if not R_MIN <= ohms <= R_MAX:
+            message = (f"weights: {amp} from {source} (weight {weight:.4g}) needs {ohms:.4g} ohm, outside "
+                       f"{R_MIN:g}..{R_MAX:g} ohm; rescale the problem or change C (R0 = {r0:.4g} ohm)")
+            if strict:
+                raise ProblemError(message)
+            notes.append(message)
+        resistors.append(Resistor(f"R{len(resistors) + 1}", amp, role, source, signal or source, weight, ohms,
+                                  e_series_round(ohms, series)))
+
+    for node, terms in integrator_inputs(problem).items():
+        for weight, source in terms:
+            drive = driving_node(weight, source)
+            if drive != source and source[0] in "xz" and source not in inverted:
+                inverted.append(source)
+            add(f"int:{node}", "in", drive, weight, r0 / abs(weight), source)
+    inverted.sort(key=lambda s: (s[0], int(s[1:])))
+    for node in inverted:
+        add(f"inv:{node}", "in", node, -1.0, r0)
+        add(f"inv:{node}", "fb", f"{node[0]}n{node[1:]}", -1.0, r0)
+    for k in range(problem.n_g):
+        add(f"sumy:{k + 1}", "in", f"y{k + 1}", -1.0, r0)
+        add(f"sumy:{k + 1}", "in", f"gp{k + 1}", -1.0, r0)
+        add(f"sumy:{k + 1}", "fb", f"s{k + 1}", -1.0, r0)
+    per_contact = {"paraboloid": 4, "cone": 5}.get(problem.friction.name, 0)
+    return Design(problem, scaling, capacitor, r0, resistors, inverted, series, per_contact, notes)
+
+
+# --- the op-amp circuit as non-ideal Fig. 1 blocks ----------------------------------------------
+@dataclass
+class Parts:
+    """Actual values of the parts, each a number or an array with a leading batch axis B.
+
+    resistors          ohms, (n_resistors,) or (B, n_resistors), in ``Design.resistors`` order
+    capacitors         farads per integrator, (n_states,) or (B, n_states)
+    opamp_gain         DC open-loop gain A of every op-amp (number or (B, 1) ...); inf = ideal
+    offset_integrator  input offset voltage of each integrator's op-amp (V), (n_states,) or batched
+    offset_inverter    input offset of each inverter (V), (n_inverters,) or batched
+    offset_summer      input offset of each y summer (V), (n_g,) or batched
+    multiplier_gain    relative gain error of the g and grad_g processors, (m*k + 3m,) or batched
+    multiplier_offset  output offset of the processors (V), same shape
+    """
+
+    resistors: np.ndarray
+    capacitors: np.ndarray
+    opamp_gain: object = np.inf
+    offset_integrator: object = 0.0
+    offset_inverter: object = 0.0
+    offset_summer: object = 0.0
+    multiplier_gain: object = 0.0
+    multiplier_offset: object = 0.0
+
+
+def nominal_parts(d: Design, rounded: bool = False, opamp_gain=np.inf) -> Parts:
+    n_states = d.problem.state_size
+    return Parts(d.resistor_values(rounded), np.full(n_states, d.capacitor), opamp_gain)
+
+
+def _amp_factor(noise_gain, gain):
+    """Closed-loop factor 1 / (1 + NG / A) of an inverting stage (1 for an ideal op-amp)."""
+    return 1.0 / (1.0 + noise_gain / gain)
+
+
+def opamp_nonideal(d: Design, parts: Parts) -> dict[str, NonIdeal]:
+    """The op-amp circuit built from ``parts``, as NonIdeal parameters of the Fig. 1 blocks
+    (force units; derivation in the module docstring). With exact resistors and capacitors,
+    infinite gain and no offsets every field is zero: the ideal circuit."""
+    p = d.problem
+    n_x, n_g = 3 * p.m, p.n_g
+    R = np.asarray(parts.resistors, dtype=float)
+    batch = R.shape[:-1]
+    A = np.asarray(parts.opamp_gain, dtype=float)  # 1 / inf = 0 makes every formula ideal
+    a, b, r0 = d.a, d.b, d.r0
+    ratio = r0 / R  # |c| as built, per resistor
+
+    def element(values, i):
+        values = np.asarray(values, dtype=float)
+        return values[..., i] if values.ndim else values
+
+    by_amp = {}
+    for i, r in enumerate(d.resistors):
+        by_amp.setdefault(r.amp, []).append(i)
+    inverter_gain, inverter_offset = {}, {}  # an inverter gives -k s + e
+    for i, node in enumerate(d.inverted):
+        rin, rfb = (R[..., j] for j in by_amp[f"inv:{node}"])
+        noise_gain = 1.0 + rfb / rin
+        inverter_gain[node] = rfb / rin * _amp_factor(noise_gain, A)
+        inverter_offset[node] = noise_gain * element(parts.offset_inverter, i) * _amp_factor(noise_gain, A)
+    n = p.state_size
+    weights = {"Q": np.zeros(batch + (n_x, n_x)), "G_T": np.zeros(batch + (n_x, 6)), "G": np.zeros(batch + (6, n_x))}
+    gains = {"p": np.ones(batch + (n_x,)), "q": np.ones(batch + (n_x,)), "f": np.ones(batch + (6,)),
+             "l": np.ones(batch + (n_g,))}
+    gain_error, leakage, offset = (np.zeros(batch + (n,)) for _ in range(3))
+    for s, node in enumerate(state_nodes(p)):
+        inputs = by_amp[f"int:{node}"]
+        conductance_ratio = sum(ratio[..., i] for i in inputs)  # R0 * sum of input conductances
+        drift = conductance_ratio * element(parts.offset_integrator, s)
+        own = np.ones(batch)  # int_y's weight on its own output, which sets its loop gain
+        for i in inputs:
+            r = d.resistors[i]
+            if r.source == r.signal:
+                effective = -ratio[..., i]
+            elif r.signal in inverter_gain:  # through an inverter: + (R0/R) k s, less its offset
+                effective = ratio[..., i] * inverter_gain[r.signal]
+                drift = drift - ratio[..., i] * inverter_offset[r.signal]
+            else:  # the limiter's own inverted output
+                effective = ratio[..., i]
+            kind, j = r.signal[0], int(r.signal[1:]) - 1
+            if node[0] == "x" and kind == "x":
+                weights["Q"][..., s, j] = -effective
+            elif node[0] == "x" and kind == "z":
+                weights["G_T"][..., s, j] = effective
+            elif node[0] == "z" and kind == "x":
+                weights["G"][..., s - n_x - n_g, j] = -effective
+            elif kind == "y":
+                own = ratio[..., i]
+            else:
+                gains[kind][..., j] = ratio[..., i]
+        if node[0] == "y":
+            gains["l"][..., s - n_x] /= own
+        gain_error[..., s] = d.capacitor / np.asarray(parts.capacitors, dtype=float)[..., s] / (1.0 + 1.0 / A) * own - 1.0
+        leakage[..., s] = conductance_ratio / (A * own)
+        offset[..., s] = drift / (own * (b if node[0] == "y" else a))
+    # the y summers: -S = (Rf/Ra) (Y + (Ra/Rb) b g) / (1 + NG/A) - NG Vos / (1 + NG/A)
+    sum_gain, sum_offset, g_gain = np.ones(batch + (n_g,)), np.zeros(batch + (n_g,)), np.ones(batch + (n_g,))
+    for k in range(n_g):
+        ra, rb, rf = (R[..., j] for j in by_amp[f"sumy:{k + 1}"])
+        noise_gain = 1.0 + rf / ra + rf / rb
+        factor = _amp_factor(noise_gain, A)
+        sum_gain[..., k] = rf / ra * factor
+        sum_offset[..., k] = -noise_gain * element(parts.offset_summer, k) * factor / b
+        g_gain[..., k] = ra / rb
+    mult_gain = np.asarray(parts.multiplier_gain, dtype=float)
+    mult_offset = np.asarray(parts.multiplier_offset, dtype=float)
+
+    def split(values):
+        return (values[..., :n_g], values[..., n_g:]) if values.ndim else (values, values)
+
+    g_mult, grad_mult = split(mult_gain)
+    g_off, grad_off = split(mult_offset)
+
+    def relative(effective, designed):
+        nonzero = designed != 0
+        return np.where(nonzero, effective / np.where(nonzero, designed, 1.0) - 1.0, 0.0)
+
+    x_part, y_part, z_part = slice(0, n_x), slice(n_x, n_x + n_g), slice(n_x + n_g, n)
+    return {
+        "int_x": NonIdeal(gain_error[..., x_part], offset[..., x_part], leakage[..., x_part]),
+        "int_y": NonIdeal(gain_error[..., y_part], offset[..., y_part], leakage[..., y_part]),
+        "int_z": NonIdeal(gain_error[..., z_part], offset[..., z_part], leakage[..., z_part]),
+        "Q": NonIdeal(gain_error=relative(weights["Q"], p.Q)),
+        "G": NonIdeal(gain_error=relative(weights["G"], p.G)),
+        "G_T": NonIdeal(gain_error=relative(weights["G_T"], p.G.T)),
+        "grad_g": NonIdeal(gain_error=gains["p"] * (1.0 + grad_mult) - 1.0, offset=gains["p"] * grad_off / a),
+        "g": NonIdeal(gain_error=g_gain * (1.0 + g_mult) - 1.0, offset=g_gain * g_off / b),
+        "q": NonIdeal(gain_error=gains["q"] - 1.0),
+        "f_ext": NonIdeal(gain_error=gains["f"] - 1.0),
+        "limiter": NonIdeal(gain_error=gains["l"] - 1.0),
+        "sum_y": NonIdeal(gain_error=sum_gain - 1.0, offset=sum_offset),
+    }
