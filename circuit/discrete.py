@@ -155,6 +155,9 @@ def jacobi_scheme(problem: GraspProblem, u_star, x_factor: float, dual_factor: f
     hx = x_factor / np.diag(H)
     s_z = np.einsum("rc,c,rc->r", problem.G, hx, problem.G)
     s_y = np.einsum("rc,c,rc->r", J, hx, J)
+    # a zero row of G (a torque the contacts cannot produce) has no loop gain: give it the factor
+    s_z = np.where(s_z > 0, s_z, 1.0)
+    s_y = np.where(s_y > 0, s_y, 1.0)
     return DiscreteScheme(hx, np.minimum(1.0, dual_factor / s_y), dual_factor / s_z)
 
 

@@ -1,0 +1,152 @@
+/*
+ * gfo.h - the fixed-point core of the Xia-Wang-Fok grasping-force network (gfonet).
+ *
+ * The only header a user includes. Every symbol, macro and type starts with gfo_ / GFO_.
+ *
+ * Number format: every signal and every constant is a signed 32-bit integer `gfo_q` holding
+ * value * 2^GFO_FRAC_BITS (Q(31-F).F with F = GFO_FRAC_BITS). Products are formed exactly in
+ * 64 bits and narrowed back to 32 bits with one rule: round half up (floor(v + 1/2)), then
+ * saturate to [-GFO_Q_MAX, GFO_Q_MAX] (symmetric: -2^31 is never produced, so negation is
+ * always safe). Every saturation is counted in gfo_info. No floating point, no allocation, no
+ * library beyond <stdint.h> and <stddef.h>; results are identical on every target.
+ *
+ * The problem is the scaled grasp problem (forces in units of a reference force, lengths in units
+ * of a reference length); the Python package `fixedpoint` computes all constants, including the
+ * per-integrator steps, and the scaling back to physical units.
+ *
+ * One step of the map (x first, then y and z from the new x; all residuals of a group from the
+ * old values of that group), with hx, hy, hz the per-integrator steps:
+ *
+ *     x+ = x - hx * ( Q x + q + grad_g(x) y - G' z )
+ *     y+ = y + hy * ( max(y + g(x+), 0) - y )          0 < hy <= 1 keeps y >= 0 exactly
+ *     z+ = z - hz * ( G x+ + f_ext )
+ *
+ * Friction models: GFO_PARABOLOID, g_i = x_i1^2 + x_i2^2 - mu_i x_i3 (mu is the scaled mu/s), and
+ * GFO_PYRAMID, g_ij = cos_j x_i1 + sin_j x_i2 - c_i x_i3 with c_i = mu_i cos(pi/K). The smoothed
+ * cone is not offered: see docs/fixed_point.md.
+ */
+#ifndef GFO_H
+#define GFO_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifndef GFO_FRAC_BITS
+#define GFO_FRAC_BITS 24
+#endif
+#if GFO_FRAC_BITS < 8 || GFO_FRAC_BITS > 29
+#error "GFO_FRAC_BITS must be between 8 and 29"
+#endif
+
+#ifndef GFO_MAX_CONTACTS
+#define GFO_MAX_CONTACTS 32
+#endif
+#ifndef GFO_MAX_FACETS
+#define GFO_MAX_FACETS 32
+#endif
+#if GFO_MAX_CONTACTS < 1 || GFO_MAX_FACETS < 3
+#error "GFO_MAX_CONTACTS must be >= 1 and GFO_MAX_FACETS >= 3"
+#endif
+
+/* A signal or constant: value * 2^GFO_FRAC_BITS. */
+typedef int32_t gfo_q;
+
+#define GFO_Q_MAX INT32_MAX        /* largest magnitude a signal can hold (both signs) */
+#define GFO_Q_ONE ((gfo_q)1 << GFO_FRAC_BITS)
+#define GFO_STATE_MAX (3 * GFO_MAX_CONTACTS + GFO_MAX_CONTACTS * GFO_MAX_FACETS + 6)
+
+/* Errors: the call could not run (negative codes; GFO_OK is 0). */
+typedef enum {
+    GFO_OK = 0,
+    GFO_ERR_NULL = -1,        /* a required pointer is NULL */
+    GFO_ERR_CONTACTS = -2,    /* contacts < 1 or > GFO_MAX_CONTACTS */
+    GFO_ERR_FACETS = -3,      /* pyramid facets < 3 or > GFO_MAX_FACETS */
+    GFO_ERR_MODEL = -4,       /* unknown friction model */
+    GFO_ERR_STEP = -5,        /* a step <= 0, or a y step > 1 */
+    GFO_ERR_RANGE = -6,       /* a constant too large for overflow-free accumulation */
+    GFO_ERR_SIZE = -7,        /* a buffer length that does not match the problem */
+    GFO_ERR_MAX_STEPS = -8,   /* max_steps < 1 */
+    GFO_ERR_TOLERANCE = -9,   /* tolerance < 0 */
+    GFO_ERR_MULTIPLIER = -10, /* a state with a negative multiplier y */
+    GFO_ERR_NOT_READY = -11   /* the solver was not initialised with gfo_init */
+} gfo_error;
+
+/* Outcomes: how a run that did run ended. */
+typedef enum {
+    GFO_CONVERGED = 0, /* the largest residual of a step was <= tolerance */
+    GFO_MAX_STEPS = 1, /* max_steps ran without passing the convergence test */
+    GFO_SATURATED = 2  /* a signal saturated during the run: the forces are not to be trusted */
+} gfo_status;
+
+typedef enum { GFO_PARABOLOID = 1, GFO_PYRAMID = 2 } gfo_model;
+
+/* The scaled problem: all arrays belong to the caller (they can be const data in flash) and must
+ * outlive the solver. Sizes: n = 3 * contacts, n_g = contacts * facets. */
+typedef struct {
+    gfo_model model;
+    int32_t contacts;       /* m, 1 .. GFO_MAX_CONTACTS */
+    int32_t facets;         /* K for GFO_PYRAMID (3 .. GFO_MAX_FACETS); must be 1 for GFO_PARABOLOID */
+    int32_t q_diagonal;     /* nonzero: Q holds only its n diagonal entries */
+    const gfo_q *Q;         /* n x n row-major (or n diagonal entries) */
+    const gfo_q *q;         /* n */
+    const gfo_q *G;         /* 6 x n row-major, the scaled grasp matrix */
+    const gfo_q *mu;        /* m: the paraboloid's mu_i, or the pyramid's mu_i cos(pi/K) */
+    const gfo_q *facet_cos; /* K: cos(2 pi j / K); pyramid only (may be NULL otherwise) */
+    const gfo_q *facet_sin; /* K: sin(2 pi j / K); pyramid only (may be NULL otherwise) */
+    const gfo_q *step_x;    /* n,   each > 0 */
+    const gfo_q *step_y;    /* n_g, each in (0, GFO_Q_ONE] */
+    const gfo_q *step_z;    /* 6,   each > 0 */
+} gfo_problem;
+
+/* What the last gfo_run did. */
+typedef struct {
+    gfo_status status;
+    uint32_t steps;        /* steps run in this call */
+    uint32_t saturations;  /* signals clipped in this call (stops counting at UINT32_MAX) */
+    int32_t last_residual; /* largest |residual| of the last step, in LSBs (see gfo_run) */
+} gfo_info;
+
+/* The solver: state kept between calls (warm start). Treat the fields as private. */
+typedef struct {
+    const gfo_problem *problem;
+    uint32_t ready;
+    gfo_q x[3 * GFO_MAX_CONTACTS];
+    gfo_q y[GFO_MAX_CONTACTS * GFO_MAX_FACETS];
+    gfo_q z[6];
+    gfo_q wrench[6];
+    gfo_q work[3 * GFO_MAX_CONTACTS];
+} gfo_solver;
+
+/* Check the problem (sizes, steps, and that every accumulation fits 64 bits for any signal
+ * values) and start cold: x = y = z = 0, wrench = 0. */
+gfo_error gfo_init(gfo_solver *solver, const gfo_problem *problem);
+
+/* Back to the cold start (state zero), keeping the problem and the wrench. */
+gfo_error gfo_reset(gfo_solver *solver);
+
+/* Set the scaled external wrench f_ext (6 values: force, then torque / reference length). */
+gfo_error gfo_set_wrench(gfo_solver *solver, const gfo_q wrench[6]);
+
+/* Run up to max_steps steps, stopping after the first step whose largest residual is <= tolerance
+ * (in LSBs, >= 0). The residuals are the integrators' inputs before the step factor: the
+ * stationarity Q x + q + grad_g y - G' z, the projection max(y + g, 0) - y and the equilibrium
+ * G x + f_ext, as rounded to Q.F (the fixed-point natural residual). The map ends in a limit
+ * cycle of about one LSB, so a tolerance of 0 may never pass; 1 is the natural choice.
+ * `info` may be NULL. The outcome is in info->status. */
+gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo_info *info);
+
+/* Copy the 3m contact forces x (contact by contact, [t1, t2, n] in the contact frame). */
+gfo_error gfo_get_forces(const gfo_solver *solver, gfo_q *forces, size_t length);
+
+/* The whole state u = (x, y, z), length 3m + n_g + 6; setting it checks y >= 0. */
+gfo_error gfo_get_state(const gfo_solver *solver, gfo_q *state, size_t length);
+gfo_error gfo_set_state(gfo_solver *solver, const gfo_q *state, size_t length);
+
+/* Readable texts (static strings). */
+const char *gfo_error_message(gfo_error error);
+const char *gfo_status_message(gfo_status status);
+
+/* The compiled number of fraction bits (for bindings that check their format). */
+int32_t gfo_frac_bits(void);
+
+#endif /* GFO_H */

@@ -1,0 +1,490 @@
+/*
+ * gfo.c - the fixed-point core (see gfo.h for the map, the number format and the API).
+ *
+ * Overflow: gfo_init checks that, for every accumulation, the sum of the magnitudes of its
+ * coefficients (terms that add a 32-bit value times 2^F count as 2^F) is at most 2^31. Since
+ * every signal is at most 2^31 - 1 in magnitude, every 64-bit accumulator then stays below
+ * 2^62 whatever the signal values, so no overflow can happen anywhere.
+ */
+#include "gfo.h"
+
+#define GFO_READY 0x6766u /* "gf": set by gfo_init */
+#define GFO_ACC_LIMIT ((int64_t)1 << 31) /* largest allowed coefficient magnitude sum */
+
+/* ---- fixed-point helpers ------------------------------------------------------------------- */
+
+/* floor(v / 2^k + 1/2), 1 <= k <= 62, for v < 2^63 - 2^(k-1). Shifts the offset-binary value
+ * v + 2^63 (an unsigned number) so that no negative number is ever shifted. */
+static int64_t gfo_round_shift(int64_t v, int k)
+{
+    uint64_t biased = (uint64_t)v + ((uint64_t)1 << 63) + ((uint64_t)1 << (k - 1));
+    return (int64_t)(biased >> k) - ((int64_t)1 << (63 - k));
+}
+
+/* Clamp to [-GFO_Q_MAX, GFO_Q_MAX], counting a clip (the counter stops at UINT32_MAX). */
+static gfo_q gfo_saturate(int64_t v, uint32_t *clips)
+{
+    if (v > GFO_Q_MAX || v < -(int64_t)GFO_Q_MAX) {
+        if (*clips < UINT32_MAX) {
+            ++*clips;
+        }
+        return v > 0 ? GFO_Q_MAX : -GFO_Q_MAX;
+    }
+    return (gfo_q)v;
+}
+
+/* A 64-bit accumulator with 2F fraction bits back to a Q.F signal: round half up, saturate. */
+static gfo_q gfo_narrow(int64_t acc, uint32_t *clips)
+{
+    return gfo_saturate(gfo_round_shift(acc, GFO_FRAC_BITS), clips);
+}
+
+/* a * b for two Q.F numbers, rounded half up and saturated. */
+static gfo_q gfo_mul(gfo_q a, gfo_q b, uint32_t *clips)
+{
+    return gfo_narrow((int64_t)a * b, clips);
+}
+
+static int64_t gfo_abs64(gfo_q v)
+{
+    return v < 0 ? -(int64_t)v : (int64_t)v;
+}
+
+/* max(largest, |v|) for largest >= 0; safe: narrowed signals and y differences are never -2^31. */
+static int32_t gfo_larger(int32_t largest, gfo_q v)
+{
+    const int32_t magnitude = v < 0 ? -v : v;
+    return magnitude > largest ? magnitude : largest;
+}
+
+/* ---- sizes and checks ----------------------------------------------------------------------- */
+
+static int32_t gfo_state_size(const gfo_problem *p)
+{
+    return 3 * p->contacts + p->contacts * p->facets + 6;
+}
+
+static gfo_error gfo_check_steps(const gfo_q *steps, int32_t count, gfo_q largest)
+{
+    int32_t i;
+    for (i = 0; i < count; ++i) {
+        if (steps[i] <= 0 || steps[i] > largest) {
+            return GFO_ERR_STEP;
+        }
+    }
+    return GFO_OK;
+}
+
+/* The coefficient magnitude sum of each accumulation, against GFO_ACC_LIMIT. */
+static gfo_error gfo_check_range(const gfo_problem *p)
+{
+    const int32_t n = 3 * p->contacts;
+    const int64_t unit = (int64_t)GFO_Q_ONE;
+    int32_t i, j, r;
+    int64_t facet_sum[2] = {0, 0};
+
+    if (p->model == GFO_PYRAMID) {
+        for (j = 0; j < p->facets; ++j) {
+            facet_sum[0] += gfo_abs64(p->facet_cos[j]);
+            facet_sum[1] += gfo_abs64(p->facet_sin[j]);
+        }
+    }
+    for (i = 0; i < p->contacts; ++i) {
+        int64_t mu = gfo_abs64(p->mu[i]);
+        if (p->model == GFO_PARABOLOID && mu > (GFO_ACC_LIMIT >> 1)) {
+            return GFO_ERR_RANGE; /* keeps g's mu * x3 below 2^61 */
+        }
+        if (p->model == GFO_PYRAMID) {
+            for (j = 0; j < p->facets; ++j) {
+                if (gfo_abs64(p->facet_cos[j]) + gfo_abs64(p->facet_sin[j]) + mu > GFO_ACC_LIMIT) {
+                    return GFO_ERR_RANGE;
+                }
+            }
+        }
+    }
+    for (i = 0; i < n; ++i) { /* the x rows: Q x + q + grad_g y - G' z */
+        int64_t sum = unit;
+        const int32_t component = i % 3;
+        const int64_t mu = gfo_abs64(p->mu[i / 3]);
+        if (p->q_diagonal) {
+            sum += gfo_abs64(p->Q[i]);
+        } else {
+            for (j = 0; j < n; ++j) {
+                sum += gfo_abs64(p->Q[(size_t)i * (size_t)n + (size_t)j]);
+            }
+        }
+        for (r = 0; r < 6; ++r) {
+            sum += gfo_abs64(p->G[(size_t)r * (size_t)n + (size_t)i]);
+        }
+        if (p->model == GFO_PARABOLOID) {
+            sum += component < 2 ? unit : mu;
+        } else {
+            sum += component < 2 ? facet_sum[component] : (int64_t)p->facets * mu;
+        }
+        if (sum > GFO_ACC_LIMIT) {
+            return GFO_ERR_RANGE;
+        }
+    }
+    for (r = 0; r < 6; ++r) { /* the z rows: G x + f_ext */
+        int64_t sum = unit;
+        for (j = 0; j < n; ++j) {
+            sum += gfo_abs64(p->G[(size_t)r * (size_t)n + (size_t)j]);
+        }
+        if (sum > GFO_ACC_LIMIT) {
+            return GFO_ERR_RANGE;
+        }
+    }
+    return GFO_OK;
+}
+
+static gfo_error gfo_check_problem(const gfo_problem *p)
+{
+    gfo_error e;
+    if (p->Q == NULL || p->q == NULL || p->G == NULL || p->mu == NULL || p->step_x == NULL ||
+        p->step_y == NULL || p->step_z == NULL) {
+        return GFO_ERR_NULL;
+    }
+    if (p->contacts < 1 || p->contacts > GFO_MAX_CONTACTS) {
+        return GFO_ERR_CONTACTS;
+    }
+    if (p->model == GFO_PARABOLOID) {
+        if (p->facets != 1) {
+            return GFO_ERR_FACETS;
+        }
+    } else if (p->model == GFO_PYRAMID) {
+        if (p->facets < 3 || p->facets > GFO_MAX_FACETS) {
+            return GFO_ERR_FACETS;
+        }
+        if (p->facet_cos == NULL || p->facet_sin == NULL) {
+            return GFO_ERR_NULL;
+        }
+    } else {
+        return GFO_ERR_MODEL;
+    }
+    e = gfo_check_steps(p->step_x, 3 * p->contacts, GFO_Q_MAX);
+    if (e == GFO_OK) {
+        e = gfo_check_steps(p->step_y, p->contacts * p->facets, GFO_Q_ONE);
+    }
+    if (e == GFO_OK) {
+        e = gfo_check_steps(p->step_z, 6, GFO_Q_MAX);
+    }
+    return e == GFO_OK ? gfo_check_range(p) : e;
+}
+
+static gfo_error gfo_check_solver(const gfo_solver *solver)
+{
+    if (solver == NULL) {
+        return GFO_ERR_NULL;
+    }
+    return solver->ready == GFO_READY && solver->problem != NULL ? GFO_OK : GFO_ERR_NOT_READY;
+}
+
+/* ---- the map -------------------------------------------------------------------------------- */
+
+/* The paraboloid's g_i = x1^2 + x2^2 - mu x3. The squares are summed unsigned (exact, < 2^63)
+ * and capped at 2^62: beyond it g saturates anyway (F <= 29, |mu| <= 2^30), so the cap changes
+ * nothing but keeps the accumulator in range. */
+static gfo_q gfo_paraboloid_g(const gfo_q *x, gfo_q mu, uint32_t *clips)
+{
+    const uint64_t cap = (uint64_t)1 << 62;
+    uint64_t squares = (uint64_t)((int64_t)x[0] * x[0]) + (uint64_t)((int64_t)x[1] * x[1]);
+    if (squares > cap) {
+        squares = cap;
+    }
+    return gfo_narrow((int64_t)squares - (int64_t)mu * x[2], clips);
+}
+
+/* One step of the map; returns the largest |residual| (the integrators' inputs before the step
+ * h: stationarity, projection and equilibrium), in LSBs. */
+static int32_t gfo_step(gfo_solver *s, uint32_t *clips)
+{
+    const gfo_problem *p = s->problem;
+    const int32_t m = p->contacts, k = p->facets, n = 3 * m;
+    int32_t i, j, r, largest = 0;
+    gfo_q residual;
+
+    /* x: every residual from the old state, then all x at once */
+    for (i = 0; i < n; ++i) {
+        const int32_t contact = i / 3, component = i % 3;
+        int64_t acc = (int64_t)p->q[i] * GFO_Q_ONE;
+        if (p->q_diagonal) {
+            acc += (int64_t)p->Q[i] * s->x[i];
+        } else {
+            for (j = 0; j < n; ++j) {
+                acc += (int64_t)p->Q[(size_t)i * (size_t)n + (size_t)j] * s->x[j];
+            }
+        }
+        for (r = 0; r < 6; ++r) {
+            acc -= (int64_t)p->G[(size_t)r * (size_t)n + (size_t)i] * s->z[r];
+        }
+        if (p->model == GFO_PARABOLOID) {
+            const gfo_q y = s->y[contact];
+            if (component < 2) { /* d g / d x_t = 2 x_t: 2 x_t y, rounded to Q.F */
+                const int64_t twice = gfo_round_shift((int64_t)s->x[i] * y, GFO_FRAC_BITS - 1);
+                acc += (int64_t)gfo_saturate(twice, clips) * GFO_Q_ONE;
+            } else {
+                acc -= (int64_t)p->mu[contact] * y;
+            }
+        } else {
+            const gfo_q *y = &s->y[contact * k];
+            for (j = 0; j < k; ++j) {
+                if (component == 2) {
+                    acc -= (int64_t)p->mu[contact] * y[j];
+                } else {
+                    acc += (int64_t)(component == 0 ? p->facet_cos[j] : p->facet_sin[j]) * y[j];
+                }
+            }
+        }
+        residual = gfo_narrow(acc, clips);
+        largest = gfo_larger(largest, residual);
+        s->work[i] = gfo_mul(p->step_x[i], residual, clips);
+    }
+    for (i = 0; i < n; ++i) {
+        s->x[i] = gfo_saturate((int64_t)s->x[i] - s->work[i], clips);
+    }
+
+    /* y from the new x: y + hy (max(y + g, 0) - y) stays between y and max(y + g, 0) >= 0 */
+    for (i = 0; i < m; ++i) {
+        const gfo_q *x = &s->x[3 * i];
+        for (j = 0; j < k; ++j) {
+            const int32_t row = i * k + j;
+            gfo_q g, target;
+            if (p->model == GFO_PARABOLOID) {
+                g = gfo_paraboloid_g(x, p->mu[i], clips);
+            } else {
+                g = gfo_narrow((int64_t)p->facet_cos[j] * x[0] + (int64_t)p->facet_sin[j] * x[1] -
+                                   (int64_t)p->mu[i] * x[2], clips);
+            }
+            target = gfo_saturate((int64_t)s->y[row] + g, clips);
+            target = target > 0 ? target : 0;
+            residual = target - s->y[row];
+            largest = gfo_larger(largest, residual);
+            s->y[row] += gfo_mul(p->step_y[row], residual, clips);
+        }
+    }
+
+    /* z from the new x */
+    for (r = 0; r < 6; ++r) {
+        int64_t acc = (int64_t)s->wrench[r] * GFO_Q_ONE;
+        for (j = 0; j < n; ++j) {
+            acc += (int64_t)p->G[(size_t)r * (size_t)n + (size_t)j] * s->x[j];
+        }
+        residual = gfo_narrow(acc, clips);
+        largest = gfo_larger(largest, residual);
+        s->z[r] = gfo_saturate((int64_t)s->z[r] - gfo_mul(p->step_z[r], residual, clips), clips);
+    }
+    return largest;
+}
+
+/* ---- public API ----------------------------------------------------------------------------- */
+
+static void gfo_zero_state(gfo_solver *solver)
+{
+    size_t i;
+    for (i = 0; i < sizeof solver->x / sizeof solver->x[0]; ++i) {
+        solver->x[i] = 0;
+        solver->work[i] = 0;
+    }
+    for (i = 0; i < sizeof solver->y / sizeof solver->y[0]; ++i) {
+        solver->y[i] = 0;
+    }
+    for (i = 0; i < 6; ++i) {
+        solver->z[i] = 0;
+    }
+}
+
+gfo_error gfo_init(gfo_solver *solver, const gfo_problem *problem)
+{
+    gfo_error e;
+    int32_t i;
+    if (solver == NULL || problem == NULL) {
+        return GFO_ERR_NULL;
+    }
+    solver->ready = 0;
+    e = gfo_check_problem(problem);
+    if (e != GFO_OK) {
+        return e;
+    }
+    solver->problem = problem;
+    gfo_zero_state(solver);
+    for (i = 0; i < 6; ++i) {
+        solver->wrench[i] = 0;
+    }
+    solver->ready = GFO_READY;
+    return GFO_OK;
+}
+
+gfo_error gfo_reset(gfo_solver *solver)
+{
+    gfo_error e = gfo_check_solver(solver);
+    if (e == GFO_OK) {
+        gfo_zero_state(solver);
+    }
+    return e;
+}
+
+gfo_error gfo_set_wrench(gfo_solver *solver, const gfo_q wrench[6])
+{
+    gfo_error e = gfo_check_solver(solver);
+    int32_t i;
+    if (e != GFO_OK) {
+        return e;
+    }
+    if (wrench == NULL) {
+        return GFO_ERR_NULL;
+    }
+    for (i = 0; i < 6; ++i) {
+        solver->wrench[i] = wrench[i];
+    }
+    return GFO_OK;
+}
+
+gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo_info *info)
+{
+    gfo_error e = gfo_check_solver(solver);
+    uint32_t steps = 0, clips = 0;
+    int32_t residual = 0;
+    gfo_status status = GFO_MAX_STEPS;
+    if (e != GFO_OK) {
+        return e;
+    }
+    if (max_steps < 1) {
+        return GFO_ERR_MAX_STEPS;
+    }
+    if (tolerance < 0) {
+        return GFO_ERR_TOLERANCE;
+    }
+    while (steps < max_steps) {
+        residual = gfo_step(solver, &clips);
+        ++steps;
+        if (residual <= tolerance) {
+            status = GFO_CONVERGED;
+            break;
+        }
+    }
+    if (clips > 0) {
+        status = GFO_SATURATED;
+    }
+    if (info != NULL) {
+        info->status = status;
+        info->steps = steps;
+        info->saturations = clips;
+        info->last_residual = residual;
+    }
+    return GFO_OK;
+}
+
+gfo_error gfo_get_forces(const gfo_solver *solver, gfo_q *forces, size_t length)
+{
+    gfo_error e = gfo_check_solver(solver);
+    size_t i;
+    if (e != GFO_OK) {
+        return e;
+    }
+    if (forces == NULL) {
+        return GFO_ERR_NULL;
+    }
+    if (length != (size_t)(3 * solver->problem->contacts)) {
+        return GFO_ERR_SIZE;
+    }
+    for (i = 0; i < length; ++i) {
+        forces[i] = solver->x[i];
+    }
+    return GFO_OK;
+}
+
+gfo_error gfo_get_state(const gfo_solver *solver, gfo_q *state, size_t length)
+{
+    gfo_error e = gfo_check_solver(solver);
+    size_t i, n, n_g;
+    if (e != GFO_OK) {
+        return e;
+    }
+    if (state == NULL) {
+        return GFO_ERR_NULL;
+    }
+    if (length != (size_t)gfo_state_size(solver->problem)) {
+        return GFO_ERR_SIZE;
+    }
+    n = (size_t)(3 * solver->problem->contacts);
+    n_g = (size_t)(solver->problem->contacts * solver->problem->facets);
+    for (i = 0; i < n; ++i) {
+        state[i] = solver->x[i];
+    }
+    for (i = 0; i < n_g; ++i) {
+        state[n + i] = solver->y[i];
+    }
+    for (i = 0; i < 6; ++i) {
+        state[n + n_g + i] = solver->z[i];
+    }
+    return GFO_OK;
+}
+
+gfo_error gfo_set_state(gfo_solver *solver, const gfo_q *state, size_t length)
+{
+    gfo_error e = gfo_check_solver(solver);
+    size_t i, n, n_g;
+    if (e != GFO_OK) {
+        return e;
+    }
+    if (state == NULL) {
+        return GFO_ERR_NULL;
+    }
+    if (length != (size_t)gfo_state_size(solver->problem)) {
+        return GFO_ERR_SIZE;
+    }
+    n = (size_t)(3 * solver->problem->contacts);
+    n_g = (size_t)(solver->problem->contacts * solver->problem->facets);
+    for (i = 0; i < length; ++i) {
+        if (i >= n && i < n + n_g && state[i] < 0) {
+            return GFO_ERR_MULTIPLIER;
+        }
+        if (state[i] < -GFO_Q_MAX) {
+            return GFO_ERR_RANGE; /* -2^31: outside the symmetric signal range */
+        }
+    }
+    for (i = 0; i < n; ++i) {
+        solver->x[i] = state[i];
+    }
+    for (i = 0; i < n_g; ++i) {
+        solver->y[i] = state[n + i];
+    }
+    for (i = 0; i < 6; ++i) {
+        solver->z[i] = state[n + n_g + i];
+    }
+    return GFO_OK;
+}
+
+const char *gfo_error_message(gfo_error error)
+{
+    switch (error) {
+    case GFO_OK: return "no error";
+    case GFO_ERR_NULL: return "a required pointer is NULL";
+    case GFO_ERR_CONTACTS: return "the number of contacts must be between 1 and GFO_MAX_CONTACTS";
+    case GFO_ERR_FACETS: return "facets must be 1 for the paraboloid and between 3 and GFO_MAX_FACETS for the pyramid";
+    case GFO_ERR_MODEL: return "unknown friction model (expected GFO_PARABOLOID or GFO_PYRAMID)";
+    case GFO_ERR_STEP: return "every step must be > 0, and every y step at most 1 (GFO_Q_ONE)";
+    case GFO_ERR_RANGE: return "a value is out of range: a constant too large for overflow-free accumulation, or -2^31";
+    case GFO_ERR_SIZE: return "the buffer length does not match the problem";
+    case GFO_ERR_MAX_STEPS: return "max_steps must be at least 1";
+    case GFO_ERR_TOLERANCE: return "the tolerance must be >= 0";
+    case GFO_ERR_MULTIPLIER: return "the multipliers y must be >= 0";
+    case GFO_ERR_NOT_READY: return "the solver is not initialised (call gfo_init first)";
+    }
+    return "unknown error code";
+}
+
+const char *gfo_status_message(gfo_status status)
+{
+    switch (status) {
+    case GFO_CONVERGED: return "converged: the largest residual of a step is within the tolerance";
+    case GFO_MAX_STEPS: return "not converged: max_steps ran out";
+    case GFO_SATURATED: return "saturated: a signal was clipped during the run (scale the problem down)";
+    }
+    return "unknown status";
+}
+
+int32_t gfo_frac_bits(void)
+{
+    return GFO_FRAC_BITS;
+}

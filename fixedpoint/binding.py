@@ -1,0 +1,111 @@
+"""The C core from Python, through the cffi module ``fixedpoint._gfo`` that the install builds.
+
+``CCore`` works in raw Q-format integers, one call per C entry point; error codes become
+``CoreError`` exceptions carrying the code and the core's own message (gfo_error_message).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fixedpoint._gfo import ffi, lib
+from fixedpoint.constants import FixedPointProblem
+from fixedpoint.qformat import FormatError
+
+COMPILED_FRAC_BITS = int(lib.GFO_FRAC_BITS)
+MAX_CONTACTS = int(lib.GFO_MAX_CONTACTS)
+MAX_FACETS = int(lib.GFO_MAX_FACETS)
+STATUS_NAMES = {int(lib.GFO_CONVERGED): "converged", int(lib.GFO_MAX_STEPS): "max_steps",
+                int(lib.GFO_SATURATED): "saturated"}
+
+
+class CoreError(RuntimeError):
+    """The core refused a call: ``code`` is the gfo_error value, the message is the core's."""
+
+    def __init__(self, code: int, where: str):
+        self.code = code
+        super().__init__(f"{where}: {ffi.string(lib.gfo_error_message(code)).decode()} (gfo_error {code})")
+
+
+def _check(code: int, where: str) -> None:
+    if code != lib.GFO_OK:
+        raise CoreError(code, where)
+
+
+@dataclass(frozen=True)
+class CoreInfo:
+    """gfo_info of one run: status name, steps, saturations, last_residual (LSBs), message."""
+
+    status: str
+    steps: int
+    saturations: int
+    last_residual: int
+    message: str
+
+
+class CCore:
+    """One C solver (gfo_solver) on one fixed-point problem; state kept between calls."""
+
+    def __init__(self, fixed: FixedPointProblem):
+        if fixed.frac_bits != COMPILED_FRAC_BITS:
+            raise FormatError(f"frac_bits: the compiled core uses {COMPILED_FRAC_BITS} fraction bits, not "
+                              f"{fixed.frac_bits}; use fixedpoint.model.BitTrueModel for other formats, or "
+                              f"rebuild with -DGFO_FRAC_BITS={fixed.frac_bits}")
+        self.fixed = fixed
+        diagonal = fixed.q_diagonal
+        # the C struct points into these buffers: keep them alive with the solver
+        self._buffers = {name: ffi.new("gfo_q[]", [int(v) for v in np.ravel(value)] or [0])
+                         for name, value in (("Q", np.diag(fixed.Q) if diagonal else fixed.Q), ("q", fixed.q),
+                                             ("G", fixed.G), ("mu", fixed.mu), ("facet_cos", fixed.facet_cos),
+                                             ("facet_sin", fixed.facet_sin), ("step_x", fixed.step_x),
+                                             ("step_y", fixed.step_y), ("step_z", fixed.step_z))}
+        self._problem = ffi.new("gfo_problem *")
+        self._problem.model = fixed.model
+        self._problem.contacts = fixed.m
+        self._problem.facets = fixed.facets
+        self._problem.q_diagonal = int(diagonal)
+        for name, buffer in self._buffers.items():
+            setattr(self._problem, name, buffer)
+        self._solver = ffi.new("gfo_solver *")
+        self._info = ffi.new("gfo_info *")
+        _check(lib.gfo_init(self._solver, self._problem), "gfo_init")
+
+    def reset(self) -> None:
+        _check(lib.gfo_reset(self._solver), "gfo_reset")
+
+    def set_wrench(self, raw) -> None:
+        values = [int(v) for v in np.asarray(raw, dtype=np.int64).reshape(6)]
+        _check(lib.gfo_set_wrench(self._solver, ffi.new("gfo_q[6]", values)), "gfo_set_wrench")
+
+    def run(self, max_steps: int, tolerance: int = 0) -> CoreInfo:
+        if max_steps < 0 or max_steps > 2**32 - 1:
+            raise ValueError(f"max_steps: must be between 1 and 2^32 - 1, got {max_steps}")
+        if not -2**31 <= tolerance < 2**31:
+            raise ValueError(f"tolerance: must fit 32 bits, got {tolerance}")
+        _check(lib.gfo_run(self._solver, max_steps, tolerance, self._info), "gfo_run")
+        info = self._info
+        return CoreInfo(STATUS_NAMES[int(info.status)], int(info.steps), int(info.saturations),
+                        int(info.last_residual), ffi.string(lib.gfo_status_message(info.status)).decode())
+
+    @property
+    def forces(self) -> np.ndarray:
+        out = ffi.new("gfo_q[]", 3 * self.fixed.m)
+        _check(lib.gfo_get_forces(self._solver, out, 3 * self.fixed.m), "gfo_get_forces")
+        return np.frombuffer(ffi.buffer(out), dtype=np.int32).astype(np.int64)
+
+    @property
+    def state(self) -> np.ndarray:
+        n = self.fixed.state_size
+        out = ffi.new("gfo_q[]", n)
+        _check(lib.gfo_get_state(self._solver, out, n), "gfo_get_state")
+        return np.frombuffer(ffi.buffer(out), dtype=np.int32).astype(np.int64)
+
+    @state.setter
+    def state(self, raw) -> None:
+        values = np.asarray(raw, dtype=np.int64).ravel()
+        if np.any((values < -2**31) | (values > 2**31 - 1)):
+            raise ValueError("state: values must fit 32 bits")
+        _check(lib.gfo_set_state(self._solver, ffi.new("gfo_q[]", [int(v) for v in values]), values.size),
+               "gfo_set_state")

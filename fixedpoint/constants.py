@@ -1,0 +1,122 @@
+"""The constants handed to the C core: a scaled problem and its steps as raw Q-format integers.
+
+``FixedPointProblem`` holds exactly the arrays of the C ``gfo_problem`` struct (gfo.h), as int64
+numpy arrays of raw values (value * 2^F). ``check_range`` is the Python twin of the core's
+overflow check: for every 64-bit accumulation, the magnitudes of its coefficients (terms that add a
+32-bit value times 2^F count as 2^F) must sum to at most 2^31, so that no signal values whatever
+can overflow an accumulator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from circuit.discrete import DiscreteScheme
+from circuit.friction import Paraboloid, Pyramid
+from circuit.problem import GraspProblem
+from fixedpoint.qformat import MIN_FRAC_BITS, FormatError, QFormat
+
+ACC_LIMIT = 2**31
+PARABOLOID, PYRAMID = 1, 2  # gfo_model
+
+
+@dataclass(frozen=True)
+class FixedPointProblem:
+    """Raw constants of one scaled problem (shapes: n = 3m, n_g = m K)."""
+
+    frac_bits: int
+    model: int          # PARABOLOID or PYRAMID
+    facets: int         # 1 for the paraboloid
+    Q: np.ndarray       # (n, n)
+    q: np.ndarray       # (n,)
+    G: np.ndarray       # (6, n)
+    mu: np.ndarray      # (m,) paraboloid mu_i, or pyramid mu_i cos(pi/K)
+    facet_cos: np.ndarray  # (K,) (empty for the paraboloid)
+    facet_sin: np.ndarray  # (K,)
+    step_x: np.ndarray  # (n,)
+    step_y: np.ndarray  # (n_g,)
+    step_z: np.ndarray  # (6,)
+
+    @property
+    def m(self) -> int:
+        return len(self.mu)
+
+    @property
+    def n_g(self) -> int:
+        return self.m * self.facets
+
+    @property
+    def state_size(self) -> int:
+        return 3 * self.m + self.n_g + 6
+
+    @property
+    def format(self) -> QFormat:
+        return QFormat(self.frac_bits)
+
+    @property
+    def q_diagonal(self) -> bool:
+        return bool(np.array_equal(self.Q, np.diag(np.diag(self.Q))))
+
+    @classmethod
+    def from_scaled(cls, problem: GraspProblem, scheme: DiscreteScheme, frac_bits: int) -> "FixedPointProblem":
+        """Quantise a scaled problem and its steps (round half up); refuse what does not fit."""
+        fmt = QFormat(frac_bits)
+        friction = problem.friction
+        if isinstance(friction, Paraboloid):
+            model, facets, mu = PARABOLOID, 1, problem.mu
+            angles = np.zeros(0)
+        elif isinstance(friction, Pyramid):
+            model, facets = PYRAMID, friction.facets
+            mu = problem.mu * np.cos(np.pi / facets)
+            angles = 2 * np.pi * np.arange(facets) / facets
+        else:
+            raise FormatError(f"friction: the fixed-point core runs 'paraboloid' and 'pyramid:K', not "
+                              f"{friction.name!r} (see docs/fixed_point.md for why not the cone)")
+        hx, hy, hz = scheme.per_integrator(problem)
+        fixed = cls(fmt.frac_bits, model, facets,
+                    fmt.quantise(problem.Q, "Q"), fmt.quantise(problem.q, "q"), fmt.quantise(problem.G, "G"),
+                    fmt.quantise(mu, "mu"), fmt.quantise(np.cos(angles), "facet_cos"),
+                    fmt.quantise(np.sin(angles), "facet_sin"), fmt.quantise(hx, "step_x"),
+                    fmt.quantise(hy, "step_y"), fmt.quantise(hz, "step_z"))
+        if np.any(fixed.step_x <= 0) or np.any(fixed.step_y <= 0) or np.any(fixed.step_z <= 0):
+            raise FormatError(f"steps: a step rounds to zero in {fmt.name}; use more fraction bits")
+        check_range(fixed)
+        return fixed
+
+
+def coefficient_sums(p: FixedPointProblem) -> np.ndarray:
+    """Per accumulation (x rows, z rows, paraboloid mu or pyramid facet rows), the raw
+    coefficient magnitude sum that ``check_range`` holds to ACC_LIMIT."""
+    unit = 1 << p.frac_bits
+    n = 3 * p.m
+    mu = np.abs(p.mu)
+    x_rows = np.abs(p.Q).sum(axis=1) + unit + np.abs(p.G).sum(axis=0)
+    if p.model == PARABOLOID:
+        x_rows = x_rows + np.where(np.arange(n) % 3 < 2, unit, np.repeat(mu, 3))
+        g_rows = 2 * mu  # the paraboloid's mu * x3 must stay below 2^61
+    else:
+        per_component = np.array([np.abs(p.facet_cos).sum(), np.abs(p.facet_sin).sum(), 0])
+        x_rows = x_rows + np.where(np.arange(n) % 3 < 2, np.tile(per_component, p.m), p.facets * np.repeat(mu, 3))
+        g_rows = (np.abs(p.facet_cos) + np.abs(p.facet_sin))[None, :] + mu[:, None]
+    z_rows = np.abs(p.G).sum(axis=1) + unit
+    return np.concatenate([x_rows, z_rows, np.ravel(g_rows)])
+
+
+def check_range(p: FixedPointProblem) -> None:
+    """Refuse constants whose accumulations could overflow 64 bits, naming a format that fits."""
+    sums = coefficient_sums(p)
+    worst = float(sums.max())
+    if worst <= ACC_LIMIT:
+        return
+    # the sums scale as 2^F: the format with `bits` fraction bits fits when worst * 2^(bits - F) <= 2^31
+    bits = p.frac_bits
+    while bits >= MIN_FRAC_BITS and worst * 2.0 ** (bits - p.frac_bits) > ACC_LIMIT:
+        bits -= 1
+    real = worst * 2.0**-p.frac_bits
+    hint = (f"; Q{31 - bits}.{bits} (frac_bits <= {bits}) would fit" if bits >= MIN_FRAC_BITS
+            else "; no 32-bit format fits it")
+    raise FormatError(f"constants: an accumulation's coefficients sum to {real:.4g}, beyond the "
+                      f"{2.0 ** (31 - p.frac_bits):.4g} that Q{31 - p.frac_bits}.{p.frac_bits} can "
+                      f"accumulate without overflow{hint}")

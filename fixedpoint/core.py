@@ -1,0 +1,101 @@
+"""The fixed-point solver on a physical problem: scaling, constants and steps computed in Python,
+the network run by the C core (through ``fixedpoint.binding``), forces handed back in physical
+units. This is the control-loop use of SPEC.md section 4:
+
+    solver = FixedPointSolver(problem)          # scale, choose steps, quantise, gfo_init
+    result = solver.solve()                     # cold start, run to convergence
+    for wrench in loads:                        # every control tick:
+        solver.set_wrench(wrench)               #   the new load
+        result = solver.run(max_steps=20)       #   a few steps from the previous state
+        result.forces                           #   physical contact forces (m, 3), [t1, t2, n]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from circuit.problem import GraspProblem
+from fixedpoint.binding import COMPILED_FRAC_BITS, CCore
+from fixedpoint.constants import FixedPointProblem
+from fixedpoint.scaling import ScaledSetup, scale_for_format
+
+DEFAULT_MAX_STEPS = 100_000
+
+
+def deadband(fixed: FixedPointProblem) -> int:
+    """The default convergence tolerance, in LSBs of the residual: an integrator with step h does
+    not move while |h r| rounds to zero, i.e. for |r| up to 1 / (2 h) LSBs, so the map settles in a
+    limit cycle within ceil(1 / (2 h_min)) + 1 LSBs of the residual, and no tighter test can pass."""
+    smallest = int(min(fixed.step_x.min(), fixed.step_y.min(), fixed.step_z.min()))
+    return -(-fixed.format.one // (2 * smallest)) + 1
+
+
+@dataclass(frozen=True)
+class FixedPointResult:
+    """How a run ended. ``status``: 'converged', 'max_steps' or 'saturated'; ``forces`` (m, 3)
+    physical contact-frame forces; ``last_residual`` the largest residual of the last step in
+    LSBs (see gfo_run in gfo.h); ``format`` the number format's name (e.g. 'Q7.24')."""
+
+    status: str
+    message: str
+    steps: int
+    saturations: int
+    last_residual: int
+    forces: np.ndarray
+    format: str
+
+    @property
+    def success(self) -> bool:
+        return self.status == "converged"
+
+
+class FixedPointSolver:
+    """A C core solver for one physical problem (``paraboloid`` or ``pyramid:K``).
+
+    ``frac_bits`` must be the compiled format (``COMPILED_FRAC_BITS``; the bit-true model
+    ``fixedpoint.model.BitTrueModel`` runs any other). ``u_star`` (the physical optimum as a state)
+    is only needed to skip the reference solve used for scaling and the step rule. ``tolerance``
+    (LSBs of the residual, see gfo_run) defaults to ``deadband``.
+    """
+
+    def __init__(self, problem: GraspProblem, frac_bits: int = COMPILED_FRAC_BITS, u_star=None,
+                 tolerance: int | None = None):
+        if tolerance is not None and (isinstance(tolerance, bool) or not isinstance(tolerance, (int, np.integer))
+                                      or tolerance < 0):
+            raise ValueError(f"tolerance: expected an integer number of LSBs >= 0, got {tolerance!r}")
+        self.setup: ScaledSetup = scale_for_format(problem, frac_bits, u_star)
+        self.fixed = FixedPointProblem.from_scaled(self.setup.problem, self.setup.scheme, frac_bits)
+        self.core = CCore(self.fixed)
+        self.tolerance = deadband(self.fixed) if tolerance is None else int(tolerance)
+        self.set_wrench(problem.wrench)
+
+    @property
+    def problem(self) -> GraspProblem:
+        return self.setup.physical
+
+    @property
+    def format(self):
+        return self.fixed.format
+
+    def set_wrench(self, wrench) -> None:
+        """The physical external wrench f_ext (6,); refused if its scaled value is out of range."""
+        scaled = self.setup.scaling.wrench(np.asarray(wrench, dtype=float).reshape(6))
+        self.core.set_wrench(self.format.quantise(scaled, "wrench"))
+
+    @property
+    def forces(self) -> np.ndarray:
+        """The current physical contact forces, (m, 3) in the contact frames."""
+        return self.setup.scaling.forces(self.format.to_real(self.core.forces)).reshape(self.problem.m, 3)
+
+    def run(self, max_steps: int = DEFAULT_MAX_STEPS) -> FixedPointResult:
+        """Run from the current state (warm start) until converged or ``max_steps`` steps."""
+        info = self.core.run(max_steps, self.tolerance)
+        return FixedPointResult(info.status, info.message, info.steps, info.saturations, info.last_residual,
+                                self.forces, self.format.name)
+
+    def solve(self, max_steps: int = DEFAULT_MAX_STEPS) -> FixedPointResult:
+        """Cold start (state zero, wrench kept), then ``run``."""
+        self.core.reset()
+        return self.run(max_steps)
