@@ -1,0 +1,303 @@
+/*
+ * Unit tests of the gfo core: the fixed-point helpers on edge values (the static helpers are
+ * reached by including the source), every entry point's argument checks, and small problems with
+ * hand-derived answers. Expected values are written from the definitions, not from the code.
+ * Exit status 0 when every check passes; each failure is printed with its line.
+ */
+#include <stdio.h>
+
+#include "../src/gfo.c"
+
+static int failures = 0;
+static int checks = 0;
+
+#define CHECK(cond)                                                      \
+    do {                                                                 \
+        ++checks;                                                        \
+        if (!(cond)) {                                                   \
+            ++failures;                                                  \
+            printf("FAIL %s:%d: %s\n", __FILE__, __LINE__, #cond);      \
+        }                                                                \
+    } while (0)
+
+#define ONE ((int64_t)GFO_Q_ONE)
+
+static void test_round_shift(void)
+{
+    /* floor(v / 2 + 1/2): halves go up, for negative values too */
+    CHECK(gfo_round_shift(1, 1) == 1);   /*  0.5 ->  1 */
+    CHECK(gfo_round_shift(-1, 1) == 0);  /* -0.5 ->  0 */
+    CHECK(gfo_round_shift(3, 1) == 2);   /*  1.5 ->  2 */
+    CHECK(gfo_round_shift(-3, 1) == -1); /* -1.5 -> -1 */
+    CHECK(gfo_round_shift(-2, 1) == -1);
+    CHECK(gfo_round_shift(0, 1) == 0);
+    CHECK(gfo_round_shift(5, 2) == 1);   /*  1.25 ->  1 */
+    CHECK(gfo_round_shift(-5, 2) == -1); /* -1.25 -> -1 */
+    CHECK(gfo_round_shift(-6, 2) == -1); /* -1.5  -> -1 */
+    CHECK(gfo_round_shift(-7, 2) == -2); /* -1.75 -> -2 */
+    /* the extremes the accumulators can reach */
+    CHECK(gfo_round_shift((int64_t)1 << 62, 24) == (int64_t)1 << 38);
+    CHECK(gfo_round_shift(-((int64_t)1 << 62), 24) == -((int64_t)1 << 38));
+    CHECK(gfo_round_shift(INT64_MIN, 62) == -2);
+    CHECK(gfo_round_shift(((int64_t)1 << 62) - 1, 62) == 1); /* just below 1, rounds up */
+    CHECK(gfo_round_shift(-((int64_t)1 << 61), 62) == 0);    /* -0.5 -> 0 */
+    CHECK(gfo_round_shift(-((int64_t)1 << 61) - 1, 62) == -1);
+}
+
+static void test_saturate_and_mul(void)
+{
+    uint32_t clips = 0;
+    CHECK(gfo_saturate(GFO_Q_MAX, &clips) == GFO_Q_MAX && clips == 0);
+    CHECK(gfo_saturate(-(int64_t)GFO_Q_MAX, &clips) == -GFO_Q_MAX && clips == 0);
+    CHECK(gfo_saturate((int64_t)GFO_Q_MAX + 1, &clips) == GFO_Q_MAX && clips == 1);
+    CHECK(gfo_saturate(INT32_MIN, &clips) == -GFO_Q_MAX && clips == 2); /* -2^31 is never produced */
+    CHECK(gfo_saturate(INT64_MAX, &clips) == GFO_Q_MAX && clips == 3);
+    clips = UINT32_MAX; /* the counter stops, it does not wrap */
+    (void)gfo_saturate(INT64_MIN, &clips);
+    CHECK(clips == UINT32_MAX);
+
+    clips = 0;
+    CHECK(gfo_mul((gfo_q)(3 * ONE / 2), (gfo_q)(2 * ONE), &clips) == 3 * ONE); /* 1.5 * 2 = 3 */
+    CHECK(gfo_mul((gfo_q)(-ONE / 2), (gfo_q)(ONE / 2), &clips) == -ONE / 4);
+    CHECK(gfo_mul(1, (gfo_q)(ONE / 2), &clips) == 1);   /*  half an LSB rounds up to 1 LSB */
+    CHECK(gfo_mul(-1, (gfo_q)(ONE / 2), &clips) == 0);  /* -half an LSB rounds up to 0 */
+    CHECK(gfo_mul(-3, (gfo_q)(ONE / 2), &clips) == -1); /* -1.5 LSB -> -1 LSB */
+    CHECK(clips == 0);
+    CHECK(gfo_mul(GFO_Q_MAX, GFO_Q_MAX, &clips) == GFO_Q_MAX && clips == 1);
+    CHECK(gfo_mul(GFO_Q_MAX, -GFO_Q_MAX, &clips) == -GFO_Q_MAX && clips == 2);
+}
+
+/* One contact at the origin with inward normal +z and frame R = I: G = [I; 0] (the torque rows
+ * are zero), Q = I, q = 0. Its constants fit every format up to GFO_FRAC_BITS = 28. Under f_ext = (0, 0, -w, 0, 0, 0) the only balancing force is
+ * x = (0, 0, w), and it is the optimum for any mu > 0 (no tangential force is needed). */
+typedef struct {
+    gfo_q Q[3], q[3], G[18], mu[1], cos4[4], sin4[4], hx[3], hy[4], hz[6];
+    gfo_problem problem;
+} single_contact;
+
+static void single_contact_setup(single_contact *c, gfo_model model)
+{
+    int32_t i;
+    static const gfo_q cos4[4] = {(gfo_q)ONE, 0, (gfo_q)-ONE, 0};
+    static const gfo_q sin4[4] = {0, (gfo_q)ONE, 0, (gfo_q)-ONE};
+    for (i = 0; i < 18; ++i) {
+        c->G[i] = 0;
+    }
+    for (i = 0; i < 3; ++i) {
+        c->Q[i] = (gfo_q)ONE;
+        c->q[i] = 0;
+        c->G[i * 3 + i] = (gfo_q)ONE; /* row i, column i */
+        c->hx[i] = (gfo_q)(ONE / 2);
+    }
+    for (i = 0; i < 4; ++i) {
+        c->cos4[i] = cos4[i];
+        c->sin4[i] = sin4[i];
+        c->hy[i] = (gfo_q)ONE;
+    }
+    for (i = 0; i < 6; ++i) {
+        c->hz[i] = (gfo_q)(ONE / 2);
+    }
+    c->mu[0] = (gfo_q)(ONE / 2);
+    c->problem.model = model;
+    c->problem.contacts = 1;
+    c->problem.facets = model == GFO_PYRAMID ? 4 : 1;
+    c->problem.q_diagonal = 1;
+    c->problem.Q = c->Q;
+    c->problem.q = c->q;
+    c->problem.G = c->G;
+    c->problem.mu = c->mu;
+    c->problem.facet_cos = c->cos4;
+    c->problem.facet_sin = c->sin4;
+    c->problem.step_x = c->hx;
+    c->problem.step_y = c->hy;
+    c->problem.step_z = c->hz;
+}
+
+static void test_argument_checks(void)
+{
+    single_contact c;
+    gfo_solver solver = {0};
+    gfo_info info;
+    gfo_q buffer[GFO_STATE_MAX];
+    gfo_q wrench[6] = {0, 0, 0, 0, 0, 0};
+
+    single_contact_setup(&c, GFO_PARABOLOID);
+    CHECK(gfo_run(&solver, 1, 0, &info) == GFO_ERR_NOT_READY); /* zeroed, never initialised */
+    CHECK(gfo_init(NULL, &c.problem) == GFO_ERR_NULL);
+    CHECK(gfo_init(&solver, NULL) == GFO_ERR_NULL);
+
+    c.problem.contacts = 0;
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_CONTACTS);
+    CHECK(gfo_run(&solver, 1, 0, &info) == GFO_ERR_NOT_READY); /* a failed init leaves it unusable */
+    c.problem.contacts = GFO_MAX_CONTACTS + 1;
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_CONTACTS);
+    c.problem.contacts = 1;
+
+    c.problem.facets = 2;
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_FACETS);
+    c.problem.facets = 1;
+    c.problem.model = (gfo_model)7;
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_MODEL);
+    c.problem.model = GFO_PYRAMID;
+    c.problem.facets = GFO_MAX_FACETS + 1;
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_FACETS);
+    c.problem.facets = 4;
+    c.problem.facet_sin = NULL;
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_NULL);
+    single_contact_setup(&c, GFO_PARABOLOID);
+
+    c.problem.G = NULL;
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_NULL);
+    c.problem.G = c.G;
+    c.hx[1] = 0;
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_STEP);
+    c.hx[1] = -5;
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_STEP);
+    c.hx[1] = (gfo_q)(ONE / 2);
+    c.hy[0] = (gfo_q)(ONE + 1); /* a y step above 1 could drive y negative */
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_STEP);
+    c.hy[0] = (gfo_q)ONE;
+    c.hz[5] = 0;
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_STEP);
+    c.hz[5] = (gfo_q)(ONE / 2);
+    c.G[0] = GFO_Q_MAX; /* |G| up to 2^(31-F): the x row's coefficients sum past 2^31 */
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_RANGE);
+    c.G[0] = (gfo_q)ONE;
+    c.mu[0] = (gfo_q)(((int64_t)1 << 30) + 1);
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_RANGE); /* paraboloid mu above 2^30 (raw) */
+    c.mu[0] = (gfo_q)(ONE / 2);
+
+    CHECK(gfo_init(&solver, &c.problem) == GFO_OK);
+    CHECK(gfo_run(NULL, 1, 0, &info) == GFO_ERR_NULL);
+    CHECK(gfo_run(&solver, 0, 0, &info) == GFO_ERR_MAX_STEPS);
+    CHECK(gfo_run(&solver, 1, -1, &info) == GFO_ERR_TOLERANCE);
+    CHECK(gfo_run(&solver, 1, 0, NULL) == GFO_OK); /* info is optional */
+    CHECK(gfo_set_wrench(&solver, NULL) == GFO_ERR_NULL);
+    CHECK(gfo_set_wrench(NULL, wrench) == GFO_ERR_NULL);
+    CHECK(gfo_reset(NULL) == GFO_ERR_NULL);
+    CHECK(gfo_get_forces(&solver, NULL, 3) == GFO_ERR_NULL);
+    CHECK(gfo_get_forces(&solver, buffer, 2) == GFO_ERR_SIZE);
+    CHECK(gfo_get_forces(&solver, buffer, 3) == GFO_OK);
+    CHECK(gfo_get_state(&solver, buffer, 9) == GFO_ERR_SIZE);
+    CHECK(gfo_get_state(&solver, buffer, 10) == GFO_OK); /* 3m + n_g + 6 = 3 + 1 + 6 */
+    CHECK(gfo_set_state(&solver, buffer, 11) == GFO_ERR_SIZE);
+    CHECK(gfo_set_state(&solver, NULL, 10) == GFO_ERR_NULL);
+    buffer[3] = -1; /* y */
+    CHECK(gfo_set_state(&solver, buffer, 10) == GFO_ERR_MULTIPLIER);
+    buffer[3] = 0;
+    buffer[0] = INT32_MIN;
+    CHECK(gfo_set_state(&solver, buffer, 10) == GFO_ERR_RANGE);
+    buffer[0] = 0;
+    CHECK(gfo_set_state(&solver, buffer, 10) == GFO_OK);
+}
+
+static void test_messages(void)
+{
+    const char *unknown = gfo_error_message((gfo_error)-99);
+    int code;
+    for (code = GFO_ERR_NOT_READY; code <= GFO_OK; ++code) {
+        const char *text = gfo_error_message((gfo_error)code);
+        CHECK(text != NULL && text[0] != '\0');
+        CHECK(text != unknown); /* every code has its own message */
+    }
+    CHECK(unknown[0] == 'u');
+    CHECK(gfo_status_message(GFO_CONVERGED)[0] == 'c');
+    CHECK(gfo_status_message(GFO_MAX_STEPS)[0] == 'n');
+    CHECK(gfo_status_message(GFO_SATURATED)[0] == 's');
+    CHECK(gfo_status_message((gfo_status)9)[0] == 'u');
+    CHECK(gfo_frac_bits() == GFO_FRAC_BITS);
+}
+
+static void test_first_step_by_hand(void)
+{
+    /* From the cold start the x and y residuals are zero (Q 0 + q - G' 0 = 0, g(0) = 0) and the
+     * z residual is G 0 + f = f, so one step gives x = 0, y = 0, z = -hz f: with hz = 1/2 and
+     * f = (0, 0, -2, 0, 0, 0), z = (0, 0, 1, 0, 0, 0). */
+    single_contact c;
+    gfo_solver solver;
+    gfo_info info;
+    gfo_q state[10];
+    const gfo_q wrench[6] = {0, 0, (gfo_q)(-2 * ONE), 0, 0, 0};
+    int i;
+    single_contact_setup(&c, GFO_PARABOLOID);
+    CHECK(gfo_init(&solver, &c.problem) == GFO_OK);
+    CHECK(gfo_set_wrench(&solver, wrench) == GFO_OK);
+    CHECK(gfo_run(&solver, 1, 0, &info) == GFO_OK);
+    CHECK(info.steps == 1 && info.saturations == 0 && info.status == GFO_MAX_STEPS);
+    CHECK(info.last_residual == 2 * ONE); /* |f_3| */
+    CHECK(gfo_get_state(&solver, state, 10) == GFO_OK);
+    for (i = 0; i < 10; ++i) {
+        CHECK(state[i] == (i == 6 ? ONE : 0));
+    }
+    /* second step: x residual = x - G'z = -(0, 0, 1), so x = (0, 0, 1/2) */
+    CHECK(gfo_run(&solver, 1, 0, &info) == GFO_OK);
+    CHECK(gfo_get_state(&solver, state, 10) == GFO_OK);
+    CHECK(state[0] == 0 && state[1] == 0 && state[2] == ONE / 2);
+}
+
+static void test_converges_to_hand_optimum(gfo_model model)
+{
+    single_contact c;
+    gfo_solver solver;
+    gfo_info info;
+    gfo_q forces[3];
+    gfo_q state[GFO_STATE_MAX];
+    const gfo_q wrench[6] = {0, 0, (gfo_q)(-2 * ONE), 0, 0, 0};
+    const gfo_q heavier[6] = {0, 0, (gfo_q)(-3 * ONE), 0, 0, 0};
+    const int32_t n_state = model == GFO_PYRAMID ? 3 + 4 + 6 : 3 + 1 + 6;
+    int32_t i;
+    uint32_t cold_steps;
+    single_contact_setup(&c, model);
+    CHECK(gfo_init(&solver, &c.problem) == GFO_OK);
+    CHECK(gfo_set_wrench(&solver, wrench) == GFO_OK);
+    CHECK(gfo_run(&solver, 10000, 2, &info) == GFO_OK);
+    CHECK(info.status == GFO_CONVERGED && info.saturations == 0 && info.last_residual <= 2);
+    cold_steps = info.steps;
+    CHECK(gfo_get_forces(&solver, forces, 3) == GFO_OK);
+    CHECK(forces[0] >= -4 && forces[0] <= 4 && forces[1] >= -4 && forces[1] <= 4);
+    CHECK(forces[2] >= 2 * ONE - 4 && forces[2] <= 2 * ONE + 4); /* x = (0, 0, 2) within 4 LSBs */
+    CHECK(gfo_get_state(&solver, state, (size_t)n_state) == GFO_OK);
+    for (i = 3; i < n_state - 6; ++i) {
+        CHECK(state[i] >= 0); /* y >= 0 (Theorem 1, exactly) */
+    }
+    /* warm start: a heavier load, from the previous state */
+    CHECK(gfo_set_wrench(&solver, heavier) == GFO_OK);
+    CHECK(gfo_run(&solver, 10000, 2, &info) == GFO_OK);
+    CHECK(info.status == GFO_CONVERGED);
+    CHECK(gfo_get_forces(&solver, forces, 3) == GFO_OK);
+    CHECK(forces[2] >= 3 * ONE - 4 && forces[2] <= 3 * ONE + 4);
+    /* reset is a cold start again: the same run takes the same steps */
+    CHECK(gfo_reset(&solver) == GFO_OK);
+    CHECK(gfo_set_wrench(&solver, wrench) == GFO_OK);
+    CHECK(gfo_run(&solver, 10000, 2, &info) == GFO_OK);
+    CHECK(info.steps == cold_steps);
+}
+
+static void test_saturation_is_counted(void)
+{
+    /* a load near the top of the range: z and x run into the rails */
+    single_contact c;
+    gfo_solver solver;
+    gfo_info info;
+    const gfo_q wrench[6] = {0, 0, -GFO_Q_MAX, 0, 0, 0};
+    single_contact_setup(&c, GFO_PARABOLOID);
+    CHECK(gfo_init(&solver, &c.problem) == GFO_OK);
+    CHECK(gfo_set_wrench(&solver, wrench) == GFO_OK);
+    CHECK(gfo_run(&solver, 200, 0, &info) == GFO_OK);
+    CHECK(info.status == GFO_SATURATED);
+    CHECK(info.saturations > 0);
+}
+
+int main(void)
+{
+    test_round_shift();
+    test_saturate_and_mul();
+    test_argument_checks();
+    test_messages();
+    test_first_step_by_hand();
+    test_converges_to_hand_optimum(GFO_PARABOLOID);
+    test_converges_to_hand_optimum(GFO_PYRAMID);
+    test_saturation_is_counted();
+    printf("gfo unit tests (GFO_FRAC_BITS=%d): %d checks, %d failures\n", GFO_FRAC_BITS, checks, failures);
+    return failures == 0 ? 0 : 1;
+}
