@@ -418,3 +418,213 @@ def opamp_nonideal(d: Design, parts: Parts) -> dict[str, NonIdeal]:
         "limiter": NonIdeal(gain_error=gains["l"] - 1.0),
         "sum_y": NonIdeal(gain_error=sum_gain - 1.0, offset=sum_offset),
     }
+
+
+# --- processors' scale factors ----------------------------------------------------------------
+@dataclass(frozen=True)
+class ScaleFactor:
+    """One gain inside a processor: ``output`` = ``gain`` * ``input`` (volts to volts)."""
+
+    processor: str
+    output: str
+    input: str
+    gain: float
+
+
+def processor_scales(d: Design) -> list[ScaleFactor]:
+    """The gains the g and grad_g processors apply (paraboloid and cone: around the multipliers
+    X Y / Vm; pyramid: resistor weights), per contact, from the scaling of the module docstring."""
+    p = d.problem
+    a, b, vm = d.a, d.b, d.scaling.multiplier_scale
+    scales = []
+    for i in range(p.m):
+        x1, x2, x3, y = (f"x{3 * i + 1}", f"x{3 * i + 2}", f"x{3 * i + 3}", f"y{i + 1}")
+        mu = p.mu[i]
+        if p.friction.name == "paraboloid":
+            scales += [ScaleFactor(f"g{i + 1}", f"gp{i + 1}", f"({x1}^2 + {x2}^2)/Vm", b * vm / a**2),
+                       ScaleFactor(f"g{i + 1}", f"gp{i + 1}", x3, -mu * b / a),
+                       ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + 1}", f"{x1} {y}/Vm", 2 * vm / b),
+                       ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + 2}", f"{x2} {y}/Vm", 2 * vm / b),
+                       ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + 3}", y, -mu * a / b)]
+        elif p.friction.name == "cone":
+            scales += [ScaleFactor(f"g{i + 1}", f"gp{i + 1}", f"sqrt({x1}^2 + {x2}^2 + (a eps)^2)", b / a),
+                       ScaleFactor(f"g{i + 1}", f"gp{i + 1}", x3, -mu * b / a),
+                       ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + 1}", f"{x1} {y}/radius", a / b),
+                       ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + 2}", f"{x2} {y}/radius", a / b),
+                       ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + 3}", y, -mu * a / b)]
+        else:
+            normals = p.constraints.grad(np.zeros((p.m, 3)))[i]
+            k = p.friction.per_contact
+            for j in range(k):
+                for c in range(3):
+                    scales.append(ScaleFactor(f"g{i * k + j + 1}", f"gp{i * k + j + 1}", f"x{3 * i + c + 1}",
+                                              b / a * normals[j, c]))
+                    scales.append(ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + c + 1}", f"y{i * k + j + 1}",
+                                              a / b * normals[j, c]))
+    return scales
+
+
+# --- rails --------------------------------------------------------------------------------------
+HEADROOM = 0.8  # a node may use this share of the rail
+
+
+@dataclass
+class RailReport:
+    """Peak |voltage| of every node group over a trajectory, against the rails.
+
+    peaks        {group: peak volts}; groups scale with a except 'multiplier products' (with a^2)
+    ok           every peak is within HEADROOM * rail
+    best_volts_per_newton   the largest a that keeps every node within HEADROOM * rail (b = a)
+    """
+
+    rail: float
+    peaks: dict[str, float]
+    ok: bool
+    volts_per_newton: float
+    best_volts_per_newton: float
+
+    def text(self) -> str:
+        lines = [f"rails +-{self.rail:g} V (use up to {HEADROOM:.0%}), scaling {self.volts_per_newton:g} V/N"]
+        for name, peak in self.peaks.items():
+            flag = "" if peak <= HEADROOM * self.rail else "   <-- too close to the rail"
+            lines.append(f"  {name:<22} peak {peak:9.4f} V{flag}")
+        verdict = "all nodes within the rails" if self.ok else "NODES LEAVE THE RAILS"
+        lines.append(f"{verdict}; the largest scaling that fits is {self.best_volts_per_newton:.3g} V/N "
+                     f"(lower volts_per_newton to at most that if a node is flagged; raise it towards it to "
+                     f"make offsets matter less)")
+        return "\n".join(lines)
+
+
+def rail_check(d: Design, wrench=None, t_end: float | None = None, samples: int = 2000) -> RailReport:
+    """Simulate the float model from zero under ``wrench`` (None: the problem's; or a function of
+    t in seconds, e.g. the paper's moving load) and compare every node's peak voltage with the
+    rails. t_end defaults to 600 time constants."""
+    from circuit.simulate import simulate
+
+    p = d.problem
+    lam = d.scaling.lam
+    t_end = 600.0 / lam if t_end is None else float(t_end)
+    t = np.linspace(0.0, t_end, samples)
+    sol = simulate(p, (0.0, t_end), lam, wrench=wrench, t_eval=t)
+    u = sol.y.T
+    wrench_of_t = (lambda s: p.wrench) if wrench is None else wrench
+    loads = np.array([wrench_of_t(s) for s in t])
+    circuit = fig1_diagram(p, lam).compile()
+    x, y, z = u[:, :3 * p.m], u[:, 3 * p.m:3 * p.m + p.n_g], u[:, 3 * p.m + p.n_g:]
+    g = np.empty((len(t), p.n_g))
+    grad_y = np.empty((len(t), 3 * p.m))
+    for i in range(len(t)):
+        signals = circuit.signals(u[i], t[i])
+        g[i], grad_y[i] = signals["g.out"], signals["grad_g.out"]
+    a, b, vm = d.a, d.b, d.scaling.multiplier_scale
+    linear = {
+        "x integrators": a * np.abs(x).max(),
+        "y integrators": b * np.abs(y).max(),
+        "z integrators": a * np.abs(z).max(),
+        "g processors": b * np.abs(g).max(),
+        "grad_g processors": a * np.abs(grad_y).max(),
+        "y summers": b * np.abs(y + g).max(),
+        "load sources": a * max(np.abs(loads).max(), np.abs(p.q).max()),
+    }
+    products = 0.0
+    if p.friction.name in ("paraboloid", "cone"):
+        xt = x.reshape(len(t), p.m, 3)[..., :2]
+        products = max(a * a * np.abs(xt).max() ** 2 / vm, a * b * (np.abs(xt) * y[..., None]).max() / vm)
+    peaks = dict(linear)
+    peaks["multiplier products"] = products
+    limit = HEADROOM * d.scaling.rail
+    ok = all(v <= limit for v in peaks.values())
+    # linear peaks scale with a, the products with a^2 (b = a when b is not set)
+    per_volt = max(linear.values()) / a
+    best = limit / per_volt
+    if products > 0:
+        best = min(best, a * math.sqrt(limit / products))
+    return RailReport(d.scaling.rail, peaks, ok, a, best)
+
+
+# --- bill of materials --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class BomLine:
+    category: str
+    part: str
+    value: str
+    quantity: int
+    note: str = ""
+
+
+def bill_of_materials(d: Design) -> list[BomLine]:
+    """Parts of the op-amp circuit. Processors: paraboloid 4 multipliers per contact (2 squarers,
+    2 x*y), cone 2 squarers + 1 square root + 2 dividers, pyramid none (resistor networks)."""
+    p = d.problem
+    m, n_g = p.m, p.n_g
+    n_int = p.state_size
+    processor_amps = {"paraboloid": 4, "cone": 4}.get(p.friction.name, 3 + p.friction.per_contact) * m
+    lines = [
+        BomLine("op-amp", "integrator", "", n_int, "3m + n_g + 6 inverting integrators"),
+        BomLine("op-amp", "inverter", "", len(d.inverted), "unity inverters for the signals used with weight > 0"),
+        BomLine("op-amp", "y summer", "", n_g, "S = -(Y + b g)"),
+        BomLine("op-amp", "limiter", "", n_g, "precision half-wave rectifier, -max(Y + b g, 0)"),
+        BomLine("op-amp", "processor stages", "", processor_amps, "scaling and summing around the multipliers"),
+        BomLine("capacitor", "integrator", _si(d.capacitor, "F"), n_int, "C0G/film, the time constant R0 C"),
+    ]
+    values = {}
+    for r in d.resistors:
+        values[r.rounded] = values.get(r.rounded, 0) + 1
+    tolerance = SERIES_TOLERANCE[d.series]
+    for value in sorted(values):
+        lines.append(BomLine("resistor", f"{d.series} {tolerance:.0%}", _si(value, "ohm"), values[value]))
+    if d.multipliers_per_contact:
+        kind = "AD633-class, X Y / 10 V" if d.scaling.multiplier_scale == 10 else f"X Y / {d.scaling.multiplier_scale:g} V"
+        lines.append(BomLine("multiplier", kind, "", d.multipliers_per_contact * m,
+                             "per contact: " + ("2 squarers, 2 products" if p.friction.name == "paraboloid"
+                                                else "2 squarers, 1 square root, 2 dividers")))
+    lines.append(BomLine("diode", "small-signal (1N4148)", "", 2 * n_g, "2 per limiter"))
+    n_sources = 6 + int(np.count_nonzero(p.q))
+    lines.append(BomLine("source", "reference / DAC channel", "", n_sources, "a f_ext (6) and the non-zero a q"))
+    return lines
+
+
+def count_comparison(d: Design) -> list[tuple[str, str, int]]:
+    """(item, the paper's count, ours as built)."""
+    p = d.problem
+    m = p.m
+    weights = sum(1 for r in d.resistors if r.amp.startswith("int:") and r.signal[0] in "xz")
+    return [
+        ("integrators", f"4m+6 = {4 * m + 6}", p.state_size),
+        ("processors (g and grad_g)", f"2m = {2 * m}", 2 * m),
+        ("connection weights (resistors for Q, G, G')", f"9m^2+12m = {9 * m * m + 12 * m}", weights),
+        ("all resistors (weights, inverters, summers, sources)", "-", len(d.resistors)),
+    ]
+
+
+def _si(value: float, unit: str) -> str:
+    for factor, prefix in ((1e6, "M"), (1e3, "k"), (1.0, ""), (1e-3, "m"), (1e-6, "u"), (1e-9, "n"), (1e-12, "p")):
+        if abs(value) >= factor:
+            return f"{value / factor:.4g} {prefix}{unit}"
+    return f"{value:.4g} {unit}"
+
+
+def bom_table(d: Design) -> str:
+    lines = bill_of_materials(d)
+    header = ("category", "part", "value", "qty", "note")
+    rows = [(l.category, l.part, l.value, str(l.quantity), l.note) for l in lines]
+    widths = [max(len(r[i]) for r in rows + [header]) for i in range(5)]
+    s = d.scaling
+    out = [f"Bill of materials: m = {d.problem.m}, friction {d.problem.friction.name}; lam = {s.lam:g} 1/s, "
+           f"C = {_si(d.capacitor, 'F')}, R0 = {_si(d.r0, 'ohm')}, {d.a:g} V/N, rails +-{s.rail:g} V"]
+    out += ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in [header] + rows]
+    out.append("")
+    out.append("counts: the paper's beside ours")
+    for item, paper, ours in count_comparison(d):
+        out.append(f"  {item:<52} paper {paper:<16} built {ours}")
+    out += [f"note: {n}" for n in d.notes]
+    return "\n".join(out)
+
+
+def bom_csv(d: Design) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["category", "part", "value", "quantity", "note"])
+    for l in bill_of_materials(d):
+        writer.writerow([l.category, l.part, l.value, l.quantity, l.note])
+    return buffer.getvalue()

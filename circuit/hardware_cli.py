@@ -1,0 +1,146 @@
+"""The hardware subcommands of ``gfonet``: ``bom``, ``tolerance`` and ``netlist``.
+
+``circuit.cli`` calls ``add_commands(subparsers)``; each command's ``run(args)`` returns the exit
+code and raises ``ProblemError`` for bad input (the CLI prints ``gfonet: error: ...``, exit 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from circuit.problem import PAPER_DURATION, ProblemError, load_problem, paper_theta, paper_wrench
+
+EXIT_OK, EXIT_FAILED = 0, 1
+
+
+def _number(text):
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def _add_scaling(parser):
+    parser.add_argument("problem", help="problem JSON file")
+    parser.add_argument("--lam", type=_number, default=1000.0, help="integrator gain 1/RC in 1/s (default 1000)")
+    parser.add_argument("--volts-per-newton", type=_number, default=1.0, help="signal scale a in V/N (default 1)")
+    parser.add_argument("--rail", type=_number, default=12.0, help="op-amp output swing +-V (default 12)")
+    parser.add_argument("--capacitor", type=_number, help="integrator C in F (default: chosen from E12)")
+    parser.add_argument("--series", default="E96", help="resistor E-series: E12, E24, E48, E96 (default E96)")
+
+
+def _design(args, strict=True):
+    from circuit.components import Scaling, design
+
+    scaling = Scaling(lam=args.lam, volts_per_newton=args.volts_per_newton, rail=args.rail, capacitor=args.capacitor)
+    return design(load_problem(args.problem), scaling, args.series, strict=strict)
+
+
+def cmd_bom(args):
+    from circuit.components import bom_csv, bom_table, rail_check
+
+    d = _design(args)
+    print(bom_table(d))
+    if args.load == "paper":
+        report = rail_check(d, wrench=lambda t: paper_wrench(paper_theta(t)), t_end=PAPER_DURATION)
+        what = "the paper's moving load over one circle"
+    else:
+        report = rail_check(d)
+        what = "the problem's load, 600 time constants"
+    print()
+    print(f"rail check ({what}, from zero):")
+    print(report.text())
+    if args.csv:
+        Path(args.csv).write_text(bom_csv(d))
+        print(f"wrote {args.csv}")
+    return EXIT_OK if report.ok else EXIT_FAILED
+
+
+def cmd_netlist(args):
+    from circuit.spice import SpiceError, netlist, run
+
+    d = _design(args, strict=args.form == "opamp")
+    t_end = args.t_end if args.t_end is not None else (PAPER_DURATION if args.load == "paper" else None)
+    text = netlist(d, args.form, t_end=t_end, load=args.load, opamp_gain=args.opamp_gain, rounded=args.rounded)
+    Path(args.out).write_text(text)
+    print(f"wrote {args.out} ({args.form} form, {len(text.splitlines())} lines)")
+    for note in d.notes:
+        print(f"note: {note}")
+    if not args.run:
+        return EXIT_OK
+    try:
+        result = run(d, text)
+    except SpiceError as err:
+        print(f"gfonet: ngspice: {err}", file=sys.stderr)
+        return EXIT_FAILED
+    x = result.final[: 3 * d.problem.m]
+    print(f"ngspice ran in {result.seconds:.2f} s, {len(result.t)} time points; final forces (N):")
+    print(" ".join(f"{v:.9f}" for v in x))
+    return EXIT_OK
+
+
+def cmd_tolerance(args):
+    from circuit.tolerance import Tolerances, histogram_png, monte_carlo, sensitivity
+
+    d = _design(args)
+    tol = Tolerances(resistor=args.resistor_tolerance, capacitor=args.capacitor_tolerance,
+                     opamp_gain_min=args.opamp_gain_min, opamp_gain_max=args.opamp_gain_max,
+                     opamp_offset=args.opamp_offset, multiplier_gain=args.multiplier_gain,
+                     multiplier_offset=args.multiplier_offset)
+    progress = (lambda message: print(message, file=sys.stderr, flush=True)) if not args.quiet else None
+    result = monte_carlo(d, tol, args.samples, seed=args.seed, progress=progress)
+    if args.json:
+        print(json.dumps(result.summary()))
+    else:
+        print(result.text())
+    if args.png:
+        histogram_png(result, args.png)
+        print(f"wrote {args.png}", file=sys.stderr)
+    if args.sensitivity:
+        print(sensitivity(d, tol, samples=args.sensitivity, seed=args.seed).text())
+    return EXIT_OK if result.settled_share == 1.0 else EXIT_FAILED
+
+
+def add_commands(subparsers) -> None:
+    """Register ``bom``, ``netlist`` and ``tolerance`` on an argparse subparsers object."""
+    bom = subparsers.add_parser("bom", help="component values, bill of materials and rail check")
+    _add_scaling(bom)
+    bom.add_argument("--csv", help="also write the BOM as CSV to this file")
+    bom.add_argument("--load", default="constant", choices=["constant", "paper"],
+                     help="rail check under the problem's load or the paper's circular motion")
+    bom.set_defaults(run=cmd_bom)
+
+    net = subparsers.add_parser("netlist", help="write an ngspice netlist of the circuit")
+    _add_scaling(net)
+    net.add_argument("--form", default="behavioural", choices=["behavioural", "opamp"])
+    net.add_argument("--out", required=True, help="netlist file to write (.cir)")
+    net.add_argument("--load", default="constant", choices=["constant", "paper"],
+                     help="the problem's constant f_ext, or the paper's circular motion")
+    net.add_argument("--t-end", type=_number, help="transient length in s (default 600 RC; paper load: one circle)")
+    net.add_argument("--opamp-gain", type=_number, default=1e5, help="op-amp DC gain (opamp form, default 1e5)")
+    net.add_argument("--rounded", action="store_true", help="E-series resistor values (opamp form)")
+    net.add_argument("--run", action="store_true", help="run it in ngspice and print the final forces")
+    net.set_defaults(run=cmd_netlist)
+
+    mc = subparsers.add_parser("tolerance", help="Monte Carlo over component tolerances")
+    _add_scaling(mc)
+    mc.add_argument("--samples", type=int, default=1000, help="number of circuits (default 1000)")
+    mc.add_argument("--seed", type=int, default=0)
+    mc.add_argument("--resistor-tolerance", type=_number, default=0.01, help="relative, uniform (default 0.01)")
+    mc.add_argument("--capacitor-tolerance", type=_number, default=0.05, help="relative, uniform (default 0.05)")
+    mc.add_argument("--opamp-gain-min", type=_number, default=1e5, help="op-amp DC gain, log-uniform from ...")
+    mc.add_argument("--opamp-gain-max", type=_number, default=1e6, help="... to (default 1e5..1e6)")
+    mc.add_argument("--opamp-offset", type=_number, default=75e-6, help="input offset, uniform +-V (default 75e-6)")
+    mc.add_argument("--multiplier-gain", type=_number, default=0.01, help="relative, uniform (default 0.01)")
+    mc.add_argument("--multiplier-offset", type=_number, default=5e-3, help="output offset, uniform +-V (default 5e-3)")
+    mc.add_argument("--png", help="write the histograms to this PNG file")
+    mc.add_argument("--sensitivity", type=int, default=0, metavar="N",
+                    help="also rank the components, N circuits per component group")
+    mc.add_argument("--json", action="store_true", help="print one JSON object")
+    mc.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    mc.set_defaults(run=cmd_tolerance)

@@ -1,0 +1,349 @@
+"""Monte Carlo over component tolerances, vectorised over thousands of circuits.
+
+Each sample is one op-amp circuit of ``circuit.components.design`` built from parts drawn at
+random (``Tolerances``), turned into non-ideal Fig. 1 blocks by ``components.opamp_nonideal``
+and compiled as ONE batched circuit (per-circuit weights, gains, leaks and offsets). The batch
+is integrated from zero (every capacitor discharged) with classical Runge-Kutta steps in the
+dimensionless time tau = lam t, so what is measured is what the circuit does: it settles or it
+does not. A circuit has settled when its rate |du/dtau| / force_scale is at most ``tol``; the
+time it first met that is its settling time (in time constants RC).
+
+Measures, each against the ideal problem (the true G, the true load):
+
+    force error           |x - x*| / |x*|, x* the reference optimum
+    equilibrium residual  |G x + f_ext| / force_scale (how far the object is from balance)
+    slip margin           1 - max_i |t_i| / (mu_i n_i): Coulomb holds where it is >= 0
+
+Distributions of the draws: resistors and capacitors uniform within +-tolerance, op-amp DC gain
+log-uniform in [gain_min, gain_max] (one value per circuit), offsets uniform within +-offset.
+"""
+
+from __future__ import annotations
+
+import math
+import time as clock
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from circuit.blocks import DiagramError
+from circuit.components import Design, Parts, opamp_nonideal
+from circuit.diagram import fig1_diagram
+from circuit.network import network_rhs
+from circuit.problem import ProblemError
+from circuit.reference import reference_solve
+
+DEFAULT_TOL = 1e-9  # settled: |du/dtau| below this times the force scale
+DEFAULT_MAX_TIME = 1500.0  # time constants
+MAX_STEP = 2.0  # time constants, the longest Runge-Kutta step tried
+DIVERGED = 1e3  # a state this many times the optimum's largest value has run away
+STEP_SAFETY = 1.5  # the step must stay stable for modes this much faster than the ideal circuit's
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Part tolerances (see the module docstring for the distributions).
+
+    resistor, capacitor      relative (0.01 = 1 %)
+    opamp_gain_min/max       DC open-loop gain range (inf, inf: ideal op-amps)
+    opamp_offset             input offset voltage, V
+    multiplier_gain          relative gain error of the processors' multipliers
+    multiplier_offset        output offset of the processors, V
+    """
+
+    resistor: float = 0.01
+    capacitor: float = 0.05
+    opamp_gain_min: float = 1e5
+    opamp_gain_max: float = 1e6
+    opamp_offset: float = 75e-6
+    multiplier_gain: float = 0.01
+    multiplier_offset: float = 5e-3
+
+    def checked(self) -> "Tolerances":
+        for name in ("resistor", "capacitor", "opamp_offset", "multiplier_gain", "multiplier_offset"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ProblemError(f"{name}: a tolerance must be a finite number >= 0, got {value!r}")
+        for name in ("resistor", "capacitor", "multiplier_gain"):
+            if getattr(self, name) >= 1:
+                raise ProblemError(f"{name}: a relative tolerance must be below 1 (100 %), got {getattr(self, name)!r}")
+        low, high = self.opamp_gain_min, self.opamp_gain_max
+        if not (low > 1 and high >= low) or math.isnan(low) or math.isnan(high):
+            raise ProblemError(f"opamp_gain_min: the op-amp gain range must satisfy 1 < min <= max, got {low!r}..{high!r}")
+        return self
+
+
+IDEAL_PARTS = Tolerances(0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0)
+
+
+def sample_parts(d: Design, tol: Tolerances, count: int, rng: np.random.Generator) -> Parts:
+    """``count`` circuits' worth of parts around the exact design values."""
+    p = d.problem
+    n_r = len(d.resistors)
+
+    def spread(width, shape):
+        return rng.uniform(-width, width, size=shape) if width > 0 else np.zeros(shape)
+
+    resistors = d.resistor_values(rounded=False) * (1.0 + spread(tol.resistor, (count, n_r)))
+    capacitors = d.capacitor * (1.0 + spread(tol.capacitor, (count, p.state_size)))
+    if math.isinf(tol.opamp_gain_min):
+        gain = np.full(count, np.inf)
+    else:
+        gain = np.exp(rng.uniform(math.log(tol.opamp_gain_min), math.log(tol.opamp_gain_max), size=count))
+    n_mult = p.n_g + 3 * p.m
+    return Parts(resistors, capacitors, gain,
+                 spread(tol.opamp_offset, (count, p.state_size)),
+                 spread(tol.opamp_offset, (count, len(d.inverted))),
+                 spread(tol.opamp_offset, (count, p.n_g)),
+                 spread(tol.multiplier_gain, (count, n_mult)),
+                 spread(tol.multiplier_offset, (count, n_mult)))
+
+
+def _step_size(problem, state):
+    """The RK4 step (tau units): the longest that keeps every mode of the ideal network's
+    linearisation at ``state`` stable with eigenvalues inflated by STEP_SAFETY (room for the
+    parts' spread). The equilibria of the RK4 map are exactly those of the circuit, so a long
+    step changes the path, not where it settles."""
+    n = problem.state_size
+    h = 1e-7 * max(1.0, float(np.abs(state).max()))
+    base = network_rhs(problem, state)
+    jac = np.empty((n, n))
+    for i in range(n):
+        shifted = state.copy()
+        shifted[i] += h
+        jac[:, i] = (network_rhs(problem, shifted) - base) / h
+    modes = np.linalg.eigvals(jac) * STEP_SAFETY
+    modes = modes[np.abs(modes) > 1e-9]
+    for step in np.linspace(MAX_STEP, MAX_STEP / 40, 80):
+        z = step * modes
+        if np.all(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1.0):
+            return float(step)
+    raise ProblemError("tolerance: no stable Runge-Kutta step found for this network")
+
+
+def _subset(parts: Parts, index) -> Parts:
+    """The parts of the circuits ``index`` of a batch (shared values stay shared)."""
+    fields = {}
+    for name, value in vars(parts).items():
+        value = np.asarray(value)
+        fields[name] = value[index] if value.ndim else value
+    return Parts(**fields)
+
+
+@dataclass
+class MonteCarloResult:
+    """Per-circuit measures (arrays of length ``samples``) and how the run went."""
+
+    samples: int
+    force_error: np.ndarray
+    equilibrium_residual: np.ndarray
+    slip_margin: np.ndarray
+    settled: np.ndarray
+    settle_time: np.ndarray  # time constants; nan where not settled
+    diverged: np.ndarray  # ran away (unstable)
+    ideal_slip_margin: float
+    seconds: float
+    tolerances: Tolerances
+    step: float
+
+    @property
+    def settled_share(self) -> float:
+        return float(np.mean(self.settled))
+
+    def _stats(self, values):
+        v = values[self.settled]
+        if v.size == 0:
+            return {"median": None, "p95": None, "p99": None, "max": None}
+        return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)),
+                "p99": float(np.percentile(v, 99)), "max": float(v.max())}
+
+    def summary(self) -> dict:
+        return {
+            "samples": self.samples,
+            "settled_share": self.settled_share,
+            "diverged_share": float(np.mean(self.diverged)),
+            "force_error": self._stats(self.force_error),
+            "equilibrium_residual": self._stats(self.equilibrium_residual),
+            "slip_margin": {**self._stats(self.slip_margin), "min": float(self.slip_margin[self.settled].min())
+                            if self.settled.any() else None, "ideal": self.ideal_slip_margin},
+            "settle_time_rc": self._stats(self.settle_time),
+            "holding_share": float(np.mean(self.slip_margin[self.settled] >= 0)) if self.settled.any() else 0.0,
+            "seconds": self.seconds,
+            "tolerances": asdict(self.tolerances),
+        }
+
+    def text(self) -> str:
+        s = self.summary()
+        lines = [f"Monte Carlo: {self.samples} circuits in {self.seconds:.1f} s "
+                 f"(RK4, step {self.step:.3g} RC); {s['settled_share']:.2%} settled, "
+                 f"{s['diverged_share']:.2%} ran away (unstable)"]
+        for key, label in (("force_error", "force error |x - x*|/|x*|"),
+                           ("equilibrium_residual", "equilibrium |Gx + f|/f_scale"),
+                           ("slip_margin", "Coulomb slip margin"), ("settle_time_rc", "settling time (RC)")):
+            st = s[key]
+            if st["median"] is None:
+                lines.append(f"  {label:<30} (no circuit settled)")
+                continue
+            lines.append(f"  {label:<30} median {st['median']:.3e}  95% {st['p95']:.3e}  99% {st['p99']:.3e}  "
+                         f"max {st['max']:.3e}")
+        lines.append(f"  slip margin of the ideal circuit {self.ideal_slip_margin:+.4f}; circuits holding under "
+                     f"Coulomb (margin >= 0): {s['holding_share']:.2%}")
+        return "\n".join(lines)
+
+
+def _slip_margin(problem, x):
+    xc = x.reshape(x.shape[:-1] + (problem.m, 3))
+    tangential = np.hypot(xc[..., 0], xc[..., 1])
+    capacity = problem.mu * xc[..., 2]
+    idle = np.linalg.norm(xc, axis=-1) <= 1e-9 * problem.force_scale
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(capacity > 0, tangential / np.where(capacity > 0, capacity, 1.0), np.inf)
+    return 1.0 - np.where(idle, 0.0, ratio).max(axis=-1)
+
+
+def run_batch(d: Design, parts: Parts, tol: float = DEFAULT_TOL, max_time: float = DEFAULT_MAX_TIME,
+              progress=None):
+    """Integrate the batch of circuits built from ``parts`` from zero. Returns (u (B, n) at the
+    end, settled (B,), settle time (B,) in time constants, diverged (B,), step). A circuit
+    whose state exceeds DIVERGED times the optimum's largest value has run away (it is unstable)
+    and is taken out. Once most circuits have settled, the rest are recompiled as a smaller
+    batch (a settled circuit stays where it is)."""
+    p = d.problem
+    ref = reference_solve(p)
+    if ref.status != "optimal":
+        raise ProblemError(f"problem: the reference solver finds no optimum ({ref.status}: {ref.message})")
+    count = np.asarray(parts.resistors).shape[0]
+    h = _step_size(p, ref.state)
+    u = np.zeros((count, p.state_size))
+    settled = np.zeros(count, dtype=bool)
+    settle_time = np.full(count, np.nan)
+    diverged = np.zeros(count, dtype=bool)
+    scale = p.force_scale
+    bound = max(float(np.abs(ref.state).max()), scale)
+    steps = int(math.ceil(max_time / h))
+    check_every = max(1, int(round(5.0 / h)))  # look at the rates every 5 time constants
+    report_every = max(1, steps // 10)
+    active = np.arange(count)  # the circuits still integrated
+
+    def compiled(index):
+        return fig1_diagram(p, lam=1.0, nonideal=opamp_nonideal(d, _subset(parts, index))).compile()
+
+    circuit = compiled(active)
+    v = u[active]
+    for k in range(1, steps + 1):
+        with np.errstate(over="ignore", invalid="ignore"):
+            try:
+                k1 = circuit.rhs(v)
+                k2 = circuit.rhs(v + 0.5 * h * k1)
+                k3 = circuit.rhs(v + 0.5 * h * k2)
+                k4 = circuit.rhs(v + h * k3)
+            except DiagramError:  # a state overflowed to inf or NaN
+                raise ProblemError(f"tolerance: circuits diverged after {k * h:g} RC (the step {h:.3g} RC is "
+                                   "unstable for them, or the circuits are)") from None
+        v = v + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        if k % check_every == 0 or k == steps:
+            runaway = np.abs(v).max(axis=1) > DIVERGED * bound
+            diverged[active[runaway]] = True
+            rate = np.linalg.norm(circuit.rhs(np.where(runaway[:, None], 0.0, v)), axis=1) / scale
+            now = (rate <= tol) & ~runaway
+            settle_time[active[now]] = k * h
+            settled[active[now]] = True
+            u[active] = v
+            done = now | runaway
+            if done.all():
+                break
+            if runaway.any() or now.mean() > 0.5:  # drop settled and runaway circuits from the batch
+                active = active[~done]
+                circuit = compiled(active)
+                v = u[active]
+        if progress is not None and k % report_every == 0:
+            progress(f"tolerance: {100 * k // steps}% of {max_time:g} RC, {int(settled.sum())}/{count} settled, "
+                     f"{int(diverged.sum())} running away")
+    u[active] = v
+    return u, settled, settle_time, diverged, h
+
+
+def monte_carlo(d: Design, tol: Tolerances | None = None, samples: int = 1000, seed: int = 0,
+                settle_tol: float = DEFAULT_TOL, max_time: float = DEFAULT_MAX_TIME, progress=None) -> MonteCarloResult:
+    """``samples`` random circuits of the design (see the module docstring)."""
+    tol = (tol or Tolerances()).checked()
+    if not (isinstance(samples, (int, np.integer)) and samples >= 1):
+        raise ProblemError(f"--samples: must be a whole number >= 1, got {samples!r}")
+    start = clock.perf_counter()
+    p = d.problem
+    parts = sample_parts(d, tol, int(samples), np.random.default_rng(seed))
+    u, settled, settle_time, diverged, h = run_batch(d, parts, settle_tol, max_time, progress)
+    x = u[:, :3 * p.m]
+    x_star = reference_solve(p).x
+    force_error = np.linalg.norm(x - x_star, axis=1) / np.linalg.norm(x_star)
+    equilibrium = np.linalg.norm(x @ p.G.T + p.wrench, axis=1) / p.force_scale
+    return MonteCarloResult(int(samples), force_error, equilibrium, _slip_margin(p, x), settled, settle_time,
+                            diverged, float(_slip_margin(p, x_star)), clock.perf_counter() - start, tol, h)
+
+
+# --- sensitivity -----------------------------------------------------------------------------
+GROUPS = {
+    "resistors": ("resistor",),
+    "capacitors": ("capacitor",),
+    "op-amp gain": ("opamp_gain_min", "opamp_gain_max"),
+    "op-amp offset": ("opamp_offset",),
+    "multiplier gain": ("multiplier_gain",),
+    "multiplier offset": ("multiplier_offset",),
+}
+
+
+@dataclass
+class Sensitivity:
+    """Per component group: the force error with only that group's tolerance (others ideal)."""
+
+    rows: list[tuple[str, float, float, float]]  # (group, rms force error, 95 % force error, settled share)
+
+    def text(self) -> str:
+        lines = ["sensitivity (one group at a time, the others ideal), largest first:",
+                 f"  {'group':<18} {'rms force error':>16} {'95% force error':>16} {'settled':>8}"]
+        lines += [f"  {g:<18} {rms:16.3e} {p95:16.3e} {share:8.1%}" for g, rms, p95, share in self.rows]
+        return "\n".join(lines)
+
+
+def sensitivity(d: Design, tol: Tolerances | None = None, samples: int = 200, seed: int = 0) -> Sensitivity:
+    """Rank the component groups by the force error each causes alone."""
+    tol = (tol or Tolerances()).checked()
+    rows = []
+    for group, names in GROUPS.items():
+        alone = replace(IDEAL_PARTS, **{name: getattr(tol, name) for name in names})
+        result = monte_carlo(d, alone, samples, seed)
+        err = result.force_error[result.settled]
+        rms = float(np.sqrt(np.mean(err**2))) if err.size else math.inf
+        p95 = float(np.percentile(err, 95)) if err.size else math.inf
+        rows.append((group, rms, p95, result.settled_share))
+    rows.sort(key=lambda r: -r[1])
+    return Sensitivity(rows)
+
+
+def histogram_png(result: MonteCarloResult, path) -> None:
+    """Four histograms: force error, equilibrium residual (log10), slip margin, settling time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = result.settled
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
+    panels = [
+        (np.log10(np.maximum(result.force_error[ok], 1e-300)), "log10 force error |x - x*| / |x*|"),
+        (np.log10(np.maximum(result.equilibrium_residual[ok], 1e-300)), "log10 equilibrium residual |Gx + f| / f_scale"),
+        (result.slip_margin[ok], "Coulomb slip margin (>= 0 holds)"),
+        (result.settle_time[ok], "settling time (RC)"),
+    ]
+    for ax, (values, label) in zip(axes.flat, panels):
+        ax.hist(values, bins=60, color="#4477aa")
+        ax.set_xlabel(label)
+        ax.set_ylabel("circuits")
+    axes.flat[2].axvline(result.ideal_slip_margin, color="k", ls="--", label="ideal circuit")
+    axes.flat[2].legend()
+    fig.suptitle(f"{result.samples} circuits, {result.settled_share:.1%} settled "
+                 f"(resistors +-{result.tolerances.resistor:.1%}, op-amp gain {result.tolerances.opamp_gain_min:.0e}.."
+                 f"{result.tolerances.opamp_gain_max:.0e})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, metadata={"Software": None})
+    plt.close(fig)
