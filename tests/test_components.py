@@ -1,0 +1,197 @@
+"""Scaling to components: E-series values, the designed resistors counted by hand from G, the
+op-amp circuit's finite-gain model against hand-derived leaks, the BOM, the rail check and the
+refusal of choices that cannot work."""
+
+import argparse
+import csv
+import io
+import json
+
+import numpy as np
+import pytest
+
+from circuit.components import (Scaling, bill_of_materials, bom_csv, bom_table, count_comparison, design,
+                                e_series_round, nominal_parts, opamp_nonideal, processor_scales, rail_check)
+from circuit.diagram import fig1_diagram
+from circuit.hardware_cli import add_commands
+from circuit.network import network_rhs
+from circuit.problem import ProblemError, paper_example
+
+
+def test_e_series_values_and_rounding():
+    # values read off the standard tables
+    assert e_series_round(1.02e3, "E96") == 1.02e3
+    assert e_series_round(4.99e3, "E96") == 4.99e3
+    assert e_series_round(97.6, "E96") == 97.6
+    assert e_series_round(4.8e3, "E96") == 4.75e3  # 4.75 is 1.05 % below, 4.87 is 1.46 % above
+    assert e_series_round(50e3, "E12") == 47e3  # 47k is 6 % below, 56k 12 % above
+    assert e_series_round(3.0e-9, "E12") == pytest.approx(3.3e-9)  # 10 % below 3.3, 25 % above 2.7 in ratio
+    assert e_series_round(9.9e3, "E24") == 10e3  # the next decade
+    np.testing.assert_array_equal(e_series_round(np.array([100.0, 4.7e6]), "E12"), [100.0, 4.7e6])
+    with pytest.raises(ProblemError, match="series"):
+        e_series_round(1e3, "E7")
+    with pytest.raises(ProblemError, match="value"):
+        e_series_round(-1.0)
+
+
+def test_unit_resistor_and_capacitor_give_the_time_constant():
+    d = design(paper_example(), Scaling(lam=1000.0))
+    assert d.scaling.lam * d.r0 * d.capacitor == pytest.approx(1.0, rel=1e-12)
+    assert d.capacitor == pytest.approx(22e-9)  # the E12 value nearest R0 = 47 kOhm: 1/(1000 * 22 nF) = 45.5 kOhm
+    d = design(paper_example(), Scaling(lam=250.0, capacitor=100e-9))
+    assert d.r0 == pytest.approx(40e3)
+
+
+def test_resistors_counted_by_hand_from_the_grasp_matrix():
+    p = paper_example()
+    d = design(p)
+    G = p.G
+    m = p.m
+    nonzero_G = int(np.count_nonzero(np.abs(G) > 1e-12))
+    # each x integrator: Q_ii, the grad_g processor and the non-zero column of G;
+    # each z integrator: the non-zero row of G and f_ext; each y integrator: the limiter and itself
+    integrator_inputs = 3 * m + 3 * m + nonzero_G + nonzero_G + 6 + 2 * p.n_g
+    # inverters: x_j when some G_rj < 0 (weight -G_rj > 0), z_r when some G_rj > 0
+    inverted = [f"x{j + 1}" for j in range(3 * m) if np.any(G[:, j] < -1e-12)]
+    inverted += [f"z{r + 1}" for r in range(6) if np.any(G[r] > 1e-12)]
+    assert d.inverted == inverted
+    assert len(d.resistors) == integrator_inputs + 2 * len(inverted) + 3 * p.n_g
+    assert len(d.resistors) == 95 and len(inverted) == 11  # the paper's example, from the numbers above
+    for r in d.resistors:
+        assert r.ohms == pytest.approx(d.r0 / abs(r.weight), rel=1e-12)
+
+
+def test_ideal_parts_are_the_ideal_circuit():
+    p = paper_example()
+    d = design(p)
+    flaws = opamp_nonideal(d, nominal_parts(d))
+    for name, ni in flaws.items():
+        for field, value in ni.departures().items():
+            assert np.abs(value).max() <= 4e-16, (name, field)
+    circuit = fig1_diagram(p, lam=1.0, nonideal=flaws).compile()
+    u = np.random.default_rng(0).normal(size=(20, p.state_size))
+    np.testing.assert_allclose(circuit.rhs(u), network_rhs(p, u), rtol=0, atol=1e-14)
+
+
+def test_finite_gain_leak_and_gain_error_by_hand():
+    p = paper_example()
+    d = design(p)
+    A = 2e4
+    flaws = opamp_nonideal(d, nominal_parts(d, opamp_gain=A))
+    G = p.G
+    # x integrator i: inputs Q_ii, grad_g and G'_i. (all |weight| as in G), so R0 * sum(1/R) = 2 + sum|G_ri|
+    np.testing.assert_allclose(flaws["int_x"].leakage, (2 + np.abs(G).sum(axis=0)) / A, rtol=1e-12)
+    np.testing.assert_allclose(flaws["int_z"].leakage, (np.abs(G).sum(axis=1) + 1) / A, rtol=1e-12)
+    np.testing.assert_allclose(flaws["int_y"].leakage, 2 / A, rtol=1e-12)
+    np.testing.assert_allclose(flaws["int_x"].gain_error, A / (A + 1) - 1, rtol=0, atol=1e-15)
+    # a weight through a unity inverter (noise gain 2) loses 2/A; the y summer (noise gain 3) 3/A
+    ge = flaws["G"].gain_error
+    assert ge[0, 5] == pytest.approx(1 / (1 + 2 / A) - 1, rel=1e-12)  # G[0, 5] = -1: weight +1, x6 inverted
+    assert ge[0, 0] == 0.0  # G[0, 0] = +1: weight -1, x1 directly
+    np.testing.assert_allclose(flaws["sum_y"].gain_error, 1 / (1 + 3 / A) - 1, rtol=1e-12)
+
+
+def test_offsets_follow_the_noise_gain():
+    p = paper_example()
+    d = design(p)
+    parts = nominal_parts(d)
+    parts.offset_integrator = np.full(p.state_size, 1e-4)
+    flaws = opamp_nonideal(d, parts)
+    # an integrator's offset reaches its input times R0 * sum(1/R); in newtons at 1 V/N
+    np.testing.assert_allclose(flaws["int_z"].offset, 1e-4 * (np.abs(p.G).sum(axis=1) + 1), rtol=1e-12)
+
+
+def test_processor_scale_factors_by_hand():
+    p = paper_example()
+    d = design(p, Scaling(volts_per_newton=2.0, volts_per_multiplier=0.5, multiplier_scale=10.0))
+    scales = {(s.output, s.input): s.gain for s in processor_scales(d)}
+    assert scales[("gp1", "(x1^2 + x2^2)/Vm")] == pytest.approx(0.5 * 10 / 4)  # b Vm / a^2
+    assert scales[("gp1", "x3")] == pytest.approx(-0.6 * 0.5 / 2)  # -mu b / a
+    assert scales[("p1", "x1 y1/Vm")] == pytest.approx(2 * 10 / 0.5)  # 2 Vm / b
+    assert scales[("p3", "y1")] == pytest.approx(-0.6 * 2 / 0.5)  # -mu a / b
+
+
+def test_bom_counts_beside_the_papers():
+    p = paper_example()
+    d = design(p)
+    lines = bill_of_materials(d)
+    resistors = sum(l.quantity for l in lines if l.category == "resistor")
+    assert resistors == len(d.resistors)
+    integrators = [l for l in lines if l.part == "integrator" and l.category == "op-amp"][0]
+    assert integrators.quantity == 4 * p.m + 6  # the paper's count, for one constraint per contact
+    multipliers = [l for l in lines if l.category == "multiplier"][0]
+    assert multipliers.quantity == 4 * p.m
+    rows = list(csv.DictReader(io.StringIO(bom_csv(d))))
+    assert sum(int(r["quantity"]) for r in rows if r["category"] == "resistor") == len(d.resistors)
+    counts = {item: (paper, ours) for item, paper, ours in count_comparison(d)}
+    assert counts["integrators"] == ("4m+6 = 18", 18)
+    assert counts["connection weights (resistors for Q, G, G')"][0] == "9m^2+12m = 117"
+    assert "9m^2+12m = 117" in bom_table(d)
+
+
+def test_rail_check_of_the_static_load():
+    p = paper_example()
+    report = rail_check(design(p))
+    assert report.ok
+    # it settles at the optimum, so the x and z nodes reach at least the optimum's values (a = 1 V/N)
+    from circuit.reference import reference_solve
+
+    ref = reference_solve(p)
+    assert report.peaks["x integrators"] >= np.abs(ref.x).max() - 1e-9
+    assert report.peaks["z integrators"] >= np.abs(ref.state[12:]).max() - 1e-9
+    # scaled up past the reported limit, a node is flagged
+    too_big = design(p, Scaling(volts_per_newton=1.2 * report.best_volts_per_newton))
+    flagged = rail_check(too_big)
+    assert not flagged.ok and "too close to the rail" in flagged.text()
+
+
+@pytest.mark.parametrize("scaling, field", [
+    (Scaling(rail=0.5), "rail"),  # the load alone (0.988 N at 1 V/N) needs more than 0.5 V
+    (Scaling(lam=1e6), "lam"),  # too fast for 1 MHz op-amps
+    (Scaling(lam=1000.0, capacitor=1.0), "capacitor"),
+    (Scaling(lam=0.001, capacitor=1e-6), "lam"),  # R0 = 1 GOhm
+    (Scaling(volts_per_newton=-1.0), "volts_per_newton"),
+])
+def test_impossible_choices_are_refused(scaling, field):
+    with pytest.raises(ProblemError, match=f"^{field}:"):
+        design(paper_example(), scaling)
+
+
+def test_a_weight_needing_an_impossible_resistor_is_refused_unless_not_strict():
+    p = paper_example()
+    # torque rows in millimetres: weights of 1000 need 45 ohm resistors
+    from circuit.problem import Contact, GraspProblem
+
+    contacts = tuple(Contact.make(1000 * c.position, c.normal, c.mu) for c in p.contacts)
+    big = GraspProblem(contacts, p.wrench)
+    with pytest.raises(ProblemError, match="^weights: .* outside"):
+        design(big)
+    assert design(big, strict=False).notes
+
+
+def run_cli(argv):
+    parser = argparse.ArgumentParser(prog="gfonet")
+    add_commands(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.run(args)
+
+
+def test_bom_command(tmp_path, capsys):
+    path = tmp_path / "paper.json"
+    paper_example().save(path)
+    assert run_cli(["bom", str(path), "--csv", str(tmp_path / "bom.csv")]) == 0
+    out = capsys.readouterr().out
+    assert "4m+6 = 18" in out and "all nodes within the rails" in out
+    assert (tmp_path / "bom.csv").read_text().startswith("category,part,value,quantity,note")
+    with pytest.raises(ProblemError, match="^rail:"):
+        run_cli(["bom", str(path), "--rail", "0.1"])
+
+
+def test_netlist_command_writes_the_file(tmp_path, capsys):
+    path = tmp_path / "paper.json"
+    paper_example().save(path)
+    out = tmp_path / "fig1.cir"
+    assert run_cli(["netlist", str(path), "--form", "opamp", "--out", str(out)]) == 0
+    assert "Xint_x1 0 n_x1 x1 opamp" in out.read_text()
+    with pytest.raises(ProblemError, match="^lam:"):
+        run_cli(["netlist", str(path), "--out", str(out), "--lam", "-5"])

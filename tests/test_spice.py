@@ -1,0 +1,132 @@
+"""ngspice runs of the generated netlists: the behavioural form settles to the reference optimum
+(relative force error <= 1e-6) from zero on the paper's example and on generated grasps, its
+transient follows circuit.simulate, and the op-amp form's error is what our finite-gain model
+predicts. Needs the ``ngspice`` executable (Debian package ``ngspice``)."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from circuit.components import Scaling, design, nominal_parts, opamp_nonideal
+from circuit.diagram import fig1_diagram
+from circuit.problem import Contact, GraspProblem, ProblemError, paper_example, paper_theta, paper_wrench
+from circuit.reference import reference_solve
+from circuit.simulate import settle, simulate
+from circuit.spice import SpiceError, netlist, run, simulate_spice
+
+TARGET = 1e-6  # relative force error of the behavioural netlist (issue 5)
+
+
+def relative_error(x, x_star):
+    return np.linalg.norm(x - x_star) / np.linalg.norm(x_star)
+
+
+def generated_grasp(seed, m, friction):
+    """m contacts on a sphere of radius 0.5 with tilted inward normals, loaded with f_ext = -G x0
+    for forces x0 strictly inside both Coulomb's cone and the paraboloid (so resistible)."""
+    rng = np.random.default_rng(seed)
+    contacts, forces = [], []
+    for _ in range(m):
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        contact = Contact.make(0.5 * direction, -direction + 0.3 * rng.normal(size=3), rng.uniform(0.4, 1.0))
+        normal = rng.uniform(0.3, 1.5)
+        tangential = rng.uniform(0, 0.6) * min(contact.mu * normal, np.sqrt(contact.mu * normal))
+        angle = rng.uniform(0, 2 * np.pi)
+        contacts.append(contact)
+        forces.append([tangential * np.cos(angle), tangential * np.sin(angle), normal])
+    problem = GraspProblem(tuple(contacts), np.zeros(6), friction)
+    return problem.with_wrench(-problem.G @ np.concatenate(forces))
+
+
+def test_behavioural_paper_example_settles_to_the_optimum():
+    p = paper_example()
+    result = simulate_spice(design(p))
+    assert relative_error(result.final[:9], reference_solve(p).x) <= TARGET
+    assert np.all(result.final[9:12] >= -1e-9)  # Theorem 1: y stays >= 0 (to ngspice's tolerance)
+
+
+@pytest.mark.parametrize("seed, m, friction", [(1, 4, "paraboloid"), (3, 10, "paraboloid"), (4, 5, "pyramid:8")])
+def test_behavioural_generated_grasps_settle_to_the_optimum(seed, m, friction):
+    p = generated_grasp(seed, m, friction)
+    settled = settle(p, lam=1.0, tol=1e-9)  # only to know how long to run ngspice
+    assert settled.success
+    d = design(p, strict=False)
+    result = simulate_spice(d, t_end=1.5 * settled.time / d.scaling.lam)
+    assert relative_error(result.final[:3 * m], reference_solve(p).x) <= TARGET
+
+
+def test_behavioural_cone_settles_to_the_float_models_equilibrium():
+    # the reference solves the exact cone; the network (float and netlist) the smoothed one
+    p = generated_grasp(2, 7, "cone")
+    settled = settle(p, lam=1.0, tol=1e-11)
+    d = design(p, strict=False)
+    result = simulate_spice(d, t_end=1.5 * settled.time / d.scaling.lam)
+    assert relative_error(result.final[:21], settled.u[:21]) <= TARGET
+
+
+def test_transient_agrees_with_the_continuous_simulation():
+    p = paper_example()
+    d = design(p)
+    result = simulate_spice(d, t_end=0.1)  # 100 time constants of the start-up from zero
+    reference = simulate(p, (0.0, 0.1), lam=d.scaling.lam).sol(result.t).T
+    assert result.t[-1] == pytest.approx(0.1)
+    assert np.abs(result.states - reference).max() <= 2e-5 * p.force_scale
+
+
+def test_moving_load_transient_agrees_with_the_continuous_simulation():
+    p = paper_example()
+    d = design(p)
+    result = simulate_spice(d, t_end=2.0, load="paper")
+    reference = simulate(p, (0.0, 2.0), lam=d.scaling.lam, wrench=lambda t: paper_wrench(paper_theta(t)))
+    assert np.abs(result.states - reference.sol(result.t).T).max() <= 2e-5 * p.force_scale
+    # the load moved: the final forces differ from the static optimum at theta = 0
+    assert relative_error(result.final[:9], reference_solve(p).x) > 1e-3
+
+
+def predicted_equilibrium(d, parts):
+    """Our non-ideal Fig. 1 model of the op-amp circuit, integrated to rest with LSODA."""
+    circuit = fig1_diagram(d.problem, lam=1.0, nonideal=opamp_nonideal(d, parts)).compile()
+    sol = solve_ivp(lambda t, u: circuit.rhs(u), (0, 3000), np.zeros(d.problem.state_size), method="LSODA",
+                    rtol=1e-12, atol=1e-14)
+    return sol.y[:, -1]
+
+
+@pytest.mark.parametrize("gain, rounded", [(1e4, False), (1e5, True)])
+def test_opamp_form_error_matches_the_finite_gain_model(gain, rounded):
+    p = paper_example()
+    d = design(p)
+    x_star = reference_solve(p).x
+    spice_x = simulate_spice(d, "opamp", opamp_gain=gain, rounded=rounded).final[:9]
+    model_x = predicted_equilibrium(d, nominal_parts(d, rounded=rounded, opamp_gain=gain))[:9]
+    predicted = np.linalg.norm(model_x - x_star)
+    assert predicted > 10 / gain * 0.1  # finite gain does cost accuracy, of order 1/A
+    assert np.linalg.norm(spice_x - model_x) <= 0.1 * predicted  # the issue's 10 %
+
+
+def test_ngspice_failure_quotes_the_explaining_log_line():
+    d = design(paper_example())
+    broken = netlist(d).replace("V=max(", "V=maxx(", 1)
+    with pytest.raises(SpiceError, match="no such function 'maxx'"):
+        run(d, broken)
+
+
+def test_netlist_bad_input_is_refused():
+    d = design(paper_example())
+    with pytest.raises(ProblemError, match="--form"):
+        netlist(d, "transistor")
+    with pytest.raises(ProblemError, match="t_end"):
+        netlist(d, t_end=-1.0)
+    with pytest.raises(ProblemError, match="load"):
+        netlist(d, load="sideways")
+    with pytest.raises(ProblemError, match="opamp_gain"):
+        netlist(d, "opamp", opamp_gain=0.5)
+
+
+def test_netlist_text_is_deterministic_and_names_the_parts():
+    d = design(paper_example(), Scaling(lam=1000.0))
+    text = netlist(d, "opamp", rounded=True)
+    assert text == netlist(d, "opamp", rounded=True)
+    assert ".tran" in text and " uic" in text and "wrdata" in text
+    for r in d.resistors:  # every designed resistor is in the netlist with its E96 value
+        assert f"\n{r.ref} " in text and f"{r.rounded:.17g}" in text
