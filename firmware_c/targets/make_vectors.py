@@ -1,0 +1,272 @@
+"""The built-in test problems of the target firmware, and what the firmware must print for them.
+
+    PYTHONPATH=. python3 firmware_c/targets/make_vectors.py     # rewrites vectors.json and vectors.h
+
+Each case is a physical grasp problem scaled into the core's format by ``fixedpoint.scaling`` and
+quantised by ``fixedpoint.constants`` (raw Q-format integers, GFO_FRAC_BITS = 24), plus a schedule
+of scaled wrenches. ``vectors.json`` holds the raw constants (the slow part: scaling solves each
+problem with Clarabel); ``vectors.h`` is rendered from it alone, so it can be checked against it.
+Neither file carries a timestamp.
+
+The schedule the firmware (firmware.c) runs per case, from the cold start:
+
+    set wrench row 0, run `first_steps` single steps;
+    for each further row: set it, run `steps_per_row` single steps;     (a wrench update per tick)
+    then one gfo_run(final_steps, final_tolerance) with the last row.
+
+A single step is gfo_run(solver, 1, 0, &info). After every single step the firmware folds the
+state u = (x, y, z) and the info (status, steps, saturations, last_residual) into a digest: 32-bit
+FNV-1a over 32-bit words, h = (h ^ word) * 16777619 mod 2^32 from h = 2166136261, words taken
+as unsigned two's complement. It prints, per case:
+
+    case <name> m <m> facets <K>
+    digest <steps hashed> <8 hex digits>
+    final <status> <steps> <saturations> <last_residual>
+    state <3m + n_g + 6 words, 8 hex digits each, two's complement>
+
+``expected_output`` computes the same text from the bit-true model (``fixedpoint.model``), which
+is how the tests check every target, every step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from circuit.friction import parse_friction  # noqa: E402
+from circuit.problem import Contact, GraspProblem, paper_example, paper_wrench  # noqa: E402
+from fixedpoint.constants import PARABOLOID, FixedPointProblem  # noqa: E402
+from fixedpoint.model import BitTrueModel  # noqa: E402
+
+JSON_PATH = HERE / "vectors.json"
+HEADER_PATH = HERE / "vectors.h"
+FRAC_BITS = 24
+SEED = 20040601  # the generated grasps' random generator
+FNV_OFFSET, FNV_PRIME = 2166136261, 16777619
+
+
+@dataclass(frozen=True)
+class Case:
+    """One built-in test problem: raw constants and the schedule (see the module docstring)."""
+
+    name: str
+    description: str
+    fixed: FixedPointProblem
+    rows: np.ndarray  # (T, 6) raw scaled wrenches
+    first_steps: int
+    steps_per_row: int
+    final_steps: int
+    final_tolerance: int
+    force_unit: float  # the scaling's reference force s (N): physical force = s * raw * 2^-F
+    length_unit: float  # its reference length L (m)
+
+
+# ---- the problems ------------------------------------------------------------------------------
+
+def sphere_grasp(rng, contacts: int, friction: str, dense_objective: bool) -> GraspProblem:
+    """Fingertips spread over a sphere of radius 4 cm, pressing inwards; a 0.1 - 0.5 kg object
+    under gravity with a small disturbance torque (N, N m). Dense objectives are SPD with a
+    linear term (they exercise the core's dense-Q path)."""
+    radius = 0.04
+    directions = rng.normal(size=(contacts, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    mu = rng.uniform(0.5, 0.9, size=contacts)
+    cs = tuple(Contact.make(radius * d, -d, float(k)) for d, k in zip(directions, mu))
+    mass = rng.uniform(0.1, 0.5)
+    wrench = np.concatenate([[0.0, 0.0, 9.8 * mass], rng.uniform(-0.01, 0.01, size=3)])
+    n = 3 * contacts
+    if dense_objective:
+        a = rng.normal(size=(n, n))
+        Q = np.eye(n) + 0.3 * a @ a.T / n
+        q = rng.uniform(-0.2, 0.2, size=n)
+    else:
+        Q, q = np.eye(n), np.zeros(n)
+    return GraspProblem(cs, wrench, parse_friction(friction), Q, q)
+
+
+def resistible_sphere_grasp(rng, contacts, friction, dense_objective):
+    """The first seeded draw whose optimum exists (Clarabel says the grasp resists its load).
+    Returns the problem and its optimum as a state (x, y, z)."""
+    from circuit.reference import reference_solve  # the `reference` extra (Clarabel)
+
+    while True:
+        problem = sphere_grasp(rng, contacts, friction, dense_objective)
+        solution = reference_solve(problem)
+        if solution.success:
+            return problem, solution.state
+
+
+def _case(name, description, physical, physical_rows, u_star=None, *, first_steps, steps_per_row=0,
+          final_steps, final_tolerance, row_factor=1.0):
+    from fixedpoint.scaling import scale_for_format
+
+    setup = scale_for_format(physical, FRAC_BITS, u_star)
+    fixed = FixedPointProblem.from_scaled(setup.problem, setup.scheme, FRAC_BITS)
+    rows = fixed.format.quantise(row_factor * setup.scaling.wrench(np.atleast_2d(physical_rows)), "wrench")
+    return Case(name, description, fixed, rows, first_steps, steps_per_row, final_steps, final_tolerance,
+                setup.scaling.force, setup.scaling.length)
+
+
+def build_cases() -> list[Case]:
+    """All cases, from the physical problems (deterministic: seeded, no timestamps)."""
+    rng = np.random.default_rng(SEED)
+    track_rows = 96
+    thetas = 2 * np.pi * np.arange(track_rows) / (track_rows - 1)
+    paper = paper_example("paraboloid")
+    cases = [
+        _case("paper_cold", "the paper's example (paraboloid, theta = 0) from the cold start",
+              paper, paper_wrench(0.0), first_steps=200, final_steps=1000, final_tolerance=1),
+        _case("paper_track", "the paper's trajectory: theta from 0 to 2 pi, a wrench update every tick",
+              paper, np.array([paper_wrench(t) for t in thetas]), first_steps=200, steps_per_row=8,
+              final_steps=500, final_tolerance=16),
+        _case("paper_pyramid8", "the paper's example on the 8-facet pyramid",
+              paper_example("pyramid:8"), paper_wrench(0.0), first_steps=40, final_steps=3000,
+              final_tolerance=16),
+        _case("paper_saturating", "the paper's example under 16 times its load: the core must clip and say so",
+              paper, paper_wrench(0.0), first_steps=60, final_steps=100, final_tolerance=0, row_factor=16.0),
+    ]
+    for name, contacts, friction, dense in (("grasp4_dense", 4, "paraboloid", True),
+                                            ("grasp5_pyramid6", 5, "pyramid:6", True),
+                                            ("grasp10", 10, "paraboloid", False)):
+        physical, u_star = resistible_sphere_grasp(rng, contacts, friction, dense)
+        cases.append(_case(name, f"a seeded grasp: {contacts} contacts on a sphere, {friction}"
+                                 f"{', dense Q and q' if dense else ', Q = I'}",
+                           physical, physical.wrench, u_star, first_steps=40, final_steps=3000,
+                           final_tolerance=16))
+    return cases
+
+
+# ---- storage -----------------------------------------------------------------------------------
+
+_ARRAYS = ("Q", "q", "G", "mu", "facet_cos", "facet_sin", "step_x", "step_y", "step_z")
+
+
+def save_cases(cases, path=JSON_PATH) -> None:
+    data = [{"name": c.name, "description": c.description, "frac_bits": c.fixed.frac_bits,
+             "model": c.fixed.model, "facets": c.fixed.facets,
+             **{k: np.asarray(getattr(c.fixed, k)).tolist() for k in _ARRAYS},
+             "rows": c.rows.tolist(), "first_steps": c.first_steps, "steps_per_row": c.steps_per_row,
+             "final_steps": c.final_steps, "final_tolerance": c.final_tolerance,
+             "force_unit": c.force_unit, "length_unit": c.length_unit} for c in cases]
+    Path(path).write_text(json.dumps(data, indent=1) + "\n")
+
+
+def load_cases(path=JSON_PATH) -> list[Case]:
+    cases = []
+    for d in json.loads(Path(path).read_text()):
+        arrays = {k: np.asarray(d[k], dtype=np.int64).reshape(np.shape(d[k])) for k in _ARRAYS}
+        fixed = FixedPointProblem(d["frac_bits"], d["model"], d["facets"], **arrays)
+        cases.append(Case(d["name"], d["description"], fixed, np.asarray(d["rows"], dtype=np.int64).reshape(-1, 6),
+                          d["first_steps"], d["steps_per_row"], d["final_steps"], d["final_tolerance"],
+                          d["force_unit"], d["length_unit"]))
+    return cases
+
+
+# ---- the C header ------------------------------------------------------------------------------
+
+def _c_array(name: str, values) -> str:
+    values = [int(v) for v in np.ravel(values)] or [0]  # C has no empty arrays
+    lines, line = [], "   "
+    for v in values:
+        item = f" {v}," if v != -2**31 else " INT32_MIN,"
+        if len(line) + len(item) > 100:
+            lines.append(line)
+            line = "   "
+        line += item
+    lines.append(line)
+    return f"static const gfo_q {name}[{len(values)}] = {{\n" + "\n".join(lines) + "\n};\n"
+
+
+def render_header(cases) -> str:
+    """vectors.h from the cases (a pure function of them: same cases, same text)."""
+    out = ["/* Built-in test problems of the target firmware. Generated by make_vectors.py from",
+           " * vectors.json: do not edit (run the script instead). */",
+           "#ifndef GFO_FW_VECTORS_H", "#define GFO_FW_VECTORS_H", "", '#include "fw_case.h"', "",
+           f"#if GFO_FRAC_BITS != {FRAC_BITS}", f'#error "the vectors are in Q{31 - FRAC_BITS}.{FRAC_BITS}"', "#endif",
+           f"#if GFO_MAX_CONTACTS < {max(c.fixed.m for c in cases)} || "
+           f"GFO_MAX_FACETS < {max(c.fixed.facets for c in cases)}",
+           '#error "GFO_MAX_CONTACTS or GFO_MAX_FACETS too small for the vectors"', "#endif", ""]
+    for i, c in enumerate(cases):
+        f = c.fixed
+        diagonal = f.q_diagonal
+        out.append(f"/* {c.name}: {c.description} */")
+        out.append(_c_array(f"fw_case{i}_Q", np.diag(f.Q) if diagonal else f.Q))
+        for name in _ARRAYS[1:]:
+            out.append(_c_array(f"fw_case{i}_{name}", getattr(f, name)))
+        out.append(_c_array(f"fw_case{i}_rows", c.rows))
+        model = "GFO_PARABOLOID" if f.model == PARABOLOID else "GFO_PYRAMID"
+        fields = ", ".join(f"fw_case{i}_{name}" for name in _ARRAYS)
+        out.append(f"static const gfo_problem fw_case{i}_problem = {{\n    {model}, {f.m}, {f.facets}, "
+                   f"{int(diagonal)},\n    {fields}\n}};\n")
+    out.append(f"#define FW_CASE_COUNT {len(cases)}")
+    out.append("static const fw_case fw_cases[FW_CASE_COUNT] = {")
+    for i, c in enumerate(cases):
+        out.append(f'    {{"{c.name}", &fw_case{i}_problem, fw_case{i}_rows, {len(c.rows)}, {c.first_steps}, '
+                   f"{c.steps_per_row}, {c.final_steps}, {c.final_tolerance}}},")
+    out += ["};", "", "#endif /* GFO_FW_VECTORS_H */", ""]
+    return "\n".join(out)
+
+
+# ---- what the firmware must print ----------------------------------------------------------------
+
+def fold(digest: int, words) -> int:
+    """The firmware's digest: FNV-1a over 32-bit words (two's complement)."""
+    for w in words:
+        digest = ((digest ^ (int(w) & 0xFFFFFFFF)) * FNV_PRIME) & 0xFFFFFFFF
+    return digest
+
+
+def _hex_words(words) -> str:
+    return " ".join(f"{int(w) & 0xFFFFFFFF:08x}" for w in words)
+
+
+def _info_words(info) -> list[int]:
+    """The run's outcome in gfo_info's field order: status, steps, saturations, last residual."""
+    return [int(getattr(info, f.name)[0]) for f in dataclasses.fields(info)]
+
+
+def expected_case(case: Case) -> str:
+    """The firmware's lines for one case, from the bit-true model."""
+    model = BitTrueModel(case.fixed)
+    digest, hashed = FNV_OFFSET, 0
+    for row_index, row in enumerate(case.rows):
+        model.set_wrench(row)
+        for _ in range(case.first_steps if row_index == 0 else case.steps_per_row):
+            info = model.run(1, 0)
+            words = list(model.state[0]) + _info_words(info)
+            digest = fold(digest, words)
+            hashed += 1
+    info = model.run(case.final_steps, case.final_tolerance)
+    return "\n".join([
+        f"case {case.name} m {case.fixed.m} facets {case.fixed.facets}",
+        f"digest {hashed} {digest:08x}",
+        f"final {' '.join(str(w) for w in _info_words(info))}",
+        f"state {_hex_words(model.state[0])}",
+    ]) + "\n"
+
+
+def expected_output(cases) -> str:
+    """Everything the firmware prints between its first and last line."""
+    return "".join(expected_case(c) for c in cases)
+
+
+def main() -> None:
+    cases = build_cases()
+    save_cases(cases)
+    HEADER_PATH.write_text(render_header(load_cases()))
+    print(f"wrote {JSON_PATH.relative_to(ROOT)} and {HEADER_PATH.relative_to(ROOT)}: "
+          + ", ".join(f"{c.name} (m = {c.fixed.m})" for c in cases))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,174 @@
+"""The fixed-point core on real targets: the test firmware (firmware_c/targets/) built for the host
+and cross-compiled for Cortex-M0+, M3, M4, M7 and RV32, run under QEMU, must print exactly what
+the bit-true Python model (fixedpoint.model) computes: a digest of the state after every step,
+the outcome of a final run and the final state, for every built-in test problem.
+
+A missing tool (compiler, QEMU, make) skips the target with the reason, except under CI=true,
+where it fails: CI must run the emulated targets. Debian packages: see targets.APT_PACKAGES.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGETS_DIR = ROOT / "firmware_c" / "targets"
+
+
+def _load(name):
+    spec = importlib.util.spec_from_file_location(f"gfo_fw_{name}", TARGETS_DIR / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+vectors = _load("make_vectors")
+targets = _load("targets")
+CROSS = sorted(targets.TARGETS)
+
+
+def require(missing: list[str], what: str) -> None:
+    if not missing:
+        return
+    reason = f"{what}: missing {', '.join(missing)}"
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"{reason} (CI=true: the emulated targets must run)")
+    print(reason)
+    pytest.skip(reason)
+
+
+@pytest.fixture(scope="module")
+def cases():
+    return vectors.load_cases()
+
+
+@pytest.fixture(scope="module")
+def expected(cases):
+    return vectors.expected_output(cases)
+
+
+@pytest.fixture(scope="module")
+def build_root(tmp_path_factory):
+    return tmp_path_factory.mktemp("firmware")
+
+
+def body(output: str, target: str) -> str:
+    """The cases' lines, after checking the first line names the target and the last says 0 failures."""
+    lines = output.splitlines(keepends=True)
+    assert lines and lines[0] == f"gfo-firmware {target}\n", output[:200]
+    assert lines[-1] == "end 0\n", output[-400:]
+    return "".join(lines[1:-1])
+
+
+# ---- the vectors themselves -------------------------------------------------------------------
+
+def test_header_is_rendered_from_the_stored_constants(cases):
+    assert vectors.HEADER_PATH.read_text() == vectors.render_header(cases)
+
+
+def test_the_cases_cover_what_the_issue_asks_for(cases, expected):
+    by_name = {c.name: c for c in cases}
+    track = by_name["paper_track"]
+    # the trajectory: a different wrench at every tick, going once round the circle
+    assert len(track.rows) > 50 and track.steps_per_row > 0
+    assert len({tuple(r) for r in track.rows}) == len(track.rows) - 1  # theta = 0 and 2 pi coincide
+    assert np.array_equal(track.rows[0], track.rows[-1])
+    assert {c.fixed.model for c in cases} == {1, 2} and any(not c.fixed.q_diagonal for c in cases)
+    assert max(c.fixed.m for c in cases) == 10
+    finals = {line.split()[1]: line for line in expected.splitlines() if line.startswith("case ")}
+    assert set(finals) == set(by_name)
+    statuses = [line.split()[1:] for line in expected.splitlines() if line.startswith("final ")]
+    # all three outcomes occur: converged, max_steps, and a saturating run that says so
+    assert {s[0] for s in statuses} == {"0", "1", "2"}
+    assert all((s[0] == "2") == (int(s[2]) > 0) for s in statuses)
+
+
+def test_paper_case_ends_at_the_optimum(cases, expected):
+    """The firmware's forces mean something: the paper example's final state, scaled back to
+    newtons, is Clarabel's optimum (an independent solver) to within the format's resolution."""
+    reference = pytest.importorskip("circuit.reference")
+    from circuit.problem import paper_example
+
+    case = next(c for c in cases if c.name == "paper_cold")
+    block = expected.split("case paper_cold")[1]
+    state_line = next(line for line in block.splitlines() if line.startswith("state "))
+    raw = np.array([int(w, 16) for w in state_line.split()[1:]], dtype=np.int64)
+    raw = np.where(raw >= 2**31, raw - 2**32, raw)
+    forces = raw[:9] * 2.0**-vectors.FRAC_BITS * case.force_unit
+    optimum = reference.reference_solve(paper_example()).x
+    # a few LSBs of the scaled format, in newtons (the map ends within a few LSBs of its fixed point)
+    np.testing.assert_allclose(forces, optimum, rtol=0, atol=64 * 2.0**-vectors.FRAC_BITS * case.force_unit)
+
+
+# ---- the builds and the runs --------------------------------------------------------------------
+
+def test_host_firmware_matches_the_bit_true_model(build_root, expected):
+    require([f"{tool} (Debian package {pkg})" for tool, pkg in (("make", "make"), ("cc", "gcc"))
+             if shutil.which(tool) is None], "host build")
+    build_dir = targets.build("host", build_root / "host")
+    done = subprocess.run([str(build_dir / "firmware")], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and done.stderr == "", done.stderr  # UBSan reports go to stderr
+    assert body(done.stdout, "host") == expected
+
+
+@pytest.fixture(scope="module")
+def host_body(build_root):
+    build_dir = build_root / "host"
+    if not (build_dir / "firmware").exists():
+        targets.build("host", build_dir)
+    done = subprocess.run([str(build_dir / "firmware")], capture_output=True, text=True, timeout=60)
+    return body(done.stdout, "host")
+
+
+@pytest.mark.parametrize("name", CROSS)
+def test_target_firmware_is_bit_identical(name, build_root, expected, host_body):
+    target = targets.TARGETS[name]
+    require(target.missing_tools(), target.description)
+    build_dir = targets.build(name, build_root / name)
+    status, output = targets.run(name, build_dir / "firmware.elf", timeout=30)
+    assert status == 0, output[-400:]
+    printed = body(output, name)
+    assert printed == host_body  # the same bits as x86-64
+    assert printed == expected  # and as the bit-true model
+
+
+@pytest.mark.parametrize("name", CROSS)
+def test_target_exit_status_reaches_the_caller(name, build_root):
+    """probe.elf ends with status 7: a failing firmware cannot pass for a good one."""
+    target = targets.TARGETS[name]
+    require(target.missing_tools(), target.description)
+    build_dir = build_root / name
+    if not (build_dir / "probe.elf").exists():
+        targets.build(name, build_dir)
+    status, output = targets.run(name, build_dir / "probe.elf", timeout=30)
+    assert (status, output) == (7, f"gfo-probe {name}\n")
+
+
+# The runtime helpers the core may call on each target (from libgcc): 64-bit multiply and 32-bit
+# division on ARMv6-M, which has neither instruction; nothing elsewhere. No floating point, no C
+# library (memset or memcpy would need one).
+ALLOWED_HELPERS = {"m0plus": {"__aeabi_lmul", "__aeabi_idiv", "__aeabi_idivmod", "__aeabi_uidiv",
+                              "__aeabi_uidivmod"}}
+
+
+@pytest.mark.parametrize("name", CROSS)
+def test_core_needs_no_library_beyond_the_known_helpers(name, build_root):
+    target = targets.TARGETS[name]
+    require(target.missing_tools(), target.description)
+    build_dir = build_root / name
+    if not (build_dir / "gfo.o").exists():
+        targets.build(name, build_dir)
+    nm = target.compiler.replace("-gcc", "-nm")
+    done = subprocess.run([nm, "--undefined-only", "--format=just-symbols", str(build_dir / "gfo.o")],
+                          capture_output=True, text=True, check=True)
+    undefined = set(done.stdout.split())
+    assert undefined <= ALLOWED_HELPERS.get(name, set()), undefined
