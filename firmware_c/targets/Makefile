@@ -3,6 +3,7 @@
 #   make TARGET=m4                  build firmware.elf, bench.elf, probe.elf and gfo.o
 #   make TARGET=host                the same firmware for this machine (firmware, probe)
 #   make TARGET=m4 BUILD=/tmp/x     build elsewhere (default: build/<target>)
+#   make TARGET=m4 BENCH_STEPS=10   steps per gfo_run in bench.elf (default 1000)
 #
 # Targets: host (cc, with UBSan), m0plus (Cortex-M0+, ARMv6-M: runs on QEMU's micro:bit, a
 # Cortex-M0), m3 (mps2-an385), m4 (mps2-an386), m7 (mps2-an500), rv32 (rv32imac, QEMU virt).
@@ -16,6 +17,7 @@ TARGET ?= host
 BUILD ?= build/$(TARGET)
 OPT ?= -Os
 CORE_LIMITS ?= -DGFO_MAX_CONTACTS=10 -DGFO_MAX_FACETS=8
+BENCH_STEPS ?= 1000
 
 CORE := ../src/gfo.c
 WARNINGS := -std=c99 -pedantic -Wall -Wextra -Werror
@@ -93,7 +95,7 @@ $(BUILD)/probe.o: probe.c fw_platform.h | $(BUILD)
 	$(CC) $(CFLAGS) -c $< -o $@
 
 $(BUILD)/bench.o: bench.c vectors.h fw_case.h fw_platform.h fw_text.h ../include/gfo.h | $(BUILD)
-	$(CC) $(CFLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) -DFW_BENCH_STEPS=$(BENCH_STEPS)u -c $< -o $@
 
 $(BUILD)/%.elf: $(BUILD)/%.o $(COMMON_OBJECTS) $(LDSCRIPT) common/sections.ld
 	$(CC) $(LDFLAGS) $< $(COMMON_OBJECTS) $(LIBS) -o $@

@@ -14,7 +14,7 @@
 #include "vectors.h"
 
 #ifndef FW_BENCH_STEPS
-#define FW_BENCH_STEPS 1000u
+#error "FW_BENCH_STEPS: the Makefile sets it (BENCH_STEPS)"
 #endif
 #define FW_CALIBRATION_ITERATIONS 100000u
 

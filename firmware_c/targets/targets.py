@@ -39,9 +39,9 @@ class Target:
         wanted = [("make", "make"), (self.compiler, self.packages[0]), (self.qemu, self.packages[-1])]
         return [f"{tool} (Debian package {package})" for tool, package in wanted if shutil.which(tool) is None]
 
-    def command(self, elf: Path, icount: bool = False) -> list[str]:
+    def command(self, elf: Path, icount: bool = False, extra: tuple[str, ...] = ()) -> list[str]:
         """QEMU's command line for an ELF; icount makes virtual time count instructions (1 ns each)."""
-        return [self.qemu, *self.machine, *(("-icount", "shift=0") if icount else ()), "-kernel", str(elf)]
+        return [self.qemu, *self.machine, *(("-icount", "shift=0") if icount else ()), *extra, "-kernel", str(elf)]
 
 
 _ARM = ("gcc-arm-none-eabi", "qemu-system-arm")
@@ -73,9 +73,11 @@ def build(target: str, build_dir: Path, opt: str = "-Os", extra: tuple[str, ...]
     return Path(build_dir)
 
 
-def run(target: str, elf: Path, icount: bool = False, timeout: float = 30.0) -> tuple[int, str]:
-    """Run an ELF under QEMU until it exits by itself; returns (exit status, stdout)."""
-    command = TARGETS[target].command(elf, icount)
+def run(target: str, elf: Path, icount: bool = False, timeout: float = 30.0,
+        extra: tuple[str, ...] = ()) -> tuple[int, str]:
+    """Run an ELF under QEMU until it exits by itself; returns (exit status, stdout). ``extra``
+    are more QEMU options (e.g. tracing)."""
+    command = TARGETS[target].command(elf, icount, extra)
     try:
         done = subprocess.run(command, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
     except subprocess.TimeoutExpired as error:

@@ -1,0 +1,317 @@
+"""Footprint and cost of the fixed-point core on the cross targets; writes docs/footprint.md.
+
+    python3 scripts/footprint.py            # rewrites docs/footprint.md (about a minute)
+    python3 scripts/footprint.py --print    # prints the table instead
+
+What it measures, per target (firmware_c/targets/targets.py), for the -Os build and for -O2:
+
+- code size (text, data, bss: GNU size, Berkeley format, where text includes read-only data) of
+  the core alone (gfo.o, compiled as in the firmware: GFO_MAX_CONTACTS = 10, GFO_MAX_FACETS = 8)
+  and of the linked test firmware (firmware.elf, with --gc-sections);
+- static RAM of one solver instance, sizeof(gfo_solver), for GFO_MAX_CONTACTS = 3, 8, 16 and
+  GFO_MAX_FACETS = 3 (the least gfo.h allows; enough for the paraboloid) or 20 (the paper's
+  pyramid); the stack of gfo_run (GCC -fstack-usage);
+- executed instructions per network step: bench.elf runs gfo_run for 1000 steps from the cold
+  start on every built-in problem under QEMU with -icount shift=0 (virtual time = 1 ns per
+  instruction, deterministic). RV32 reads minstret, which QEMU advances by one per instruction;
+  Arm reads SysTick on the processor clock, converted to instructions by a calibration loop of
+  known length (2 instructions per iteration) run in the same firmware;
+- the libgcc helpers the core calls on each target and their code size in the firmware.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGETS_DIR = ROOT / "firmware_c" / "targets"
+OUTPUT = ROOT / "docs" / "footprint.md"
+OPTS = ("-Os", "-O2")
+SOLVER_CONTACTS = (3, 8, 16)
+SOLVER_FACETS = (3, 20)
+WARNINGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror")
+# the issue's targets (Cortex-M4, m = 3)
+TARGET_TEXT, TARGET_RAM, TARGET_INSTRUCTIONS = 4096, 1024, 1500
+
+
+def _load(name):
+    spec = importlib.util.spec_from_file_location(f"gfo_fw_{name}", TARGETS_DIR / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+targets = _load("targets")
+
+
+def _tool(target, name: str) -> str:
+    return target.compiler.replace("-gcc", f"-{name}")
+
+
+def _output(command) -> str:
+    return subprocess.run(command, capture_output=True, text=True, check=True).stdout
+
+
+def berkeley_size(target, path: Path) -> tuple[int, int, int]:
+    """(text, data, bss) in bytes."""
+    line = _output([_tool(target, "size"), str(path)]).splitlines()[1].split()
+    return int(line[0]), int(line[1]), int(line[2])
+
+
+def _arch_flags(name: str) -> list[str]:
+    """The ARCH flags of the Makefile for a target (asked from make, so they are not written twice)."""
+    text = _output(["make", "-s", "-C", str(TARGETS_DIR), f"TARGET={name}", "--eval=print-arch: ; @echo $(ARCH)",
+                    "print-arch"])
+    return text.split()
+
+
+def solver_bytes(target, arch, contacts: int, facets: int, work: Path) -> int:
+    """sizeof(gfo_solver) for these limits, read from the symbol size of one instance."""
+    source = work / "one_solver.c"
+    source.write_text('#include "gfo.h"\ngfo_solver gfo_fw_one_solver;\n')
+    obj = work / f"one_solver_{contacts}_{facets}.o"
+    subprocess.run([target.compiler, *WARNINGS, *arch, f"-DGFO_MAX_CONTACTS={contacts}", f"-DGFO_MAX_FACETS={facets}",
+                    f"-I{ROOT / 'firmware_c' / 'include'}", "-c", str(source), "-o", str(obj)], check=True)
+    for line in _output([_tool(target, "nm"), "-S", str(obj)]).splitlines():
+        if line.endswith(" gfo_fw_one_solver"):
+            return int(line.split()[1], 16)
+    raise RuntimeError(f"no solver symbol in {obj}")
+
+
+def stack_bytes(target, arch, opt: str, work: Path) -> dict[str, int]:
+    """Stack frame per public function of the core (GCC -fstack-usage; gfo_step is inlined)."""
+    obj = work / f"gfo_stack{opt}.o"
+    subprocess.run([target.compiler, *WARNINGS, opt, *arch, "-fstack-usage", "-DGFO_MAX_CONTACTS=10",
+                    "-DGFO_MAX_FACETS=8", f"-I{ROOT / 'firmware_c' / 'include'}", "-c",
+                    str(ROOT / "firmware_c" / "src" / "gfo.c"), "-o", str(obj)], check=True)
+    usage = {}
+    for line in obj.with_suffix(".su").read_text().splitlines():
+        where, size, _kind = line.split("\t")
+        usage[where.rsplit(":", 1)[-1]] = int(size)
+    return usage
+
+
+def helpers(target, build: Path) -> dict[str, tuple[str, int]]:
+    """The helpers gfo.o leaves undefined -> (the libgcc member that defines them, the member's
+    code size in firmware.elf in bytes), read from the link map."""
+    undefined = _output([_tool(target, "nm"), "--undefined-only", "--format=just-symbols", str(build / "gfo.o")]).split()
+    member_of, size_of, member = {}, {}, None
+    section = re.compile(r"^ \.text\S*\s+0x[0-9a-f]+\s+0x([0-9a-f]+)\s+\S*libgcc\.a\((\S+)\)$")
+    symbol = re.compile(r"^\s+0x[0-9a-f]+\s+(\S+)$")
+    for line in (build / "firmware.elf.map").read_text().splitlines():
+        if match := section.match(line):
+            member = match.group(2)
+            size_of[member] = size_of.get(member, 0) + int(match.group(1), 16)
+        elif member and (match := symbol.match(line)):
+            member_of[match.group(1)] = member
+        else:
+            member = None
+    return {name: (member_of.get(name, "?"), size_of.get(member_of.get(name), 0)) for name in sorted(undefined)}
+
+
+TRACE_STEPS = 10
+TRACED_CASES = ("paper_cold", "grasp10")  # m = 3 and m = 10
+
+
+def traced_costs(name: str, opt: str, work: Path) -> dict[str, dict[str, float]]:
+    """Exact instructions per step, per case: "core" (gfo_run and the static functions it calls)
+    and each libgcc helper it calls. From QEMU's TB log (-d in_asm,exec,nochain: every
+    executed translation block, and the instructions of each) of bench.elf with 10 steps."""
+    build = targets.build(name, work / f"trace-{name}{opt}", opt=opt, extra=(f"BENCH_STEPS={TRACE_STEPS}",))
+    log = work / f"trace-{name}{opt}.log"
+    status, output = targets.run(name, build / "bench.elf", icount=True, timeout=120,
+                                 extra=("-d", "in_asm,exec,nochain", "-D", str(log)))
+    if status != 0:
+        raise RuntimeError(f"traced bench on {name} ended with status {status}:\n{output}")
+    cases = [line.split()[1] for line in output.splitlines() if line.startswith("bench ")]
+    blocks, current, inside = {}, None, False
+    costs: list[dict[str, int]] = []
+    address = re.compile(r"^0x([0-9a-f]+):")
+    with log.open() as lines:
+        for line in lines:
+            if line.startswith("IN:"):
+                current = []
+            elif current is not None and (match := address.match(line)):
+                current.append(int(match.group(1), 16))
+            elif line.startswith("Trace "):
+                pc = int(line.split("[", 1)[1].split("/")[1], 16)
+                if current:
+                    blocks[pc] = len(current)
+                current = None
+                function = line.rsplit("]", 1)[1].strip()
+                # a gfo_run call: from its first block until the bench's own code runs again;
+                # meanwhile the core's static functions (gfo_*) and libgcc's (__*)
+                if function == "gfo_run" and not inside:
+                    inside = True
+                    costs.append({})
+                elif inside and not (function.startswith("__") or function.startswith("gfo_")):
+                    inside = False
+                if inside:
+                    key = function if function.startswith("__") else "core"
+                    costs[-1][key] = costs[-1].get(key, 0) + blocks[pc]
+    if len(costs) != len(cases):
+        raise RuntimeError(f"trace of {name}: {len(costs)} gfo_run calls for {len(cases)} cases")
+    return {case: {f: count / TRACE_STEPS for f, count in cost.items()} for case, cost in zip(cases, costs)}
+
+
+def instruction_counts(name: str, build: Path) -> dict[str, tuple[int, int, int, float]]:
+    """Per case: (m, facets, steps, instructions per step)."""
+    status, output = targets.run(name, build / "bench.elf", icount=True, timeout=120)
+    if status != 0:
+        raise RuntimeError(f"bench on {name} ended with status {status}:\n{output}")
+    per_count = None
+    counts = {}
+    for line in output.splitlines():
+        words = line.split()
+        if words[0] == "calibrate":
+            iterations, count = int(words[1]), int(words[2])
+            # RV32: the counter is minstret (instructions already); Arm: SysTick ticks
+            per_count = 1.0 if name == "rv32" else 2 * iterations / count
+        elif words[0] == "bench":
+            m, facets, steps, count = (int(w) for w in words[2:6])
+            counts[words[1]] = (m, facets, steps, count * per_count / steps)
+    return counts
+
+
+def measure(names) -> dict:
+    results = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        for name in names:
+            target = targets.TARGETS[name]
+            arch = _arch_flags(name)
+            entry = {"description": target.description, "arch": arch, "opts": {}}
+            for opt in OPTS:
+                build = targets.build(name, work / f"{name}{opt}", opt=opt)
+                entry["opts"][opt] = {
+                    "core": berkeley_size(target, build / "gfo.o"),
+                    "firmware": berkeley_size(target, build / "firmware.elf"),
+                    "stack": stack_bytes(target, arch, opt, work),
+                    "helpers": helpers(target, build),
+                    "counts": instruction_counts(name, build),
+                    "traced": traced_costs(name, opt, work),
+                }
+            entry["solver"] = {(m, k): solver_bytes(target, arch, m, k, work)
+                               for m in SOLVER_CONTACTS for k in SOLVER_FACETS}
+            results[name] = entry
+    return results
+
+
+def _verdict(ok: bool) -> str:
+    return "meets it" if ok else "**misses it**"
+
+
+def render(results) -> str:
+    names = list(results)
+    out = ["# Footprint and cost of the fixed-point core on microcontrollers", "",
+           "Written by `scripts/footprint.py` (do not edit by hand; rerun it: `python3 scripts/footprint.py`).",
+           "Toolchains: `arm-none-eabi-gcc`, `riscv64-unknown-elf-gcc` (Debian packages gcc-arm-none-eabi,",
+           "gcc-riscv64-unknown-elf), QEMU (qemu-system-arm, qemu-system-misc). Builds: `firmware_c/targets/Makefile`",
+           "(`make TARGET=<target> OPT=<opt>`), flags `-std=c99 -pedantic -Wall -Wextra -Werror`, Thumb, soft float.", ""]
+    out += ["| target | flags |", "|---|---|"]
+    out += [f"| {n} ({results[n]['description']}) | `{' '.join(results[n]['arch'])}` |" for n in names]
+
+    m4 = results.get("m4")
+    if m4:
+        core_text = m4["opts"]["-Os"]["core"][0]
+        ram = m4["solver"][(3, 3)]
+        per_step = m4["opts"]["-Os"]["counts"]["paper_cold"][3]
+        per_step_o2 = m4["opts"]["-O2"]["counts"]["paper_cold"][3]
+        out += ["", "## The issue's targets (Cortex-M4, m = 3, the paper's example)", "",
+                "| quantity | target | measured | |", "|---|---|---|---|",
+                f"| core text (-Os, includes read-only data) | <= {TARGET_TEXT} B | {core_text} B | "
+                f"{_verdict(core_text <= TARGET_TEXT)} |",
+                f"| one solver instance, GFO_MAX_CONTACTS = 3, GFO_MAX_FACETS = 3 | <= {TARGET_RAM} B | {ram} B | "
+                f"{_verdict(ram <= TARGET_RAM)} |",
+                f"| executed instructions per network step (-Os) | <= {TARGET_INSTRUCTIONS} | {per_step:.0f} | "
+                f"{_verdict(per_step <= TARGET_INSTRUCTIONS)} |",
+                f"| executed instructions per network step (-O2) | <= {TARGET_INSTRUCTIONS} | {per_step_o2:.0f} | "
+                f"{_verdict(per_step_o2 <= TARGET_INSTRUCTIONS)} |"]
+
+    out += ["", "## Code size (bytes: text / data / bss)", "",
+            "The core alone is `gfo.o`; the test firmware is `firmware.elf` (core, our startup, the",
+            "seven built-in problems as const data, libgcc helpers; the 16 KiB micro:bit stack is not in bss).", "",
+            "| target | core -Os | core -O2 | firmware -Os | firmware -O2 |", "|---|---|---|---|---|"]
+    for n in names:
+        o = results[n]["opts"]
+        cells = [" / ".join(str(v) for v in o[opt][part]) for part in ("core", "firmware") for opt in OPTS]
+        out.append(f"| {n} | " + " | ".join(cells) + " |")
+
+    out += ["", "## Static RAM of one solver instance (sizeof(gfo_solver), bytes)", "",
+            "The state, the wrench and a work vector; the problem's constants stay in flash (const),",
+            "the gfo_problem struct that points to them is 52 bytes on these 32-bit targets. The multiplier",
+            "array is GFO_MAX_CONTACTS x GFO_MAX_FACETS words, so the facet limit dominates for pyramids.", "",
+            "| target | " + " | ".join(f"m = {m}, K = {k}" for m in SOLVER_CONTACTS for k in SOLVER_FACETS) + " |",
+            "|---|" + "---|" * (len(SOLVER_CONTACTS) * len(SOLVER_FACETS))]
+    for n in names:
+        out.append(f"| {n} | " + " | ".join(str(results[n]["solver"][(m, k)])
+                                           for m in SOLVER_CONTACTS for k in SOLVER_FACETS) + " |")
+    out += ["", "Stack of the calls (GCC `-fstack-usage`, bytes; the step is inlined into gfo_run):", "",
+            "| target | gfo_run -Os | gfo_run -O2 | gfo_init -Os | gfo_init -O2 |", "|---|---|---|---|---|"]
+    for n in names:
+        o = results[n]["opts"]
+        out.append(f"| {n} | {o['-Os']['stack'].get('gfo_run', '-')} | {o['-O2']['stack'].get('gfo_run', '-')} | "
+                   f"{o['-Os']['stack'].get('gfo_init', '-')} | {o['-O2']['stack'].get('gfo_init', '-')} |")
+
+    cases = list(next(iter(results.values()))["opts"]["-Os"]["counts"])
+    out += ["", "## Executed instructions per network step", "",
+            "One gfo_run of 1000 steps from the cold start (tolerance 0, so all 1000 run), call overhead",
+            "included, divided by 1000. Deterministic: QEMU `-icount shift=0`; RV32 counts with minstret,",
+            "Arm with SysTick on the processor clock (25 MHz on MPS2, 16 MHz on the micro:bit: 40 and 62.5",
+            "instructions per tick, measured by the calibration loop, so a count is exact to 1 tick = at most",
+            "0.07 instructions per step). Rerun one target by hand:",
+            "`python3 firmware_c/targets/targets.py run m4 bench`.", "",
+            "| case | m | K | " + " | ".join(f"{n} {opt}" for n in names for opt in OPTS) + " |",
+            "|---|---|---|" + "---|" * (len(names) * len(OPTS))]
+    for case in cases:
+        m, facets = results[names[0]]["opts"]["-Os"]["counts"][case][:2]
+        out.append(f"| {case} | {m} | {facets} | " + " | ".join(
+            f"{results[n]['opts'][opt]['counts'][case][3]:.0f}" for n in names for opt in OPTS) + " |")
+
+    out += ["", "## Runtime helpers the core calls, and what they cost", "",
+            "Undefined symbols of `gfo.o`, the libgcc member that defines each, and the member's code size",
+            "in the firmware (bytes; a member can hold several helpers).", "",
+            "| target | -Os | -O2 |", "|---|---|---|"]
+    for n in names:
+        o = results[n]["opts"]
+        cells = [", ".join(f"`{h}` ({member}, {size} B)" for h, (member, size) in o[opt]["helpers"].items()) or "none"
+                 for opt in OPTS]
+        out.append(f"| {n} | " + " | ".join(cells) + " |")
+    out += ["", "Executed instructions per step inside the core and inside each helper, exact: QEMU's",
+            f"translation-block log (`-d in_asm,exec,nochain`, {TRACE_STEPS} steps of bench.elf built with",
+            f"`BENCH_STEPS={TRACE_STEPS}`), every executed block weighted by its instruction count, from",
+            "gfo_run's entry to its return (this includes the call overhead, spread over 10 steps, so it is a",
+            "little above the 1000-step count above).", "",
+            "| target | case | core | helpers | total |", "|---|---|---|---|---|"]
+    for n in names:
+        for opt in OPTS:
+            for case in TRACED_CASES:
+                cost = results[n]["opts"][opt]["traced"][case]
+                helper_text = ", ".join(f"`{h}` {c:.0f}" for h, c in sorted(cost.items()) if h != "core") or "none"
+                out.append(f"| {n} {opt} | {case} (m = {results[n]['opts'][opt]['counts'][case][0]}) | "
+                           f"{cost['core']:.0f} | {helper_text} | {sum(cost.values()):.0f} |")
+    return "\n".join(out) + "\n"
+
+
+def main(argv) -> int:
+    missing = sorted({tool for t in targets.TARGETS.values() for tool in t.missing_tools()})
+    if missing:
+        print("cannot measure: missing " + ", ".join(missing), file=sys.stderr)
+        return 1
+    text = render(measure(list(targets.TARGETS)))
+    if "--print" in argv:
+        print(text, end="")
+    else:
+        OUTPUT.write_text(text)
+        print(f"wrote {OUTPUT.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
