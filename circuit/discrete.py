@@ -140,6 +140,8 @@ def spectral_radius(problem: GraspProblem, u_star, scheme: DiscreteScheme) -> fl
     return float(max(np.max(np.abs(np.linalg.eigvals(reduced))), np.max(np.abs(inactive), initial=0.0)))
 
 
+MAX_DUAL_STEP = 16.0  # the largest z step the rule gives
+
 # Candidate (x factor, dual factor) pairs of the step rule, fastest-looking first.
 _STEP_FACTORS = tuple((a, b) for a in (0.5, 0.25, 0.125) for b in (1.0, 0.5, 0.25))
 
@@ -155,39 +157,69 @@ def jacobi_scheme(problem: GraspProblem, u_star, x_factor: float, dual_factor: f
     hx = x_factor / np.diag(H)
     s_z = np.einsum("rc,c,rc->r", problem.G, hx, problem.G)
     s_y = np.einsum("rc,c,rc->r", J, hx, J)
-    # a zero row of G (a torque the contacts cannot produce) has no loop gain: give it the factor
-    s_z = np.where(s_z > 0, s_z, 1.0)
-    s_y = np.where(s_y > 0, s_y, 1.0)
+    # a (nearly) zero row of G, a torque the contacts can hardly produce, has (almost) no loop
+    # gain: cap its step, as a large one would only amplify rounding
+    s_z = np.maximum(s_z, dual_factor / MAX_DUAL_STEP)
+    s_y = np.maximum(s_y, dual_factor)
     return DiscreteScheme(hx, np.minimum(1.0, dual_factor / s_y), dual_factor / s_z)
 
 
-def stable_scheme(problem: GraspProblem, u_star, safety: float = 1.0, tol: float = 1e-9,
-                  max_steps: int = 5000) -> DiscreteScheme:
+@dataclass(frozen=True)
+class SchemeChoice:
+    """The scheme the step rule chose, the steps it took to settle the float map from the cold
+    start (None if it did not settle within the budget), and the largest |signal| on the way:
+    states, stationarity and equilibrium residuals, constraint values and y + g (the values a
+    fixed-point core must hold)."""
+
+    scheme: DiscreteScheme
+    steps: int | None
+    peak: float
+
+
+def choose_scheme(problem: GraspProblem, u_star, safety: float = 1.0, tol: float = 1e-9,
+                  max_steps: int = 5000) -> SchemeChoice:
     """The step rule: of the Jacobi-scaled schemes (``jacobi_scheme``) for a few factor pairs
     whose linearisation at u* is stable (spectral radius <= 1; = 1 allowed for the neutral
     multiplier directions of a degenerate optimum), the one that first settles the float map
-    from the cold start to natural residual ``tol``, all candidates run side by side. Every step
-    is multiplied by ``safety`` (<= 1), a margin for loads other than this problem's.
+    from the cold start to natural residual ``tol``, all candidates run side by side (if none
+    settles within ``max_steps``, the one with the smallest residual by then). Every step is
+    multiplied by ``safety`` (<= 1), a margin for loads other than this problem's.
 
-    Raises ValueError if none settles within ``max_steps``."""
+    Raises ValueError if every candidate diverges."""
     if not (0 < safety <= 1):
         raise ValueError(f"safety: must be in (0, 1], got {safety!r}")
     candidates = [jacobi_scheme(problem, u_star, a * safety, b * safety) for a, b in _STEP_FACTORS]
     candidates = [c for c in candidates if spectral_radius(problem, u_star, c) <= 1 + 1e-9]
     if candidates:
-        steps = [np.stack(parts) for parts in zip(*(c.per_integrator(problem) for c in candidates))]
-        hx, hy, hz = steps
+        hx, hy, hz = (np.stack(parts) for parts in zip(*(c.per_integrator(problem) for c in candidates)))
         u = np.zeros((len(candidates), problem.state_size))
+        peak = np.full(len(candidates), float(np.abs(problem.wrench).max()))
         n_x, n_g = 3 * problem.m, problem.n_g
         with np.errstate(all="ignore"):
-            for _ in range(max_steps):
+            for step in range(1, max_steps + 1):
                 stationarity, _, _, _ = _parts(problem, u, problem.wrench)
                 x_new = u[:, :n_x] - hx * stationarity
-                u = join_state(x_new, u[:, n_x : n_x + n_g], u[:, n_x + n_g :])
-                _, projection, equilibrium, _ = _parts(problem, u, problem.wrench)
-                u = join_state(x_new, u[:, n_x : n_x + n_g] + hy * projection, u[:, n_x + n_g :] - hz * equilibrium)
-                settled = np.nonzero(natural_residual(problem, u) <= tol)[0]
+                y, z = u[:, n_x : n_x + n_g], u[:, n_x + n_g :]
+                _, projection, equilibrium, g = _parts(problem, join_state(x_new, y, z), problem.wrench)
+                u = join_state(x_new, y + hy * projection, z - hz * equilibrium)
+                signals = np.concatenate([u, stationarity, equilibrium, g, y + g], axis=1)
+                peak = np.maximum(peak, np.max(np.abs(signals), axis=1))
+                if step % 5 and step < max_steps:
+                    continue  # the residual costs as much as a step: look every fifth
+                residual = natural_residual(problem, u)
+                settled = np.nonzero(residual <= tol)[0]
                 if settled.size:
-                    return candidates[int(settled[0])]
-    raise ValueError(f"no stable step found: no candidate scheme settles within {max_steps} steps "
-                     "(the grasp may not resist this wrench)")
+                    best = int(settled[0])
+                    return SchemeChoice(candidates[best], step, float(peak[best]))
+        start = natural_residual(problem, initial_state(problem))
+        residual = np.where(np.isfinite(residual) & np.isfinite(peak), residual, np.inf)
+        if np.min(residual) < start:
+            best = int(np.argmin(residual))
+            return SchemeChoice(candidates[best], None, float(peak[best]))
+    raise ValueError("no stable step found: every candidate scheme diverges from the cold start")
+
+
+def stable_scheme(problem: GraspProblem, u_star, safety: float = 1.0, tol: float = 1e-9,
+                  max_steps: int = 5000) -> DiscreteScheme:
+    """The scheme of ``choose_scheme`` (the step rule)."""
+    return choose_scheme(problem, u_star, safety, tol, max_steps).scheme

@@ -27,9 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from circuit.discrete import DiscreteScheme, stable_scheme
+from circuit.discrete import DiscreteScheme, choose_scheme
 from circuit.friction import Paraboloid
-from circuit.network import _parts, join_state, split_state
+from circuit.network import join_state, split_state
 from circuit.problem import Contact, GraspProblem
 from fixedpoint.qformat import FormatError, QFormat, suggest_format
 
@@ -93,33 +93,10 @@ class ScaledSetup:
     peak: float
 
 
-def transient_peak(problem: GraspProblem, scheme: DiscreteScheme, steps: int, settled: float) -> float:
-    """Largest |signal| of the float map from the cold start: x, y, z, the x and z residuals, the
-    constraint values and y + g (what the core narrows to 32 bits), over ``steps`` steps or until
-    no state moves by more than ``settled`` in a step."""
-    u = np.zeros(problem.state_size)
-    hx, hy, hz = scheme.per_integrator(problem)
-    n_x, n_g = 3 * problem.m, problem.n_g
-    peak = float(np.abs(problem.wrench).max())
-    with np.errstate(all="ignore"):
-        for _ in range(steps):
-            stationarity, _, _, _ = _parts(problem, u, problem.wrench)
-            x, y, z = split_state(problem, u)
-            x_new = x - hx * stationarity
-            _, projection, equilibrium, g = _parts(problem, join_state(x_new, y, z), problem.wrench)
-            u_new = join_state(x_new, y + hy * projection, z - hz * equilibrium)
-            peak = max(peak, float(np.max(np.abs(np.concatenate([u_new, stationarity, equilibrium, g, y + g])))))
-            if not np.isfinite(peak):
-                return float("inf")
-            if np.max(np.abs(u_new - u)) <= settled:
-                break
-            u = u_new
-    return peak
-
-
-def scale_for_format(physical: GraspProblem, frac_bits: int, u_star=None, transient_steps: int = 3000) -> ScaledSetup:
+def scale_for_format(physical: GraspProblem, frac_bits: int, u_star=None, transient_steps: int = 5000) -> ScaledSetup:
     """Scale ``physical`` into the 32-bit format with ``frac_bits`` fraction bits and choose its
-    steps (``circuit.discrete.stable_scheme`` on the scaled problem).
+    steps (``circuit.discrete.choose_scheme`` on the scaled problem, whose cold-start run also
+    gives the transient's peak).
 
     ``u_star`` is the physical optimum as a state (x, y, z); by default it comes from
     ``circuit.reference.reference_solve`` (needs the ``reference`` extra, Clarabel).
@@ -141,10 +118,10 @@ def scale_for_format(physical: GraspProblem, frac_bits: int, u_star=None, transi
         scaling = Scaling(force, physical.length_scale, objective)
         problem = scaling.problem(physical)
         scaled_star = scaling.state(physical, u_star)
-        scheme = stable_scheme(problem, scaled_star)
-        peak = transient_peak(problem, scheme, transient_steps, settled=fmt.lsb / 64)
+        choice = choose_scheme(problem, scaled_star, max_steps=transient_steps)
+        peak = choice.peak
         if peak <= PEAK_SHARE * fmt.range:
-            return ScaledSetup(physical, scaling, problem, scheme, scaled_star, peak)
+            return ScaledSetup(physical, scaling, problem, choice.scheme, scaled_star, peak)
         # g grows as 1/s^2 for the paraboloid (as 1/s for the pyramid): move s so the peak lands
         # near a quarter of the range
         excess = peak / (fmt.range / 4) if np.isfinite(peak) else 16.0
