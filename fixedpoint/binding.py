@@ -34,6 +34,13 @@ def _check(code: int, where: str) -> None:
         raise CoreError(code, where)
 
 
+def check_compiled_format(frac_bits: int) -> None:
+    if frac_bits != COMPILED_FRAC_BITS:
+        raise FormatError(f"frac_bits: the compiled core uses {COMPILED_FRAC_BITS} fraction bits, not "
+                          f"{frac_bits}; use fixedpoint.model.BitTrueModel for other formats, or "
+                          f"rebuild with -DGFO_FRAC_BITS={frac_bits}")
+
+
 @dataclass(frozen=True)
 class CoreInfo:
     """gfo_info of one run: status name, steps, saturations, last_residual (LSBs), message."""
@@ -49,10 +56,7 @@ class CCore:
     """One C solver (gfo_solver) on one fixed-point problem; state kept between calls."""
 
     def __init__(self, fixed: FixedPointProblem):
-        if fixed.frac_bits != COMPILED_FRAC_BITS:
-            raise FormatError(f"frac_bits: the compiled core uses {COMPILED_FRAC_BITS} fraction bits, not "
-                              f"{fixed.frac_bits}; use fixedpoint.model.BitTrueModel for other formats, or "
-                              f"rebuild with -DGFO_FRAC_BITS={fixed.frac_bits}")
+        check_compiled_format(fixed.frac_bits)
         self.fixed = fixed
         diagonal = fixed.q_diagonal
         # the C struct points into these buffers: keep them alive with the solver

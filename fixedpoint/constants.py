@@ -73,7 +73,7 @@ class FixedPointProblem:
             angles = 2 * np.pi * np.arange(facets) / facets
         else:
             raise FormatError(f"friction: the fixed-point core runs 'paraboloid' and 'pyramid:K', not "
-                              f"{friction.name!r} (see docs/fixed_point.md for why not the cone)")
+                              f"{friction.name!r} (see firmware_c/README.md for why not the cone)")
         hx, hy, hz = scheme.per_integrator(problem)
         fixed = cls(fmt.frac_bits, model, facets,
                     fmt.quantise(problem.Q, "Q"), fmt.quantise(problem.q, "q"), fmt.quantise(problem.G, "G"),

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from circuit.problem import GraspProblem
-from fixedpoint.binding import COMPILED_FRAC_BITS, CCore
+from fixedpoint.binding import COMPILED_FRAC_BITS, CCore, check_compiled_format
 from fixedpoint.constants import FixedPointProblem
 from fixedpoint.scaling import ScaledSetup, scale_for_format
 
@@ -65,6 +65,7 @@ class FixedPointSolver:
         if tolerance is not None and (isinstance(tolerance, bool) or not isinstance(tolerance, (int, np.integer))
                                       or tolerance < 0):
             raise ValueError(f"tolerance: expected an integer number of LSBs >= 0, got {tolerance!r}")
+        check_compiled_format(frac_bits)
         self.setup: ScaledSetup = scale_for_format(problem, frac_bits, u_star)
         self.fixed = FixedPointProblem.from_scaled(self.setup.problem, self.setup.scheme, frac_bits)
         self.core = CCore(self.fixed)

@@ -23,7 +23,7 @@
  *
  * Friction models: GFO_PARABOLOID, g_i = x_i1^2 + x_i2^2 - mu_i x_i3 (mu is the scaled mu/s), and
  * GFO_PYRAMID, g_ij = cos_j x_i1 + sin_j x_i2 - c_i x_i3 with c_i = mu_i cos(pi/K). The smoothed
- * cone is not offered: see docs/fixed_point.md.
+ * cone is not offered: see firmware_c/README.md.
  */
 #ifndef GFO_H
 #define GFO_H
