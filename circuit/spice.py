@@ -110,13 +110,15 @@ def _load_lines(d: Design, load) -> list[str]:
 
 def netlist(d: Design, form: str = "behavioural", t_end: float | None = None, load: str = "constant",
             opamp_gain: float = 1e5, rounded: bool = False, output: str = "gfonet_out.txt",
-            max_step: float = 1.0) -> str:
+            max_step: float = 1.0, resistors=None) -> str:
     """The netlist text.
 
     t_end       transient length (s); default DEFAULT_SETTLE time constants
     load        'constant' (the problem's f_ext) or 'paper' (the paper's circular motion)
     opamp_gain  the op-amps' DC gain A (opamp form)
     rounded     use the E-series resistor values (opamp form) instead of the exact ones
+    resistors   or give every resistor's value (ohms, in ``Design.resistors`` order), e.g. one
+                Monte Carlo sample
     output      the file ``wrdata`` writes (time, then the state nodes, one row per time point)
     max_step    the largest step ngspice may take, in time constants 1/lam (every step it takes
                 is written)
@@ -141,7 +143,10 @@ def netlist(d: Design, form: str = "behavioural", t_end: float | None = None, lo
     if form == "behavioural":
         lines += _behavioural_core(d, nodes)
     else:
-        lines += _opamp_core(d, nodes, opamp_gain, rounded)
+        values = d.resistor_values(rounded) if resistors is None else np.asarray(resistors, dtype=float)
+        if values.shape != (len(d.resistors),) or not np.all(np.isfinite(values) & (values > 0)):
+            raise ProblemError(f"resistors: expected {len(d.resistors)} finite values > 0 (ohms)")
+        lines += _opamp_core(d, nodes, opamp_gain, values)
     # ngspice's first step is tstep / 100 and of first order: a small tstep keeps its error small
     lines += [TIGHT_OPTIONS,
               f".tran {_num(FIRST_STEP * 100 * tau)} {_num(t_end)} 0 {_num(max_step * tau)} uic",
@@ -164,8 +169,7 @@ def _behavioural_core(d: Design, nodes) -> list[str]:
     return lines
 
 
-def _opamp_core(d: Design, nodes, gain, rounded) -> list[str]:
-    values = d.resistor_values(rounded)
+def _opamp_core(d: Design, nodes, gain, values) -> list[str]:
     lines = [".subckt opamp inp inn out", f"E1 out 0 inp inn {_num(gain)}", ".ends opamp"]
     for r, ohms in zip(d.resistors, values):
         kind, _, where = r.amp.partition(":")

@@ -12,7 +12,9 @@ Measures, each against the ideal problem (the true G, the true load):
 
     force error           |x - x*| / |x*|, x* the reference optimum
     equilibrium residual  |G x + f_ext| / force_scale (how far the object is from balance)
-    slip margin           1 - max_i |t_i| / (mu_i n_i): Coulomb holds where it is >= 0
+    slip margin           1 - max_i |t_i| / (mu_i n_i) over the loaded contacts (force above
+                          UNLOADED * force_scale): Coulomb holds where it is >= 0; -inf when a
+                          loaded contact pulls (negative normal force), which no fingertip can
 
 Distributions of the draws: resistors and capacitors uniform within +-tolerance, op-amp DC gain
 log-uniform in [gain_min, gain_max] (one value per circuit), offsets uniform within +-offset.
@@ -26,17 +28,19 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from circuit.blocks import DiagramError
 from circuit.components import Design, Parts, opamp_nonideal
 from circuit.diagram import fig1_diagram
 from circuit.network import network_rhs
 from circuit.problem import ProblemError
 from circuit.reference import reference_solve
 
+TARGET_SECONDS = 60.0  # issue 5: 10,000 circuits of the paper example in under this
 DEFAULT_TOL = 1e-9  # settled: |du/dtau| below this times the force scale
 DEFAULT_MAX_TIME = 1500.0  # time constants
 MAX_STEP = 2.0  # time constants, the longest Runge-Kutta step tried
 DIVERGED = 1e3  # a state this many times the optimum's largest value has run away
+UNLOADED = 0.02  # a contact with less force than this share of the force scale is unloaded
+RETRIES = 3  # a runaway circuit is run again with the step halved, this many times
 STEP_SAFETY = 1.5  # the step must stay stable for modes this much faster than the ideal circuit's
 
 
@@ -122,11 +126,12 @@ def _step_size(problem, state):
 
 
 def _subset(parts: Parts, index) -> Parts:
-    """The parts of the circuits ``index`` of a batch (shared values stay shared)."""
+    """The parts of the circuits ``index`` of a batch (values shared by all circuits stay shared)."""
     fields = {}
     for name, value in vars(parts).items():
         value = np.asarray(value)
-        fields[name] = value[index] if value.ndim else value
+        shared_ndim = 0 if name == "opamp_gain" else 1  # one number per op-amp kind / one row of parts
+        fields[name] = value[index] if value.ndim > shared_ndim else value
     return Parts(**fields)
 
 
@@ -168,6 +173,7 @@ class MonteCarloResult:
                             if self.settled.any() else None, "ideal": self.ideal_slip_margin},
             "settle_time_rc": self._stats(self.settle_time),
             "holding_share": float(np.mean(self.slip_margin[self.settled] >= 0)) if self.settled.any() else 0.0,
+            "pulling_share": float(np.mean(np.isinf(self.slip_margin[self.settled]))) if self.settled.any() else 0.0,
             "seconds": self.seconds,
             "tolerances": asdict(self.tolerances),
         }
@@ -187,15 +193,19 @@ class MonteCarloResult:
             lines.append(f"  {label:<30} median {st['median']:.3e}  95% {st['p95']:.3e}  99% {st['p99']:.3e}  "
                          f"max {st['max']:.3e}")
         lines.append(f"  slip margin of the ideal circuit {self.ideal_slip_margin:+.4f}; circuits holding under "
-                     f"Coulomb (margin >= 0): {s['holding_share']:.2%}")
+                     f"Coulomb (margin >= 0): {s['holding_share']:.2%}; with a contact pulling (normal force "
+                     f"< 0, margin -inf): {s['pulling_share']:.2%}")
         return "\n".join(lines)
 
 
 def _slip_margin(problem, x):
+    """1 - the largest Coulomb ratio over the loaded contacts; -inf if a loaded contact pulls.
+    A contact whose force is below UNLOADED * force_scale carries nothing that matters (a real
+    finger commanded to pull that little just lets go)."""
     xc = x.reshape(x.shape[:-1] + (problem.m, 3))
     tangential = np.hypot(xc[..., 0], xc[..., 1])
     capacity = problem.mu * xc[..., 2]
-    idle = np.linalg.norm(xc, axis=-1) <= 1e-9 * problem.force_scale
+    idle = np.linalg.norm(xc, axis=-1) <= UNLOADED * problem.force_scale
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(capacity > 0, tangential / np.where(capacity > 0, capacity, 1.0), np.inf)
     return 1.0 - np.where(idle, 0.0, ratio).max(axis=-1)
@@ -204,47 +214,62 @@ def _slip_margin(problem, x):
 def run_batch(d: Design, parts: Parts, tol: float = DEFAULT_TOL, max_time: float = DEFAULT_MAX_TIME,
               progress=None):
     """Integrate the batch of circuits built from ``parts`` from zero. Returns (u (B, n) at the
-    end, settled (B,), settle time (B,) in time constants, diverged (B,), step). A circuit
-    whose state exceeds DIVERGED times the optimum's largest value has run away (it is unstable)
-    and is taken out. Once most circuits have settled, the rest are recompiled as a smaller
-    batch (a settled circuit stays where it is)."""
+    end, settled (B,), settle time (B,) in time constants, diverged (B,), step).
+
+    A circuit whose state exceeds DIVERGED times the optimum's largest value has run away. That
+    may be the Runge-Kutta step, too long for this circuit's own modes, so it is run again from
+    zero with half the step, up to RETRIES times; only a circuit that runs away at the shortest
+    step is reported as diverged (unstable). ``step`` is the first, longest step."""
     p = d.problem
     ref = reference_solve(p)
     if ref.status != "optimal":
         raise ProblemError(f"problem: the reference solver finds no optimum ({ref.status}: {ref.message})")
     count = np.asarray(parts.resistors).shape[0]
-    h = _step_size(p, ref.state)
+    first_step = _step_size(p, ref.state)
+    bound = DIVERGED * max(float(np.abs(ref.state).max()), p.force_scale)
     u = np.zeros((count, p.state_size))
     settled = np.zeros(count, dtype=bool)
     settle_time = np.full(count, np.nan)
+    pending = np.arange(count)
+    for attempt in range(RETRIES + 1):
+        h = first_step / 2**attempt
+        runaway = _integrate(d, parts, pending, h, tol, max_time, bound, u, settled, settle_time, progress)
+        pending = pending[runaway]
+        if pending.size == 0:
+            break
+        if progress is not None and attempt < RETRIES:
+            progress(f"tolerance: {pending.size} circuits ran away at step {h:.3g} RC; again with {h / 2:.3g} RC")
     diverged = np.zeros(count, dtype=bool)
+    diverged[pending] = True
+    return u, settled, settle_time, diverged, first_step
+
+
+def _integrate(d, parts, index, h, tol, max_time, bound, u, settled, settle_time, progress):
+    """RK4 from zero for the circuits ``index``, writing u, settled and settle_time in place.
+    Returns a boolean mask over ``index``: which ran away. Once most circuits have settled, the
+    rest are recompiled as a smaller batch (a settled circuit stays where it is)."""
+    p = d.problem
     scale = p.force_scale
-    bound = max(float(np.abs(ref.state).max()), scale)
     steps = int(math.ceil(max_time / h))
     check_every = max(1, int(round(5.0 / h)))  # look at the rates every 5 time constants
     report_every = max(1, steps // 10)
-    active = np.arange(count)  # the circuits still integrated
+    ran_away = np.zeros(u.shape[0], dtype=bool)
 
-    def compiled(index):
-        return fig1_diagram(p, lam=1.0, nonideal=opamp_nonideal(d, _subset(parts, index))).compile()
+    def compiled(rows):
+        return fig1_diagram(p, lam=1.0, nonideal=opamp_nonideal(d, _subset(parts, rows))).compile()
 
+    active = np.asarray(index)
+    u[active] = 0.0
     circuit = compiled(active)
     v = u[active]
     for k in range(1, steps + 1):
         with np.errstate(over="ignore", invalid="ignore"):
-            try:
-                k1 = circuit.rhs(v)
-                k2 = circuit.rhs(v + 0.5 * h * k1)
-                k3 = circuit.rhs(v + 0.5 * h * k2)
-                k4 = circuit.rhs(v + h * k3)
-            except DiagramError:  # a state overflowed to inf or NaN
-                raise ProblemError(f"tolerance: circuits diverged after {k * h:g} RC (the step {h:.3g} RC is "
-                                   "unstable for them, or the circuits are)") from None
-        v = v + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        if k % check_every == 0 or k == steps:
-            runaway = np.abs(v).max(axis=1) > DIVERGED * bound
-            diverged[active[runaway]] = True
-            rate = np.linalg.norm(circuit.rhs(np.where(runaway[:, None], 0.0, v)), axis=1) / scale
+            v = _rk4_step(circuit, v, h)
+        if k % check_every == 0 or k == steps or not np.all(np.isfinite(v)):
+            runaway = ~np.all(np.abs(v) <= bound, axis=1)  # NaN counts as runaway
+            ran_away[active[runaway]] = True
+            v = np.where(runaway[:, None], 0.0, v)
+            rate = np.linalg.norm(circuit.rhs(v), axis=1) / scale
             now = (rate <= tol) & ~runaway
             settle_time[active[now]] = k * h
             settled[active[now]] = True
@@ -257,10 +282,28 @@ def run_batch(d: Design, parts: Parts, tol: float = DEFAULT_TOL, max_time: float
                 circuit = compiled(active)
                 v = u[active]
         if progress is not None and k % report_every == 0:
-            progress(f"tolerance: {100 * k // steps}% of {max_time:g} RC, {int(settled.sum())}/{count} settled, "
-                     f"{int(diverged.sum())} running away")
+            progress(f"tolerance: {100 * k // steps}% of {max_time:g} RC (step {h:.3g} RC), "
+                     f"{int(settled[index].sum())}/{len(index)} settled")
     u[active] = v
-    return u, settled, settle_time, diverged, h
+    return ran_away[index]
+
+
+def _rk4_step(circuit, v, h):
+    """One classical Runge-Kutta step; rows that overflow come back as NaN (found by the caller)."""
+    bad = np.zeros(v.shape[0], dtype=bool)
+    stages = []
+    point = v
+    for weight in (0.5, 0.5, 1.0, None):
+        safe = np.where(bad[:, None] | ~np.isfinite(point), 0.0, point)
+        bad |= ~np.all(np.isfinite(point), axis=1)
+        rate = circuit.rhs(safe)
+        stages.append(rate)
+        if weight is not None:
+            point = v + weight * h * rate
+    k1, k2, k3, k4 = stages
+    out = v + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    out[bad] = np.nan
+    return out
 
 
 def monte_carlo(d: Design, tol: Tolerances | None = None, samples: int = 1000, seed: int = 0,
@@ -327,7 +370,7 @@ def histogram_png(result: MonteCarloResult, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ok = result.settled
+    ok = result.settled & np.isfinite(result.slip_margin)  # -inf: a contact pulls (no slip ratio)
     fig, axes = plt.subplots(2, 2, figsize=(10, 7))
     panels = [
         (np.log10(np.maximum(result.force_error[ok], 1e-300)), "log10 force error |x - x*| / |x*|"),
@@ -341,7 +384,7 @@ def histogram_png(result: MonteCarloResult, path) -> None:
         ax.set_ylabel("circuits")
     axes.flat[2].axvline(result.ideal_slip_margin, color="k", ls="--", label="ideal circuit")
     axes.flat[2].legend()
-    fig.suptitle(f"{result.samples} circuits, {result.settled_share:.1%} settled "
+    fig.suptitle(f"{result.samples} circuits, {result.settled_share:.1%} settled, {np.count_nonzero(ok)} plotted "
                  f"(resistors +-{result.tolerances.resistor:.1%}, op-amp gain {result.tolerances.opamp_gain_min:.0e}.."
                  f"{result.tolerances.opamp_gain_max:.0e})")
     fig.tight_layout()

@@ -3,6 +3,8 @@
 transient follows circuit.simulate, and the op-amp form's error is what our finite-gain model
 predicts. Needs the ``ngspice`` executable (Debian package ``ngspice``)."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -13,6 +15,7 @@ from circuit.problem import Contact, GraspProblem, ProblemError, paper_example, 
 from circuit.reference import reference_solve
 from circuit.simulate import settle, simulate
 from circuit.spice import SpiceError, netlist, run, simulate_spice
+from circuit.tolerance import IDEAL_PARTS, sample_parts
 
 TARGET = 1e-6  # relative force error of the behavioural netlist (issue 5)
 
@@ -104,6 +107,21 @@ def test_opamp_form_error_matches_the_finite_gain_model(gain, rounded):
     assert np.linalg.norm(spice_x - model_x) <= 0.1 * predicted  # the issue's 10 %
 
 
+def test_opamp_form_with_toleranced_resistors_matches_the_tolerance_model():
+    # one Monte Carlo sample of 1 % resistors: ngspice and our model of that circuit agree
+    p = paper_example()
+    d = design(p)
+    parts = sample_parts(d, replace(IDEAL_PARTS, resistor=0.01), 1, np.random.default_rng(11))
+    ohms = parts.resistors[0]
+    spice_x = simulate_spice(d, "opamp", opamp_gain=1e5, resistors=ohms).final[:9]
+    one = nominal_parts(d, opamp_gain=1e5)
+    one.resistors = ohms
+    model_x = predicted_equilibrium(d, one)[:9]
+    x_star = reference_solve(p).x
+    assert np.linalg.norm(model_x - x_star) > 1e-3  # the resistors matter
+    assert np.linalg.norm(spice_x - model_x) <= 1e-3 * np.linalg.norm(model_x - x_star)
+
+
 def test_ngspice_failure_quotes_the_explaining_log_line():
     d = design(paper_example())
     broken = netlist(d).replace("V=max(", "V=maxx(", 1)
@@ -121,6 +139,8 @@ def test_netlist_bad_input_is_refused():
         netlist(d, load="sideways")
     with pytest.raises(ProblemError, match="opamp_gain"):
         netlist(d, "opamp", opamp_gain=0.5)
+    with pytest.raises(ProblemError, match="resistors"):
+        netlist(d, "opamp", resistors=[1.0, 2.0])
 
 
 def test_netlist_text_is_deterministic_and_names_the_parts():

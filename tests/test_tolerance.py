@@ -1,0 +1,108 @@
+"""The vectorised Monte Carlo: ideal parts give the reference optimum, a batch gives what each of
+its circuits gives alone, runaway circuits are reported, bad tolerances are refused."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from circuit.components import design, nominal_parts, opamp_nonideal
+from circuit.diagram import fig1_diagram
+from circuit.problem import Contact, GraspProblem, ProblemError, paper_example
+from circuit.reference import reference_solve
+from circuit import tolerance
+from circuit.tolerance import (IDEAL_PARTS, Tolerances, histogram_png, monte_carlo, run_batch, sample_parts,
+                               sensitivity)
+
+
+@pytest.fixture(scope="module")
+def paper_design():
+    return design(paper_example())
+
+
+def test_ideal_parts_settle_at_the_reference_optimum(paper_design):
+    result = monte_carlo(paper_design, IDEAL_PARTS, samples=8)
+    assert result.settled.all() and not result.diverged.any()
+    assert result.force_error.max() <= 1e-7
+    assert result.equilibrium_residual.max() <= 1e-8
+    # the paraboloid's optimum slips under Coulomb: 0.494 N tangential on 0.6 * 0.4067 N normal
+    assert result.ideal_slip_margin == pytest.approx(1 - 0.494 / (0.6 * 0.40672667), rel=1e-6)
+
+
+def test_batch_equals_each_circuit_alone(paper_design):
+    d = paper_design
+    p = d.problem
+    tol = Tolerances(resistor=0.02, capacitor=0.1, opamp_gain_min=1e4, opamp_gain_max=1e5)
+    parts = sample_parts(d, tol, 3, np.random.default_rng(4))
+    u, settled, _, _, _ = run_batch(d, parts)
+    assert settled.all()
+    for i in range(3):  # one circuit at a time, through scipy's LSODA
+        one = nominal_parts(d)
+        for name in vars(one):
+            value = np.asarray(getattr(parts, name))
+            setattr(one, name, value[i] if value.ndim else value)
+        circuit = fig1_diagram(p, lam=1.0, nonideal=opamp_nonideal(d, one)).compile()
+        sol = solve_ivp(lambda t, v: circuit.rhs(v), (0, 3000), np.zeros(p.state_size), method="LSODA",
+                        rtol=1e-11, atol=1e-13)
+        np.testing.assert_allclose(u[i], sol.y[:, -1], rtol=0, atol=1e-7)
+
+
+def test_monte_carlo_is_seeded_and_reports_progress(paper_design):
+    messages = []
+    a = monte_carlo(paper_design, samples=16, seed=5, progress=messages.append)
+    b = monte_carlo(paper_design, samples=16, seed=5)
+    np.testing.assert_array_equal(a.force_error, b.force_error)
+    assert messages and messages[0].startswith("tolerance:")
+    summary = a.summary()
+    assert summary["samples"] == 16 and 0 <= summary["settled_share"] <= 1
+    # 1 % resistors do move the answer, and the object is still balanced to about that level
+    assert 1e-4 < summary["force_error"]["median"] < 0.5
+    assert summary["equilibrium_residual"]["max"] < 0.1
+
+
+def test_runaway_is_retried_with_a_shorter_step_and_then_reported(paper_design, monkeypatch):
+    d = paper_design
+    parts = sample_parts(d, Tolerances(), 3, np.random.default_rng(0))
+    monkeypatch.setattr(tolerance, "_step_size", lambda problem, state: 3.0)  # unstable for the fast modes
+    messages = []
+    u, settled, _, diverged, _ = run_batch(d, parts, progress=messages.append)
+    assert settled.all() and not diverged.any()  # at 3.0 and 1.5 RC they ran away; at 0.75 RC they settle
+    assert sum("ran away at step" in m for m in messages) == 2
+    monkeypatch.setattr(tolerance, "RETRIES", 0)
+    u, settled, _, diverged, _ = run_batch(d, parts)
+    assert diverged.all() and not settled.any()
+    assert np.all(np.isfinite(u))  # a runaway circuit's state is not left as inf or NaN
+
+
+def test_capacitors_do_not_move_the_equilibrium_but_resistors_do(paper_design):
+    ranking = {row[0]: row[1] for row in sensitivity(paper_design, samples=6).rows}
+    assert set(ranking) == {"resistors", "capacitors", "op-amp gain", "op-amp offset", "multiplier gain",
+                            "multiplier offset"}
+    assert ranking["capacitors"] <= 1e-7  # a per-integrator gain only rescales time
+    assert ranking["resistors"] >= 1e-3
+
+
+@pytest.mark.parametrize("field, value", [("resistor", -0.01), ("capacitor", 1.5), ("opamp_offset", math.nan),
+                                          ("opamp_gain_min", 0.5)])
+def test_bad_tolerances_are_refused(paper_design, field, value):
+    with pytest.raises(ProblemError, match=f"^{field}:"):
+        monte_carlo(paper_design, Tolerances(**{field: value}), samples=2)
+    with pytest.raises(ProblemError, match="samples"):
+        monte_carlo(paper_design, samples=0)
+
+
+def test_histogram_png(paper_design, tmp_path):
+    result = monte_carlo(paper_design, samples=8)
+    path = tmp_path / "mc.png"
+    histogram_png(result, path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_infeasible_problem_is_refused():
+    # one finger under the object, pushing up (normal +z), asked to hold a load pushing up too:
+    # it would have to pull
+    p = GraspProblem((Contact.make([0, 0, 0], [0, 0, 1], 0.5),), [0, 0, 1.0, 0, 0, 0])
+    assert reference_solve(p).status == "infeasible"
+    with pytest.raises(ProblemError, match="^problem:"):
+        monte_carlo(design(p), samples=2)
