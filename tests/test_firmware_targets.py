@@ -111,33 +111,30 @@ def test_paper_case_ends_at_the_optimum(cases, expected):
 
 # ---- the builds and the runs --------------------------------------------------------------------
 
-def test_host_firmware_matches_the_bit_true_model(build_root, expected):
+def run_host_firmware(build_root: Path) -> subprocess.CompletedProcess:
     require([f"{tool} (Debian package {pkg})" for tool, pkg in (("make", "make"), ("cc", "gcc"))
              if shutil.which(tool) is None], "host build")
-    build_dir = targets.build("host", build_root / "host")
-    done = subprocess.run([str(build_dir / "firmware")], capture_output=True, text=True, timeout=60)
+    build_dir = build_root / "host"
+    if not (build_dir / "firmware").exists():
+        targets.build("host", build_dir)
+    return subprocess.run([str(build_dir / "firmware")], capture_output=True, text=True, timeout=60)
+
+
+def test_host_firmware_matches_the_bit_true_model(build_root, expected):
+    done = run_host_firmware(build_root)
     assert done.returncode == 0 and done.stderr == "", done.stderr  # UBSan reports go to stderr
     assert body(done.stdout, "host") == expected
 
 
-@pytest.fixture(scope="module")
-def host_body(build_root):
-    build_dir = build_root / "host"
-    if not (build_dir / "firmware").exists():
-        targets.build("host", build_dir)
-    done = subprocess.run([str(build_dir / "firmware")], capture_output=True, text=True, timeout=60)
-    return body(done.stdout, "host")
-
-
 @pytest.mark.parametrize("name", CROSS)
-def test_target_firmware_is_bit_identical(name, build_root, expected, host_body):
+def test_target_firmware_is_bit_identical(name, build_root, expected):
     target = targets.TARGETS[name]
     require(target.missing_tools(), target.description)
     build_dir = targets.build(name, build_root / name)
     status, output = targets.run(name, build_dir / "firmware.elf", timeout=30)
     assert status == 0, output[-400:]
     printed = body(output, name)
-    assert printed == host_body  # the same bits as x86-64
+    assert printed == body(run_host_firmware(build_root).stdout, "host")  # the same bits as x86-64
     assert printed == expected  # and as the bit-true model
 
 
@@ -163,7 +160,7 @@ ALLOWED_HELPERS = {"m0plus": {"__aeabi_lmul", "__aeabi_idiv", "__aeabi_idivmod",
 @pytest.mark.parametrize("name", CROSS)
 def test_core_needs_no_library_beyond_the_known_helpers(name, build_root):
     target = targets.TARGETS[name]
-    require(target.missing_tools(), target.description)
+    require(target.missing_tools(run=False), target.description)
     build_dir = build_root / name
     if not (build_dir / "gfo.o").exists():
         targets.build(name, build_dir)

@@ -34,9 +34,9 @@ class Target:
     machine: tuple[str, ...]
     packages: tuple[str, ...]
 
-    def missing_tools(self) -> list[str]:
-        """The tools not on PATH, each with the Debian package that provides it."""
-        wanted = [("make", "make"), (self.compiler, self.packages[0]), (self.qemu, self.packages[-1])]
+    def missing_tools(self, run: bool = True) -> list[str]:
+        """The tools not on PATH (to build, and with ``run`` to run), each with its Debian package."""
+        wanted = [("make", "make"), (self.compiler, self.packages[0])] + [(self.qemu, self.packages[-1])] * run
         return [f"{tool} (Debian package {package})" for tool, package in wanted if shutil.which(tool) is None]
 
     def command(self, elf: Path, icount: bool = False, extra: tuple[str, ...] = ()) -> list[str]:
