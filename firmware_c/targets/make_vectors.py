@@ -205,14 +205,15 @@ def render_header(cases) -> str:
             out.append(_c_array(f"fw_case{i}_{name}", getattr(f, name)))
         out.append(_c_array(f"fw_case{i}_rows", c.rows))
         model = "GFO_PARABOLOID" if f.model == PARABOLOID else "GFO_PYRAMID"
-        fields = ", ".join(f"fw_case{i}_{name}" for name in _ARRAYS)
-        out.append(f"static const gfo_problem fw_case{i}_problem = {{\n    {model}, {f.m}, {f.facets}, "
-                   f"{int(diagonal)},\n    {fields}\n}};\n")
+        fields = "".join(f"    .{name} = fw_case{i}_{name},\n" for name in _ARRAYS)
+        out.append(f"static const gfo_problem fw_case{i}_problem = {{\n    .model = {model},\n"
+                   f"    .contacts = {f.m},\n    .facets = {f.facets},\n    .q_diagonal = {int(diagonal)},\n"
+                   f"{fields}}};\n")
     out.append(f"#define FW_CASE_COUNT {len(cases)}")
     out.append("static const fw_case fw_cases[FW_CASE_COUNT] = {")
     for i, c in enumerate(cases):
         out.append(f'    {{"{c.name}", &fw_case{i}_problem, fw_case{i}_rows, {len(c.rows)}, {c.first_steps}, '
-                   f"{c.steps_per_row}, {c.final_steps}, {c.final_tolerance}}},")
+                   f"{c.steps_per_row}, {c.final_steps}, {c.final_tolerance}}},")  # fw_case.h's order
     out += ["};", "", "#endif /* GFO_FW_VECTORS_H */", ""]
     return "\n".join(out)
 

@@ -57,8 +57,19 @@ static const gfo_q fw_case0_rows[6] = {
 };
 
 static const gfo_problem fw_case0_problem = {
-    GFO_PARABOLOID, 3, 1, 1,
-    fw_case0_Q, fw_case0_q, fw_case0_G, fw_case0_mu, fw_case0_facet_cos, fw_case0_facet_sin, fw_case0_step_x, fw_case0_step_y, fw_case0_step_z
+    .model = GFO_PARABOLOID,
+    .contacts = 3,
+    .facets = 1,
+    .q_diagonal = 1,
+    .Q = fw_case0_Q,
+    .q = fw_case0_q,
+    .G = fw_case0_G,
+    .mu = fw_case0_mu,
+    .facet_cos = fw_case0_facet_cos,
+    .facet_sin = fw_case0_facet_sin,
+    .step_x = fw_case0_step_x,
+    .step_y = fw_case0_step_y,
+    .step_z = fw_case0_step_z,
 };
 
 /* paper_track: the paper's trajectory: theta from 0 to 2 pi, a wrench update every tick */
@@ -137,8 +148,19 @@ static const gfo_q fw_case1_rows[576] = {
 };
 
 static const gfo_problem fw_case1_problem = {
-    GFO_PARABOLOID, 3, 1, 1,
-    fw_case1_Q, fw_case1_q, fw_case1_G, fw_case1_mu, fw_case1_facet_cos, fw_case1_facet_sin, fw_case1_step_x, fw_case1_step_y, fw_case1_step_z
+    .model = GFO_PARABOLOID,
+    .contacts = 3,
+    .facets = 1,
+    .q_diagonal = 1,
+    .Q = fw_case1_Q,
+    .q = fw_case1_q,
+    .G = fw_case1_G,
+    .mu = fw_case1_mu,
+    .facet_cos = fw_case1_facet_cos,
+    .facet_sin = fw_case1_facet_sin,
+    .step_x = fw_case1_step_x,
+    .step_y = fw_case1_step_y,
+    .step_z = fw_case1_step_z,
 };
 
 /* paper_pyramid8: the paper's example on the 8-facet pyramid */
@@ -188,8 +210,19 @@ static const gfo_q fw_case2_rows[6] = {
 };
 
 static const gfo_problem fw_case2_problem = {
-    GFO_PYRAMID, 3, 8, 1,
-    fw_case2_Q, fw_case2_q, fw_case2_G, fw_case2_mu, fw_case2_facet_cos, fw_case2_facet_sin, fw_case2_step_x, fw_case2_step_y, fw_case2_step_z
+    .model = GFO_PYRAMID,
+    .contacts = 3,
+    .facets = 8,
+    .q_diagonal = 1,
+    .Q = fw_case2_Q,
+    .q = fw_case2_q,
+    .G = fw_case2_G,
+    .mu = fw_case2_mu,
+    .facet_cos = fw_case2_facet_cos,
+    .facet_sin = fw_case2_facet_sin,
+    .step_x = fw_case2_step_x,
+    .step_y = fw_case2_step_y,
+    .step_z = fw_case2_step_z,
 };
 
 /* paper_saturating: the paper's example under 16 times its load: the core must clip and say so */
@@ -237,8 +270,19 @@ static const gfo_q fw_case3_rows[6] = {
 };
 
 static const gfo_problem fw_case3_problem = {
-    GFO_PARABOLOID, 3, 1, 1,
-    fw_case3_Q, fw_case3_q, fw_case3_G, fw_case3_mu, fw_case3_facet_cos, fw_case3_facet_sin, fw_case3_step_x, fw_case3_step_y, fw_case3_step_z
+    .model = GFO_PARABOLOID,
+    .contacts = 3,
+    .facets = 1,
+    .q_diagonal = 1,
+    .Q = fw_case3_Q,
+    .q = fw_case3_q,
+    .G = fw_case3_G,
+    .mu = fw_case3_mu,
+    .facet_cos = fw_case3_facet_cos,
+    .facet_sin = fw_case3_facet_sin,
+    .step_x = fw_case3_step_x,
+    .step_y = fw_case3_step_y,
+    .step_z = fw_case3_step_z,
 };
 
 /* grasp4_dense: a seeded grasp: 4 contacts on a sphere, paraboloid, dense Q and q */
@@ -303,8 +347,19 @@ static const gfo_q fw_case4_rows[6] = {
 };
 
 static const gfo_problem fw_case4_problem = {
-    GFO_PARABOLOID, 4, 1, 0,
-    fw_case4_Q, fw_case4_q, fw_case4_G, fw_case4_mu, fw_case4_facet_cos, fw_case4_facet_sin, fw_case4_step_x, fw_case4_step_y, fw_case4_step_z
+    .model = GFO_PARABOLOID,
+    .contacts = 4,
+    .facets = 1,
+    .q_diagonal = 0,
+    .Q = fw_case4_Q,
+    .q = fw_case4_q,
+    .G = fw_case4_G,
+    .mu = fw_case4_mu,
+    .facet_cos = fw_case4_facet_cos,
+    .facet_sin = fw_case4_facet_sin,
+    .step_x = fw_case4_step_x,
+    .step_y = fw_case4_step_y,
+    .step_z = fw_case4_step_z,
 };
 
 /* grasp5_pyramid6: a seeded grasp: 5 contacts on a sphere, pyramid:6, dense Q and q */
@@ -381,8 +436,19 @@ static const gfo_q fw_case5_rows[6] = {
 };
 
 static const gfo_problem fw_case5_problem = {
-    GFO_PYRAMID, 5, 6, 0,
-    fw_case5_Q, fw_case5_q, fw_case5_G, fw_case5_mu, fw_case5_facet_cos, fw_case5_facet_sin, fw_case5_step_x, fw_case5_step_y, fw_case5_step_z
+    .model = GFO_PYRAMID,
+    .contacts = 5,
+    .facets = 6,
+    .q_diagonal = 0,
+    .Q = fw_case5_Q,
+    .q = fw_case5_q,
+    .G = fw_case5_G,
+    .mu = fw_case5_mu,
+    .facet_cos = fw_case5_facet_cos,
+    .facet_sin = fw_case5_facet_sin,
+    .step_x = fw_case5_step_x,
+    .step_y = fw_case5_step_y,
+    .step_z = fw_case5_step_z,
 };
 
 /* grasp10: a seeded grasp: 10 contacts on a sphere, paraboloid, Q = I */
@@ -448,8 +514,19 @@ static const gfo_q fw_case6_rows[6] = {
 };
 
 static const gfo_problem fw_case6_problem = {
-    GFO_PARABOLOID, 10, 1, 1,
-    fw_case6_Q, fw_case6_q, fw_case6_G, fw_case6_mu, fw_case6_facet_cos, fw_case6_facet_sin, fw_case6_step_x, fw_case6_step_y, fw_case6_step_z
+    .model = GFO_PARABOLOID,
+    .contacts = 10,
+    .facets = 1,
+    .q_diagonal = 1,
+    .Q = fw_case6_Q,
+    .q = fw_case6_q,
+    .G = fw_case6_G,
+    .mu = fw_case6_mu,
+    .facet_cos = fw_case6_facet_cos,
+    .facet_sin = fw_case6_facet_sin,
+    .step_x = fw_case6_step_x,
+    .step_y = fw_case6_step_y,
+    .step_z = fw_case6_step_z,
 };
 
 #define FW_CASE_COUNT 7
