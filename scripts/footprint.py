@@ -179,6 +179,12 @@ def instruction_counts(name: str, build: Path) -> dict[str, tuple[int, int, int,
     return counts
 
 
+def tool_versions() -> dict[str, str]:
+    """First line of `--version` of every compiler and QEMU the targets use."""
+    tools = sorted({tool for t in targets.TARGETS.values() for tool in (t.compiler, t.qemu)})
+    return {tool: _output([tool, "--version"]).splitlines()[0] for tool in tools}
+
+
 def measure(names) -> dict:
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -214,7 +220,9 @@ def render(results) -> str:
            "Toolchains: `arm-none-eabi-gcc`, `riscv64-unknown-elf-gcc` (Debian packages gcc-arm-none-eabi,",
            "gcc-riscv64-unknown-elf), QEMU (qemu-system-arm, qemu-system-misc). Builds: `firmware_c/targets/Makefile`",
            "(`make TARGET=<target> OPT=<opt>`), flags `-std=c99 -pedantic -Wall -Wextra -Werror`, Thumb, soft float.", ""]
-    out += ["| target | flags |", "|---|---|"]
+    out += ["Tool versions (the sizes and counts below hold for exactly these):", ""]
+    out += [f"- `{tool}`: {version}" for tool, version in tool_versions().items()]
+    out += ["", "| target | flags |", "|---|---|"]
     out += [f"| {n} ({results[n]['description']}) | `{' '.join(results[n]['arch'])}` |" for n in names]
 
     m4 = results.get("m4")

@@ -169,3 +169,23 @@ def test_core_needs_no_library_beyond_the_known_helpers(name, build_root):
                           capture_output=True, text=True, check=True)
     undefined = set(done.stdout.split())
     assert undefined <= ALLOWED_HELPERS.get(name, set()), undefined
+
+
+@pytest.mark.parametrize("name", CROSS)
+def test_footprint_table_is_up_to_date(name, build_root):
+    """docs/footprint.md (scripts/footprint.py) states the core's -Os size that this build has, for
+    the compiler version it names (another compiler gives other sizes: then it says so and skips)."""
+    target = targets.TARGETS[name]
+    require(target.missing_tools(run=False), target.description)
+    doc = (ROOT / "docs" / "footprint.md").read_text()
+    version = subprocess.run([target.compiler, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    if f"- `{target.compiler}`: {version}\n" not in doc:
+        pytest.skip(f"docs/footprint.md was measured with another {target.compiler} than {version!r}")
+    build_dir = build_root / name
+    if not (build_dir / "gfo.o").exists():
+        targets.build(name, build_dir)
+    size = target.compiler.replace("-gcc", "-size")
+    text, data, bss = subprocess.run([size, str(build_dir / "gfo.o")], capture_output=True, text=True,
+                                     check=True).stdout.splitlines()[1].split()[:3]
+    row = next(line for line in doc.splitlines() if line.startswith(f"| {name} | ") and " / " in line)
+    assert row.split(" | ")[1] == f"{text} / {data} / {bss}", "rerun: python3 scripts/footprint.py"
