@@ -244,7 +244,7 @@ def render(results) -> str:
 
     out += ["", "## Code size (bytes: text / data / bss)", "",
             "The core alone is `gfo.o`; the test firmware is `firmware.elf` (core, our startup, the",
-            "seven built-in problems as const data, libgcc helpers; the 16 KiB micro:bit stack is not in bss).", "",
+            "seven built-in problems as const data, libgcc helpers; the stack, at the top of RAM, is not in bss).", "",
             "| target | core -Os | core -O2 | firmware -Os | firmware -O2 |", "|---|---|---|---|---|"]
     for n in names:
         o = results[n]["opts"]
