@@ -265,8 +265,8 @@ def design(problem: GraspProblem, scaling: Scaling | None = None, series: str = 
             if strict:
                 raise ProblemError(message)
             notes.append(message)
-        resistors.append(Resistor(f"R{len(resistors) + 1}", amp, role, source, signal or source, weight, ohms,
-                                  e_series_round(ohms, series)))
+        resistors.append(Resistor(f"R{len(resistors) + 1}", amp, role, source, signal or source, float(weight),
+                                  float(ohms), e_series_round(ohms, series)))
 
     for node, terms in integrator_inputs(problem).items():
         for weight, source in terms:
@@ -429,6 +429,9 @@ class ScaleFactor:
     output: str
     input: str
     gain: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "gain", float(self.gain))
 
 
 def processor_scales(d: Design) -> list[ScaleFactor]:

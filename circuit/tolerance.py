@@ -80,15 +80,38 @@ class Tolerances:
 IDEAL_PARTS = Tolerances(0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0)
 
 
-def sample_parts(d: Design, tol: Tolerances, count: int, rng: np.random.Generator) -> Parts:
-    """``count`` circuits' worth of parts around the exact design values."""
+RESISTOR_GROUPS = ("weights Q, G, G'", "load f_ext, q", "processor and limiter inputs", "inverters", "y summers")
+
+
+def resistor_group(r) -> str:
+    """Which of RESISTOR_GROUPS a designed resistor belongs to."""
+    if r.amp.startswith("inv:"):
+        return "inverters"
+    if r.amp.startswith("sumy:"):
+        return "y summers"
+    if r.signal[0] in "xz":
+        return "weights Q, G, G'"
+    if r.signal[0] in "fq":
+        return "load f_ext, q"
+    return "processor and limiter inputs"
+
+
+def sample_parts(d: Design, tol: Tolerances, count: int, rng: np.random.Generator,
+                 resistors_in: str | None = None) -> Parts:
+    """``count`` circuits' worth of parts around the exact design values; ``resistors_in`` limits
+    the resistor tolerance to one of RESISTOR_GROUPS (the others exact)."""
     p = d.problem
     n_r = len(d.resistors)
 
     def spread(width, shape):
         return rng.uniform(-width, width, size=shape) if width > 0 else np.zeros(shape)
 
-    resistors = d.resistor_values(rounded=False) * (1.0 + spread(tol.resistor, (count, n_r)))
+    resistor_spread = spread(tol.resistor, (count, n_r))
+    if resistors_in is not None:
+        if resistors_in not in RESISTOR_GROUPS:
+            raise ProblemError(f"resistors_in: expected one of {', '.join(RESISTOR_GROUPS)}, got {resistors_in!r}")
+        resistor_spread *= np.array([resistor_group(r) == resistors_in for r in d.resistors])
+    resistors = d.resistor_values(rounded=False) * (1.0 + resistor_spread)
     capacitors = d.capacitor * (1.0 + spread(tol.capacitor, (count, p.state_size)))
     if math.isinf(tol.opamp_gain_min):
         gain = np.full(count, np.inf)
@@ -307,14 +330,16 @@ def _rk4_step(circuit, v, h):
 
 
 def monte_carlo(d: Design, tol: Tolerances | None = None, samples: int = 1000, seed: int = 0,
-                settle_tol: float = DEFAULT_TOL, max_time: float = DEFAULT_MAX_TIME, progress=None) -> MonteCarloResult:
-    """``samples`` random circuits of the design (see the module docstring)."""
+                settle_tol: float = DEFAULT_TOL, max_time: float = DEFAULT_MAX_TIME, progress=None,
+                resistors_in: str | None = None) -> MonteCarloResult:
+    """``samples`` random circuits of the design (see the module docstring); ``resistors_in`` as
+    for ``sample_parts``."""
     tol = (tol or Tolerances()).checked()
     if not (isinstance(samples, (int, np.integer)) and samples >= 1):
         raise ProblemError(f"--samples: must be a whole number >= 1, got {samples!r}")
     start = clock.perf_counter()
     p = d.problem
-    parts = sample_parts(d, tol, int(samples), np.random.default_rng(seed))
+    parts = sample_parts(d, tol, int(samples), np.random.default_rng(seed), resistors_in)
     u, settled, settle_time, diverged, h = run_batch(d, parts, settle_tol, max_time, progress)
     x = u[:, :3 * p.m]
     x_star = reference_solve(p).x
@@ -343,24 +368,36 @@ class Sensitivity:
 
     def text(self) -> str:
         lines = ["sensitivity (one group at a time, the others ideal), largest first:",
-                 f"  {'group':<18} {'rms force error':>16} {'95% force error':>16} {'settled':>8}"]
-        lines += [f"  {g:<18} {rms:16.3e} {p95:16.3e} {share:8.1%}" for g, rms, p95, share in self.rows]
+                 f"  {'group':<42} {'rms force error':>16} {'95% force error':>16} {'settled':>8}"]
+        lines += [f"  {g:<42} {rms:16.3e} {p95:16.3e} {share:8.1%}" for g, rms, p95, share in self.rows]
         return "\n".join(lines)
 
 
-def sensitivity(d: Design, tol: Tolerances | None = None, samples: int = 200, seed: int = 0) -> Sensitivity:
-    """Rank the component groups by the force error each causes alone."""
+def sensitivity(d: Design, tol: Tolerances | None = None, samples: int = 200, seed: int = 0,
+                settle_tol: float = DEFAULT_TOL) -> Sensitivity:
+    """Rank the component groups by the force error each causes alone; the resistors also by
+    where they sit (RESISTOR_GROUPS)."""
     tol = (tol or Tolerances()).checked()
+    runs = [(group, replace(IDEAL_PARTS, **{name: getattr(tol, name) for name in names}), None)
+            for group, names in GROUPS.items()]
+    present = {resistor_group(r) for r in d.resistors}
+    runs += [(f"  resistors: {where}", replace(IDEAL_PARTS, resistor=tol.resistor), where)
+             for where in RESISTOR_GROUPS if where in present]
     rows = []
-    for group, names in GROUPS.items():
-        alone = replace(IDEAL_PARTS, **{name: getattr(tol, name) for name in names})
-        result = monte_carlo(d, alone, samples, seed)
+    for group, alone, where in runs:
+        result = monte_carlo(d, alone, samples, seed, settle_tol, resistors_in=where)
         err = result.force_error[result.settled]
         rms = float(np.sqrt(np.mean(err**2))) if err.size else math.inf
         p95 = float(np.percentile(err, 95)) if err.size else math.inf
         rows.append((group, rms, p95, result.settled_share))
-    rows.sort(key=lambda r: -r[1])
-    return Sensitivity(rows)
+    groups = sorted((r for r in rows if not r[0].startswith(" ")), key=lambda r: -r[1])
+    parts_of_resistors = sorted((r for r in rows if r[0].startswith(" ")), key=lambda r: -r[1])
+    ordered = []
+    for row in groups:  # the resistor breakdown right under the resistors' row
+        ordered.append(row)
+        if row[0] == "resistors":
+            ordered += parts_of_resistors
+    return Sensitivity(ordered)
 
 
 def histogram_png(result: MonteCarloResult, path) -> None:

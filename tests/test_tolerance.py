@@ -76,10 +76,11 @@ def test_runaway_is_retried_with_a_shorter_step_and_then_reported(paper_design, 
 
 
 def test_capacitors_do_not_move_the_equilibrium_but_resistors_do(paper_design):
-    ranking = {row[0]: row[1] for row in sensitivity(paper_design, samples=6).rows}
-    assert set(ranking) == {"resistors", "capacitors", "op-amp gain", "op-amp offset", "multiplier gain",
-                            "multiplier offset"}
-    assert ranking["capacitors"] <= 1e-7  # a per-integrator gain only rescales time
+    # settled to 1e-6 (not 1e-9) to keep the test short: errors below ~1e-5 are settling, not parts
+    ranking = {row[0].strip(): row[1] for row in sensitivity(paper_design, samples=4, settle_tol=1e-6).rows}
+    assert set(ranking) >= {"resistors", "capacitors", "op-amp gain", "op-amp offset", "multiplier gain",
+                            "multiplier offset", "resistors: weights Q, G, G'", "resistors: inverters"}
+    assert ranking["capacitors"] <= 1e-5  # a per-integrator gain only rescales time
     assert ranking["resistors"] >= 1e-3
 
 
