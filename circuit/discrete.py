@@ -176,25 +176,38 @@ class SchemeChoice:
     peak: float
 
 
+class NoStableScheme(ValueError):
+    """No candidate of the step rule settles the float map within the peak limit;
+    ``smallest_peak`` is the smallest peak at which a candidate passed the limit (inf if every
+    candidate diverged instead)."""
+
+    def __init__(self, message: str, smallest_peak: float):
+        super().__init__(message)
+        self.smallest_peak = smallest_peak
+
+
 def choose_scheme(problem: GraspProblem, u_star, safety: float = 1.0, tol: float = 1e-9,
-                  max_steps: int = 5000) -> SchemeChoice:
+                  max_steps: int = 5000, peak_limit: float = np.inf) -> SchemeChoice:
     """The step rule: of the Jacobi-scaled schemes (``jacobi_scheme``) for a few factor pairs
     whose linearisation at u* is stable (spectral radius <= 1; = 1 allowed for the neutral
     multiplier directions of a degenerate optimum), the one that first settles the float map
     from the cold start to natural residual ``tol``, all candidates run side by side (if none
-    settles within ``max_steps``, the one with the smallest residual by then). Every step is
-    multiplied by ``safety`` (<= 1), a margin for loads other than this problem's.
+    settles within ``max_steps``, the one with the smallest residual by then). A candidate whose
+    signals leave ``peak_limit`` (or diverge) drops out. Every step is multiplied by ``safety``
+    (<= 1), a margin for loads other than this problem's.
 
-    Raises ValueError if every candidate diverges."""
+    Raises NoStableScheme (a ValueError) if every candidate drops out."""
     if not (0 < safety <= 1):
         raise ValueError(f"safety: must be in (0, 1], got {safety!r}")
     candidates = [jacobi_scheme(problem, u_star, a * safety, b * safety) for a, b in _STEP_FACTORS]
     candidates = [c for c in candidates if spectral_radius(problem, u_star, c) <= 1 + 1e-9]
+    over_limit = np.full(len(candidates), np.inf)  # peak of each candidate when it passed the limit
     if candidates:
         hx, hy, hz = (np.stack(parts) for parts in zip(*(c.per_integrator(problem) for c in candidates)))
         u = np.zeros((len(candidates), problem.state_size))
         peak = np.full(len(candidates), float(np.abs(problem.wrench).max()))
         n_x, n_g = 3 * problem.m, problem.n_g
+        alive = np.ones(len(candidates), bool)
         with np.errstate(all="ignore"):
             for step in range(1, max_steps + 1):
                 stationarity, _, _, _ = _parts(problem, u, problem.wrench)
@@ -204,19 +217,30 @@ def choose_scheme(problem: GraspProblem, u_star, safety: float = 1.0, tol: float
                 u = join_state(x_new, y + hy * projection, z - hz * equilibrium)
                 signals = np.concatenate([u, stationarity, equilibrium, g, y + g], axis=1)
                 peak = np.maximum(peak, np.max(np.abs(signals), axis=1))
+                passed = alive & np.isfinite(peak) & (peak > peak_limit)
+                over_limit[passed] = peak[passed]
+                alive &= np.isfinite(peak) & (peak <= peak_limit)
+                if not alive.any():
+                    break
                 if step % 5 and step < max_steps:
                     continue  # the residual costs as much as a step: look every fifth
-                residual = natural_residual(problem, u)
+                residual = np.where(alive, natural_residual(problem, u), np.inf)
                 settled = np.nonzero(residual <= tol)[0]
                 if settled.size:
                     best = int(settled[0])
                     return SchemeChoice(candidates[best], step, float(peak[best]))
-        start = natural_residual(problem, initial_state(problem))
-        residual = np.where(np.isfinite(residual) & np.isfinite(peak), residual, np.inf)
-        if np.min(residual) < start:
-            best = int(np.argmin(residual))
-            return SchemeChoice(candidates[best], None, float(peak[best]))
-    raise ValueError("no stable step found: every candidate scheme diverges from the cold start")
+            else:
+                start = natural_residual(problem, initial_state(problem))
+                if np.min(residual) < start:
+                    best = int(np.argmin(residual))
+                    return SchemeChoice(candidates[best], None, float(peak[best]))
+    smallest_peak = float(np.min(over_limit, initial=np.inf))
+    if np.isfinite(smallest_peak):
+        raise NoStableScheme(f"no stable step found within the peak limit {peak_limit:.4g}: the smallest "
+                             f"transient peak of a stable candidate is {smallest_peak:.4g}", smallest_peak)
+    raise NoStableScheme("no stable step found: every candidate scheme diverges from the cold start (for the "
+                         "paraboloid, a load whose multipliers y* are large: its g = |t|^2 - mu n outgrows the "
+                         "linearisation in the transient; the pyramid model has no such limit)", np.inf)
 
 
 def stable_scheme(problem: GraspProblem, u_star, safety: float = 1.0, tol: float = 1e-9,

@@ -13,12 +13,14 @@ The scaled problem is an ordinary ``GraspProblem`` whose optimum is exactly x* /
 discrete map run on it is the map the core runs. Its multipliers are y~ = y / c (paraboloid) or
 y / (c s) (pyramid) and z~ = D z / (c s).
 
-The reference force is chosen so that the largest force of the optimum is ``OPTIMUM_SHARE`` of
-the format's range, and then checked: the float map, run from the cold start with the scheme
-chosen for the scaled problem, must keep every signal (states, residuals, constraint values)
-within ``PEAK_SHARE`` of the range. Since the paraboloid's dynamics are not homogeneous, the
-check is repeated after rescaling by the measured peak; a problem that still does not fit is
-refused with the format that would hold it.
+The reference force is chosen so that the largest force of the optimum is a share of the
+format's range (``OPTIMUM_SHARES``, largest first, while the estimated resolution improves), and
+then checked: the float map, run from the cold start with the scheme chosen for the scaled
+problem, must keep every signal (states, residuals, constraint values) within ``PEAK_SHARE`` of
+the range. The pyramid's dynamics scale
+with s; the paraboloid's do not (its g mixes |t|^2 with n, its y does not scale), and a smaller
+share (larger s) often tames its transient. A problem that fits at no share is refused with the
+format that would hold it.
 """
 
 from __future__ import annotations
@@ -27,15 +29,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from circuit.discrete import DiscreteScheme, choose_scheme
+from circuit.discrete import DiscreteScheme, NoStableScheme, choose_scheme
 from circuit.friction import Paraboloid
 from circuit.network import join_state, split_state
 from circuit.problem import Contact, GraspProblem
 from fixedpoint.qformat import FormatError, QFormat, suggest_format
 
-OPTIMUM_SHARE = 1 / 16  # largest optimal force, as a share of the range
+# largest optimal force as a share of the range, tried in turn (more of the range first: finer
+# resolution); the paraboloid's transient grows faster than its optimum as s shrinks, so it often
+# takes a smaller share
+OPTIMUM_SHARES = (1 / 16, 1 / 32, 1 / 64, 1 / 128, 1 / 256)
 PEAK_SHARE = 1 / 2  # largest signal along the cold-start transient, as a share of the range
-RESCALE_ATTEMPTS = 6
 
 
 @dataclass(frozen=True)
@@ -100,7 +104,8 @@ def scale_for_format(physical: GraspProblem, frac_bits: int, u_star=None, transi
 
     ``u_star`` is the physical optimum as a state (x, y, z); by default it comes from
     ``circuit.reference.reference_solve`` (needs the ``reference`` extra, Clarabel).
-    Raises FormatError naming a format that fits when the signals cannot be placed in range.
+    Raises FormatError naming a format that fits when the signals cannot be placed in range, and
+    circuit.discrete.NoStableScheme when no step settles the map at any scale.
     """
     fmt = QFormat(frac_bits)
     if u_star is None:
@@ -112,19 +117,31 @@ def scale_for_format(physical: GraspProblem, frac_bits: int, u_star=None, transi
         u_star = solution.state
     u_star = np.asarray(u_star, dtype=float)
     largest_force = float(np.abs(split_state(physical, u_star)[0]).max())
+    largest_force = largest_force if largest_force > 0 else physical.force_scale
     objective = float(np.linalg.eigvalsh(physical.Q).max())
-    force = (largest_force if largest_force > 0 else physical.force_scale) / (OPTIMUM_SHARE * fmt.range)
-    for attempt in range(RESCALE_ATTEMPTS):
-        scaling = Scaling(force, physical.length_scale, objective)
+    smallest_peak, failure, best, best_cost = np.inf, None, None, np.inf
+    for share in OPTIMUM_SHARES:
+        scaling = Scaling(largest_force / (share * fmt.range), physical.length_scale, objective)
         problem = scaling.problem(physical)
         scaled_star = scaling.state(physical, u_star)
-        choice = choose_scheme(problem, scaled_star, max_steps=transient_steps)
-        peak = choice.peak
-        if peak <= PEAK_SHARE * fmt.range:
-            return ScaledSetup(physical, scaling, problem, choice.scheme, scaled_star, peak)
-        # g grows as 1/s^2 for the paraboloid (as 1/s for the pyramid): move s so the peak lands
-        # near a quarter of the range
-        excess = peak / (fmt.range / 4) if np.isfinite(peak) else 16.0
-        force *= np.sqrt(excess) if isinstance(physical.friction, Paraboloid) else excess
-    raise FormatError(f"problem: its signals reach {peak:.4g} after scaling, beyond {PEAK_SHARE:g} of the range "
-                      f"+-{fmt.range:.4g} of {fmt.name}{suggest_format(peak / PEAK_SHARE)}")
+        try:
+            choice = choose_scheme(problem, scaled_star, max_steps=transient_steps, peak_limit=PEAK_SHARE * fmt.range)
+        except NoStableScheme as err:
+            smallest_peak, failure = min(smallest_peak, err.smallest_peak), err
+            if best is not None:
+                break
+            continue
+        # the map stops moving once every |h r| rounds to zero, i.e. within about 1 / (2 h_min) LSBs
+        # of residual: that over the optimum's size estimates the relative error
+        h_min = min(float(np.min(steps)) for steps in choice.scheme.per_integrator(problem))
+        cost = (1 / (2 * h_min) + 1) / share
+        if cost >= best_cost:
+            break
+        best, best_cost = ScaledSetup(physical, scaling, problem, choice.scheme, scaled_star, choice.peak), cost
+    if best is not None:
+        return best
+    if np.isfinite(smallest_peak):
+        raise FormatError(f"problem: its signals reach at least {smallest_peak:.4g} after scaling, beyond "
+                          f"{PEAK_SHARE:g} of the range +-{fmt.range:.4g} of {fmt.name}"
+                          f"{suggest_format(smallest_peak / PEAK_SHARE)}")
+    raise failure

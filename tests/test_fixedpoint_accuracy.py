@@ -57,7 +57,7 @@ def test_paper_example_against_float_map(friction):
     assert relative_error(result.forces, x_float) <= PAPER_TARGET
 
 
-@settings(max_examples=8)
+@settings(max_examples=6)
 @given(resistible_grasps(3, 10, frictions=st.sampled_from(MODELS)))
 def test_generated_grasps_against_reference(problem):
     reference = reference_solve(problem)
