@@ -46,7 +46,7 @@ test: | $(BUILD)
 	$(BUILD)/host_example
 
 sanitize:
-	$(MAKE) test EXTRA="$(SANITIZE)" OPT=-O1
+	$(MAKE) test EXTRA="$(SANITIZE)" OPT=-O0
 
 clean:
 	rm -rf $(BUILD)

@@ -17,6 +17,7 @@ from circuit.discrete import DiscreteScheme
 from circuit.friction import Paraboloid, Pyramid
 from circuit.problem import GraspProblem
 from fixedpoint.qformat import MIN_FRAC_BITS, FormatError, QFormat
+from fixedpoint.scaling import ScaledSetup, scale_for_format
 
 ACC_LIMIT = 2**31
 PARABOLOID, PYRAMID = 1, 2  # gfo_model
@@ -120,3 +121,30 @@ def check_range(p: FixedPointProblem) -> None:
     raise FormatError(f"constants: an accumulation's coefficients sum to {real:.4g}, beyond the "
                       f"{2.0 ** (31 - p.frac_bits):.4g} that Q{31 - p.frac_bits}.{p.frac_bits} can "
                       f"accumulate without overflow{hint}")
+
+
+def prepare(physical: GraspProblem, frac_bits: int, u_star=None) -> tuple[ScaledSetup, FixedPointProblem]:
+    """Scale a physical problem for the format and quantise its constants. If it does not fit,
+    the FormatError says which smaller number of fraction bits the whole problem does fit (found
+    by preparing it again with fewer bits)."""
+    try:
+        setup = scale_for_format(physical, frac_bits, u_star)
+        return setup, FixedPointProblem.from_scaled(setup.problem, setup.scheme, frac_bits)
+    except FormatError as err:
+        if u_star is None:
+            u_star = _optimum_state(physical)
+        for bits in range(frac_bits - 1, MIN_FRAC_BITS - 1, -1):
+            try:
+                setup = scale_for_format(physical, bits, u_star)
+                FixedPointProblem.from_scaled(setup.problem, setup.scheme, bits)
+            except FormatError:
+                continue
+            raise FormatError(f"{err}; the whole problem fits Q{31 - bits}.{bits} (frac_bits={bits})") from None
+        raise FormatError(f"{err}; the whole problem fits no 32-bit format with at least {MIN_FRAC_BITS} "
+                          "fraction bits") from None
+
+
+def _optimum_state(physical: GraspProblem):
+    from circuit.reference import reference_solve
+
+    return reference_solve(physical).state

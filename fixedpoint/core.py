@@ -18,8 +18,8 @@ import numpy as np
 
 from circuit.problem import GraspProblem
 from fixedpoint.binding import COMPILED_FRAC_BITS, CCore, check_compiled_format
-from fixedpoint.constants import FixedPointProblem
-from fixedpoint.scaling import ScaledSetup, scale_for_format
+from fixedpoint.constants import FixedPointProblem, prepare
+from fixedpoint.scaling import ScaledSetup
 
 DEFAULT_MAX_STEPS = 100_000
 
@@ -66,8 +66,8 @@ class FixedPointSolver:
                                       or tolerance < 0):
             raise ValueError(f"tolerance: expected an integer number of LSBs >= 0, got {tolerance!r}")
         check_compiled_format(frac_bits)
-        self.setup: ScaledSetup = scale_for_format(problem, frac_bits, u_star)
-        self.fixed = FixedPointProblem.from_scaled(self.setup.problem, self.setup.scheme, frac_bits)
+        self.setup: ScaledSetup
+        self.setup, self.fixed = prepare(problem, frac_bits, u_star)
         self.core = CCore(self.fixed)
         self.tolerance = deadband(self.fixed) if tolerance is None else int(tolerance)
         self.set_wrench(problem.wrench)
