@@ -213,11 +213,12 @@ class MonteCarloResult:
             if st["median"] is None:
                 lines.append(f"  {label:<30} (no circuit settled)")
                 continue
+            lowest = f"  min {st['min']:.3e}" if "min" in st else ""
             lines.append(f"  {label:<30} median {st['median']:.3e}  95% {st['p95']:.3e}  99% {st['p99']:.3e}  "
-                         f"max {st['max']:.3e}")
+                         f"max {st['max']:.3e}{lowest}")
         lines.append(f"  slip margin of the ideal circuit {self.ideal_slip_margin:+.4f}; circuits holding under "
-                     f"Coulomb (margin >= 0): {s['holding_share']:.2%}; with a contact pulling (normal force "
-                     f"< 0, margin -inf): {s['pulling_share']:.2%}")
+                     f"Coulomb (margin >= 0): {s['holding_share']:.2%}; with a loaded contact pulling (normal "
+                     f"force <= 0, margin -inf): {s['pulling_share']:.2%}")
         return "\n".join(lines)
 
 
@@ -400,8 +401,12 @@ def sensitivity(d: Design, tol: Tolerances | None = None, samples: int = 200, se
     return Sensitivity(ordered)
 
 
+SLIP_PLOT_FLOOR = -5.0  # slip margins below this (a nearly idle finger with a large ratio) share one bin
+
+
 def histogram_png(result: MonteCarloResult, path) -> None:
-    """Four histograms: force error, equilibrium residual (log10), slip margin, settling time."""
+    """Four histograms: force error, equilibrium residual (log10), slip margin, settling time
+    (settled circuits with a finite slip margin; a pulling finger has none)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -412,16 +417,17 @@ def histogram_png(result: MonteCarloResult, path) -> None:
     panels = [
         (np.log10(np.maximum(result.force_error[ok], 1e-300)), "log10 force error |x - x*| / |x*|"),
         (np.log10(np.maximum(result.equilibrium_residual[ok], 1e-300)), "log10 equilibrium residual |Gx + f| / f_scale"),
-        (result.slip_margin[ok], "Coulomb slip margin (>= 0 holds)"),
+        (np.maximum(result.slip_margin[ok], SLIP_PLOT_FLOOR),
+         f"Coulomb slip margin (>= 0 holds; below {SLIP_PLOT_FLOOR:g} shown at {SLIP_PLOT_FLOOR:g})"),
         (result.settle_time[ok], "settling time (RC)"),
     ]
     for ax, (values, label) in zip(axes.flat, panels):
-        ax.hist(values, bins=60, color="#4477aa")
+        ax.hist(values, bins=100, color="#4477aa")
         ax.set_xlabel(label)
         ax.set_ylabel("circuits")
     axes.flat[2].axvline(result.ideal_slip_margin, color="k", ls="--", label="ideal circuit")
     axes.flat[2].legend()
-    fig.suptitle(f"{result.samples} circuits, {result.settled_share:.1%} settled, {np.count_nonzero(ok)} plotted "
+    fig.suptitle(f"{result.samples} circuits, {result.settled_share:.2%} settled, {np.count_nonzero(ok)} plotted "
                  f"(resistors +-{result.tolerances.resistor:.1%}, op-amp gain {result.tolerances.opamp_gain_min:.0e}.."
                  f"{result.tolerances.opamp_gain_max:.0e})")
     fig.tight_layout()

@@ -193,5 +193,27 @@ def test_netlist_command_writes_the_file(tmp_path, capsys):
     out = tmp_path / "fig1.cir"
     assert run_cli(["netlist", str(path), "--form", "opamp", "--out", str(out)]) == 0
     assert "Xint_x1 0 n_x1 x1 opamp" in out.read_text()
+    capsys.readouterr()
+    assert run_cli(["netlist", str(path), "--out", str(out), "--run"]) == 0  # behavioural, in ngspice
+    printed = capsys.readouterr().out.splitlines()[-1].split()
+    from circuit.reference import reference_solve
+
+    x = np.array([float(v) for v in printed])
+    assert np.linalg.norm(x - reference_solve(paper_example()).x) <= 1e-6
     with pytest.raises(ProblemError, match="^lam:"):
         run_cli(["netlist", str(path), "--out", str(out), "--lam", "-5"])
+
+
+def test_tolerance_command(tmp_path, capsys):
+    path = tmp_path / "paper.json"
+    paper_example().save(path)
+    png = tmp_path / "mc.png"
+    code = run_cli(["tolerance", str(path), "--samples", "4", "--json", "--png", str(png)])
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
+    assert code == (0 if report["settled_share"] == 1.0 else 1)
+    assert report["samples"] == 4 and report["tolerances"]["resistor"] == 0.01
+    assert "tolerance:" in captured.err  # progress on stderr
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    with pytest.raises(ProblemError, match="^resistor:"):
+        run_cli(["tolerance", str(path), "--samples", "2", "--resistor-tolerance", "-0.01", "--quiet"])
