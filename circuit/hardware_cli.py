@@ -71,7 +71,7 @@ def cmd_netlist(args):
     print(f"wrote {args.out} ({args.form} form, {len(text.splitlines())} lines)")
     for note in d.notes:
         print(f"note: {note}")
-    if not args.run:
+    if not args.run_ngspice:
         return EXIT_OK
     try:
         result = run(d, text)
@@ -124,7 +124,8 @@ def add_commands(subparsers) -> None:
     net.add_argument("--t-end", type=_number, help="transient length in s (default 600 RC; paper load: one circle)")
     net.add_argument("--opamp-gain", type=_number, default=1e5, help="op-amp DC gain (opamp form, default 1e5)")
     net.add_argument("--rounded", action="store_true", help="E-series resistor values (opamp form)")
-    net.add_argument("--run", action="store_true", help="run it in ngspice and print the final forces")
+    net.add_argument("--run", action="store_true", dest="run_ngspice",  # args.run is the command
+                     help="run it in ngspice and print the final forces")
     net.set_defaults(run=cmd_netlist)
 
     mc = subparsers.add_parser("tolerance", help="Monte Carlo over component tolerances")
