@@ -293,7 +293,7 @@ class Parts:
 
     resistors          ohms, (n_resistors,) or (B, n_resistors), in ``Design.resistors`` order
     capacitors         farads per integrator, (n_states,) or (B, n_states)
-    opamp_gain         DC open-loop gain A of every op-amp (number or (B, 1) ...); inf = ideal
+    opamp_gain         DC open-loop gain A of every op-amp: a number, or (B,) one per circuit; inf = ideal
     offset_integrator  input offset voltage of each integrator's op-amp (V), (n_states,) or batched
     offset_inverter    input offset of each inverter (V), (n_inverters,) or batched
     offset_summer      input offset of each y summer (V), (n_g,) or batched
@@ -321,10 +321,12 @@ def _amp_factor(noise_gain, gain):
     return 1.0 / (1.0 + noise_gain / gain)
 
 
-def opamp_nonideal(d: Design, parts: Parts) -> dict[str, NonIdeal]:
+def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, NonIdeal]:
     """The op-amp circuit built from ``parts``, as NonIdeal parameters of the Fig. 1 blocks
     (force units; derivation in the module docstring). With exact resistors and capacitors,
-    infinite gain and no offsets every field is zero: the ideal circuit."""
+    infinite gain and no offsets every field is zero: the ideal circuit. ``rails`` adds the
+    op-amps' output swing +-rail (volts, converted to each block's units) to the integrators,
+    the processors, the y summer and the limiter."""
     p = d.problem
     n_x, n_g = 3 * p.m, p.n_g
     R = np.asarray(parts.resistors, dtype=float)
@@ -404,19 +406,25 @@ def opamp_nonideal(d: Design, parts: Parts) -> dict[str, NonIdeal]:
         return np.where(nonzero, effective / np.where(nonzero, designed, 1.0) - 1.0, 0.0)
 
     x_part, y_part, z_part = slice(0, n_x), slice(n_x, n_x + n_g), slice(n_x + n_g, n)
+    swing = d.scaling.rail if rails else np.inf
+
+    def within(scale):  # the rails in the block's units
+        return {"rail_low": -swing / scale, "rail_high": swing / scale}
+
     return {
-        "int_x": NonIdeal(gain_error[..., x_part], offset[..., x_part], leakage[..., x_part]),
-        "int_y": NonIdeal(gain_error[..., y_part], offset[..., y_part], leakage[..., y_part]),
-        "int_z": NonIdeal(gain_error[..., z_part], offset[..., z_part], leakage[..., z_part]),
+        "int_x": NonIdeal(gain_error[..., x_part], offset[..., x_part], leakage[..., x_part], **within(a)),
+        "int_y": NonIdeal(gain_error[..., y_part], offset[..., y_part], leakage[..., y_part], **within(b)),
+        "int_z": NonIdeal(gain_error[..., z_part], offset[..., z_part], leakage[..., z_part], **within(a)),
         "Q": NonIdeal(gain_error=relative(weights["Q"], p.Q)),
         "G": NonIdeal(gain_error=relative(weights["G"], p.G)),
         "G_T": NonIdeal(gain_error=relative(weights["G_T"], p.G.T)),
-        "grad_g": NonIdeal(gain_error=gains["p"] * (1.0 + grad_mult) - 1.0, offset=gains["p"] * grad_off / a),
-        "g": NonIdeal(gain_error=g_gain * (1.0 + g_mult) - 1.0, offset=g_gain * g_off / b),
+        "grad_g": NonIdeal(gain_error=gains["p"] * (1.0 + grad_mult) - 1.0, offset=gains["p"] * grad_off / a,
+                           **within(a)),
+        "g": NonIdeal(gain_error=g_gain * (1.0 + g_mult) - 1.0, offset=g_gain * g_off / b, **within(b)),
         "q": NonIdeal(gain_error=gains["q"] - 1.0),
         "f_ext": NonIdeal(gain_error=gains["f"] - 1.0),
-        "limiter": NonIdeal(gain_error=gains["l"] - 1.0),
-        "sum_y": NonIdeal(gain_error=sum_gain - 1.0, offset=sum_offset),
+        "limiter": NonIdeal(gain_error=gains["l"] - 1.0, **within(b)),
+        "sum_y": NonIdeal(gain_error=sum_gain - 1.0, offset=sum_offset, **within(b)),
     }
 
 

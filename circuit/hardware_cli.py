@@ -11,9 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from circuit.problem import PAPER_DURATION, ProblemError, load_problem, paper_theta, paper_wrench
+from circuit.problem import PAPER_DURATION, load_problem, paper_theta, paper_wrench
 
 EXIT_OK, EXIT_FAILED = 0, 1
 

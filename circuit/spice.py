@@ -51,7 +51,7 @@ def _num(value) -> str:
     return f"{float(value):.17g}"
 
 
-def _processor_lines(d: Design, form: str) -> list[str]:
+def _processor_lines(d: Design) -> list[str]:
     """B sources for gp<k> = b g_k(x) and p<j> = a (grad_g(x) y)_j, in volts."""
     p = d.problem
     a, b = d.a, d.b
@@ -139,7 +139,7 @@ def netlist(d: Design, form: str = "behavioural", t_end: float | None = None, lo
              f"* lam = 1/(R0 C) = {_num(d.scaling.lam)} 1/s, R0 = {_num(d.r0)} ohm, C = {_num(d.capacitor)} F, "
              f"{_num(d.a)} V/N, {_num(d.b)} V per unit y"]
     lines += _load_lines(d, load)
-    lines += _processor_lines(d, form)
+    lines += _processor_lines(d)
     if form == "behavioural":
         lines += _behavioural_core(d, nodes)
     else:

@@ -2,7 +2,7 @@
 
 Each sample is one op-amp circuit of ``circuit.components.design`` built from parts drawn at
 random (``Tolerances``), turned into non-ideal Fig. 1 blocks by ``components.opamp_nonideal``
-and compiled as ONE batched circuit (per-circuit weights, gains, leaks and offsets). The batch
+(with the op-amps' rails, so a node that would leave them saturates) and compiled as ONE batched circuit (per-circuit weights, gains, leaks and offsets). The batch
 is integrated from zero (every capacitor discharged) with classical Runge-Kutta steps in the
 dimensionless time tau = lam t, so what is measured is what the circuit does: it settles or it
 does not. A circuit has settled when its rate |du/dtau| / force_scale is at most ``tol``; the
@@ -169,6 +169,7 @@ class MonteCarloResult:
     settled: np.ndarray
     settle_time: np.ndarray  # time constants; nan where not settled
     diverged: np.ndarray  # ran away (unstable)
+    saturated: np.ndarray  # some node at a rail at the end
     ideal_slip_margin: float
     seconds: float
     tolerances: Tolerances
@@ -190,6 +191,7 @@ class MonteCarloResult:
             "samples": self.samples,
             "settled_share": self.settled_share,
             "diverged_share": float(np.mean(self.diverged)),
+            "saturated_share": float(np.mean(self.saturated)),
             "force_error": self._stats(self.force_error),
             "equilibrium_residual": self._stats(self.equilibrium_residual),
             "slip_margin": {**self._stats(self.slip_margin), "min": float(self.slip_margin[self.settled].min())
@@ -205,7 +207,8 @@ class MonteCarloResult:
         s = self.summary()
         lines = [f"Monte Carlo: {self.samples} circuits in {self.seconds:.1f} s "
                  f"(RK4, step {self.step:.3g} RC); {s['settled_share']:.2%} settled, "
-                 f"{s['diverged_share']:.2%} ran away (unstable)"]
+                 f"{s['diverged_share']:.2%} ran away (unstable), {s['saturated_share']:.2%} end with a node at "
+                 f"a rail"]
         for key, label in (("force_error", "force error |x - x*|/|x*|"),
                            ("equilibrium_residual", "equilibrium |Gx + f|/f_scale"),
                            ("slip_margin", "Coulomb slip margin"), ("settle_time_rc", "settling time (RC)")):
@@ -240,10 +243,12 @@ def run_batch(d: Design, parts: Parts, tol: float = DEFAULT_TOL, max_time: float
     """Integrate the batch of circuits built from ``parts`` from zero. Returns (u (B, n) at the
     end, settled (B,), settle time (B,) in time constants, diverged (B,), step).
 
-    A circuit whose state exceeds DIVERGED times the optimum's largest value has run away. That
-    may be the Runge-Kutta step, too long for this circuit's own modes, so it is run again from
-    zero with half the step, up to RETRIES times; only a circuit that runs away at the shortest
-    step is reported as diverged (unstable). ``step`` is the first, longest step."""
+    A circuit whose state exceeds DIVERGED times the optimum's largest value has run away; one
+    whose integrator reaches a rail may be running away into it. Either may be the Runge-Kutta
+    step, too long for this circuit's own modes, so it is run again from zero with half the
+    step, up to RETRIES times. At the shortest step a rail is just a rail (the state is held
+    there, as in the circuit) and only a state past DIVERGED is reported as diverged. ``step``
+    is the first, longest step."""
     p = d.problem
     ref = reference_solve(p)
     if ref.status != "optimal":
@@ -257,7 +262,9 @@ def run_batch(d: Design, parts: Parts, tol: float = DEFAULT_TOL, max_time: float
     pending = np.arange(count)
     for attempt in range(RETRIES + 1):
         h = first_step / 2**attempt
-        runaway = _integrate(d, parts, pending, h, tol, max_time, bound, u, settled, settle_time, progress)
+        rails_suspect = attempt < RETRIES
+        runaway = _integrate(d, parts, pending, h, tol, max_time, bound, rails_suspect, u, settled, settle_time,
+                             progress)
         pending = pending[runaway]
         if pending.size == 0:
             break
@@ -268,11 +275,20 @@ def run_batch(d: Design, parts: Parts, tol: float = DEFAULT_TOL, max_time: float
     return u, settled, settle_time, diverged, first_step
 
 
-def _integrate(d, parts, index, h, tol, max_time, bound, u, settled, settle_time, progress):
+def saturated(d: Design, parts: Parts, u) -> np.ndarray:
+    """Which circuits of the batch have some node at a rail in state u (B, n)."""
+    circuit = fig1_diagram(d.problem, lam=1.0, nonideal=opamp_nonideal(d, parts, rails=True)).compile()
+    flags = circuit.saturation(u)
+    return np.any(np.concatenate([f.reshape(len(u), -1) for f in flags.values()], axis=1), axis=1)
+
+
+def _integrate(d, parts, index, h, tol, max_time, bound, rails_suspect, u, settled, settle_time, progress):
     """RK4 from zero for the circuits ``index``, writing u, settled and settle_time in place.
-    Returns a boolean mask over ``index``: which ran away. Once most circuits have settled, the
-    rest are recompiled as a smaller batch (a settled circuit stays where it is)."""
+    Returns a boolean mask over ``index``: which ran away (past ``bound``, or to a rail when
+    ``rails_suspect``). Once most circuits have settled, the rest are recompiled as a smaller
+    batch (a settled circuit stays where it is)."""
     p = d.problem
+    state_rail = d.scaling.rail / d.state_scale() * (1.0 - 1e-12)
     scale = p.force_scale
     steps = int(math.ceil(max_time / h))
     check_every = max(1, int(round(5.0 / h)))  # look at the rates every 5 time constants
@@ -280,7 +296,7 @@ def _integrate(d, parts, index, h, tol, max_time, bound, u, settled, settle_time
     ran_away = np.zeros(u.shape[0], dtype=bool)
 
     def compiled(rows):
-        return fig1_diagram(p, lam=1.0, nonideal=opamp_nonideal(d, _subset(parts, rows))).compile()
+        return fig1_diagram(p, lam=1.0, nonideal=opamp_nonideal(d, _subset(parts, rows), rails=True)).compile()
 
     active = np.asarray(index)
     u[active] = 0.0
@@ -291,6 +307,8 @@ def _integrate(d, parts, index, h, tol, max_time, bound, u, settled, settle_time
             v = _rk4_step(circuit, v, h)
         if k % check_every == 0 or k == steps or not np.all(np.isfinite(v)):
             runaway = ~np.all(np.abs(v) <= bound, axis=1)  # NaN counts as runaway
+            if rails_suspect:
+                runaway |= np.any(np.abs(v) >= state_rail, axis=1)
             ran_away[active[runaway]] = True
             v = np.where(runaway[:, None], 0.0, v)
             rate = np.linalg.norm(circuit.rhs(v), axis=1) / scale
@@ -346,8 +364,9 @@ def monte_carlo(d: Design, tol: Tolerances | None = None, samples: int = 1000, s
     x_star = reference_solve(p).x
     force_error = np.linalg.norm(x - x_star, axis=1) / np.linalg.norm(x_star)
     equilibrium = np.linalg.norm(x @ p.G.T + p.wrench, axis=1) / p.force_scale
+    at_rail = saturated(d, parts, np.where(diverged[:, None], 0.0, u))
     return MonteCarloResult(int(samples), force_error, equilibrium, _slip_margin(p, x), settled, settle_time,
-                            diverged, float(_slip_margin(p, x_star)), clock.perf_counter() - start, tol, h)
+                            diverged, at_rail, float(_slip_margin(p, x_star)), clock.perf_counter() - start, tol, h)
 
 
 # --- sensitivity -----------------------------------------------------------------------------

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from circuit.components import design, nominal_parts, opamp_nonideal
+from circuit.components import Scaling, design, nominal_parts, opamp_nonideal
 from circuit.diagram import fig1_diagram
 from circuit.problem import Contact, GraspProblem, ProblemError, paper_example
 from circuit.reference import reference_solve
 from circuit import tolerance
 from circuit.tolerance import (IDEAL_PARTS, Tolerances, histogram_png, monte_carlo, run_batch, sample_parts,
-                               sensitivity)
+                               saturated, sensitivity)
 
 
 @pytest.fixture(scope="module")
@@ -69,10 +69,13 @@ def test_runaway_is_retried_with_a_shorter_step_and_then_reported(paper_design, 
     u, settled, _, diverged, _ = run_batch(d, parts, progress=messages.append)
     assert settled.all() and not diverged.any()  # at 3.0 and 1.5 RC they ran away; at 0.75 RC they settle
     assert sum("ran away at step" in m for m in messages) == 2
+    assert not saturated(d, parts, u).any()
+    # with no retries, the unstable integration runs into the rails and never settles: reported
     monkeypatch.setattr(tolerance, "RETRIES", 0)
-    u, settled, _, diverged, _ = run_batch(d, parts)
-    assert diverged.all() and not settled.any()
-    assert np.all(np.isfinite(u))  # a runaway circuit's state is not left as inf or NaN
+    u, settled, _, diverged, _ = run_batch(d, parts, max_time=300.0)
+    assert not settled.any()
+    assert np.all(np.isfinite(u))
+    assert saturated(d, parts, u).all() or diverged.all()
 
 
 def test_capacitors_do_not_move_the_equilibrium_but_resistors_do(paper_design):
@@ -107,3 +110,13 @@ def test_infeasible_problem_is_refused():
     assert reference_solve(p).status == "infeasible"
     with pytest.raises(ProblemError, match="^problem:"):
         monte_carlo(design(p), samples=2)
+
+
+def test_a_node_at_the_rail_is_reported(paper_design):
+    # 8 V/N on +-9 V: the load fits (7.9 V) but z3 would need 1.164 * 8 = 9.3 V
+    p = paper_design.problem
+    tight = design(p, Scaling(volts_per_newton=8.0, rail=9.0))
+    result = monte_carlo(tight, IDEAL_PARTS, samples=2, max_time=600.0)
+    assert result.saturated.all() and result.summary()["saturated_share"] == 1.0
+    assert result.force_error.min() > 1e-3  # held at the rail, it cannot reach the optimum
+    assert not monte_carlo(paper_design, IDEAL_PARTS, samples=2).saturated.any()
