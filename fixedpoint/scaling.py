@@ -138,6 +138,8 @@ def scale_for_format(physical: GraspProblem, frac_bits: int, u_star=None, transi
         if cost >= best_cost:
             break
         best, best_cost = ScaledSetup(physical, scaling, problem, choice.scheme, scaled_star, choice.peak), cost
+        if not isinstance(physical.friction, Paraboloid):
+            break  # homogeneous: the same scheme at every share, so a smaller share only costs resolution
     if best is not None:
         return best
     if np.isfinite(smallest_peak):
