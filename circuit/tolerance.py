@@ -246,9 +246,10 @@ def run_batch(d: Design, parts: Parts, tol: float = DEFAULT_TOL, max_time: float
     A circuit whose state exceeds DIVERGED times the optimum's largest value has run away; one
     whose integrator reaches a rail may be running away into it. Either may be the Runge-Kutta
     step, too long for this circuit's own modes, so it is run again from zero with half the
-    step, up to RETRIES times. At the shortest step a rail is just a rail (the state is held
-    there, as in the circuit) and only a state past DIVERGED is reported as diverged. ``step``
-    is the first, longest step."""
+    step, up to RETRIES times. A rail counts only when the ideal optimum itself is inside the
+    rails (otherwise every circuit saturates for real); after the retries a rail is just a rail
+    (the state is held there, as in the circuit) and only a state past DIVERGED is reported as
+    diverged. ``step`` is the first, longest step."""
     p = d.problem
     ref = reference_solve(p)
     if ref.status != "optimal":
@@ -256,13 +257,14 @@ def run_batch(d: Design, parts: Parts, tol: float = DEFAULT_TOL, max_time: float
     count = np.asarray(parts.resistors).shape[0]
     first_step = _step_size(p, ref.state)
     bound = DIVERGED * max(float(np.abs(ref.state).max()), p.force_scale)
+    optimum_inside = bool(np.all(np.abs(ref.state) * d.state_scale() < d.scaling.rail))
     u = np.zeros((count, p.state_size))
     settled = np.zeros(count, dtype=bool)
     settle_time = np.full(count, np.nan)
     pending = np.arange(count)
     for attempt in range(RETRIES + 1):
         h = first_step / 2**attempt
-        rails_suspect = attempt < RETRIES
+        rails_suspect = attempt < RETRIES and optimum_inside
         runaway = _integrate(d, parts, pending, h, tol, max_time, bound, rails_suspect, u, settled, settle_time,
                              progress)
         pending = pending[runaway]

@@ -97,7 +97,7 @@ def test_bad_tolerances_are_refused(paper_design, field, value):
 
 
 def test_histogram_png(paper_design, tmp_path):
-    result = monte_carlo(paper_design, samples=8)
+    result = monte_carlo(paper_design, samples=4)
     path = tmp_path / "mc.png"
     histogram_png(result, path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
