@@ -7,6 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from circuit.components import Scaling, design, nominal_parts, opamp_nonideal
@@ -15,6 +17,7 @@ from circuit.problem import Contact, GraspProblem, ProblemError, paper_example, 
 from circuit.reference import reference_solve
 from circuit.simulate import settle, simulate
 from circuit.spice import SpiceError, netlist, run, simulate_spice
+from circuit.testing import resistible_grasps
 from circuit.tolerance import IDEAL_PARTS, sample_parts
 
 TARGET = 1e-6  # relative force error of the behavioural netlist (issue 5)
@@ -49,14 +52,23 @@ def test_behavioural_paper_example_settles_to_the_optimum():
     assert np.all(result.final[9:12] >= -1e-9)  # Theorem 1: y stays >= 0 (to ngspice's tolerance)
 
 
-@pytest.mark.parametrize("seed, m, friction", [(1, 4, "paraboloid"), (3, 10, "paraboloid"), (4, 5, "pyramid:8")])
-def test_behavioural_generated_grasps_settle_to_the_optimum(seed, m, friction):
-    p = generated_grasp(seed, m, friction)
+def settles_in_ngspice_to_the_optimum(p):
     settled = settle(p, lam=1.0, tol=1e-9)  # only to know how long to run ngspice
     assert settled.success
     d = design(p, strict=False)
     result = simulate_spice(d, t_end=1.5 * settled.time / d.scaling.lam)
-    assert relative_error(result.final[:3 * m], reference_solve(p).x) <= TARGET
+    assert relative_error(result.final[:3 * p.m], reference_solve(p).x) <= TARGET
+
+
+@pytest.mark.parametrize("seed, m, friction", [(3, 10, "paraboloid"), (4, 5, "pyramid:8")])
+def test_behavioural_generated_grasps_settle_to_the_optimum(seed, m, friction):
+    settles_in_ngspice_to_the_optimum(generated_grasp(seed, m, friction))
+
+
+@settings(max_examples=2)  # each example is an ngspice run of up to a few seconds
+@given(resistible_grasps(min_contacts=2, max_contacts=10, frictions=st.sampled_from(["paraboloid", "pyramid:6"])))
+def test_behavioural_grasps_of_the_testing_kit_settle_to_the_optimum(p):
+    settles_in_ngspice_to_the_optimum(p)
 
 
 def test_behavioural_cone_settles_to_the_float_models_equilibrium():
