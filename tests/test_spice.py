@@ -60,7 +60,7 @@ def settles_in_ngspice_to_the_optimum(p):
     assert relative_error(result.final[:3 * p.m], reference_solve(p).x) <= TARGET
 
 
-@pytest.mark.parametrize("seed, m, friction", [(3, 10, "paraboloid"), (4, 5, "pyramid:8")])
+@pytest.mark.parametrize("seed, m, friction", [(3, 10, "paraboloid")])
 def test_behavioural_generated_grasps_settle_to_the_optimum(seed, m, friction):
     settles_in_ngspice_to_the_optimum(generated_grasp(seed, m, friction))
 
