@@ -47,7 +47,8 @@ def _solve(problem, method, lam):
         scheme = stable_scheme(problem, ref.state)
         result = run_discrete(problem, scheme)
         details = {"message": result.message, "steps": int(result.time),
-                   "scheme": {"step_x": scheme.step_x, "step_y": scheme.step_y, "step_z": scheme.step_z}}
+                   "scheme": {name: np.asarray(getattr(scheme, name)).tolist()
+                              for name in ("step_x", "step_y", "step_z")}}
     else:
         raise ValueError(f"--method: unknown method {method!r}")
     x, _, _ = split_state(problem, result.u)
