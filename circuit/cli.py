@@ -185,6 +185,10 @@ def build_parser():
     circuit.add_argument("--friction", help="override the model: paraboloid, cone or pyramid:K")
     circuit.set_defaults(run=cmd_circuit)
 
+    from circuit.hardware_cli import add_commands as add_hardware_commands
+
+    add_hardware_commands(sub)
+
     reproduce = sub.add_parser("reproduce", help="reproduce the paper's figures and report")
     reproduce.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
     reproduce.set_defaults(run=cmd_reproduce)

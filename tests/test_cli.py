@@ -95,3 +95,9 @@ def test_circuit_prints_the_paper_counts(capsys):
     out = capsys.readouterr().out
     assert "4m+6 = 18" in out and "9m^2+12m = 117" in out
     assert "sum_z.in       6  <- -G.out -f_ext.out" in out
+
+
+def test_hardware_commands_are_registered(capsys, paper_file):
+    assert main(["bom", str(paper_file)]) == 0
+    out = capsys.readouterr().out
+    assert "paper 4m+6 = 18" in out and "built 18" in out
