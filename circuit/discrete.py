@@ -141,6 +141,10 @@ def spectral_radius(problem: GraspProblem, u_star, scheme: DiscreteScheme) -> fl
 
 
 MAX_DUAL_STEP = 16.0  # the largest z step the rule gives
+# margin on the chosen steps: the rule is tuned on the cold start, and states far from it (a
+# random start, a jump in the load) can see larger constraint gradients (the cone's t/|t| away
+# from its vertex), which the full steps do not always survive
+SAFETY = 0.75
 
 # Candidate (x factor, dual factor) pairs of the step rule, fastest-looking first.
 _STEP_FACTORS = tuple((a, b) for a in (0.5, 0.25, 0.125) for b in (1.0, 0.5, 0.25))
@@ -186,7 +190,7 @@ class NoStableScheme(ValueError):
         self.smallest_peak = smallest_peak
 
 
-def choose_scheme(problem: GraspProblem, u_star, safety: float = 1.0, tol: float = 1e-9,
+def choose_scheme(problem: GraspProblem, u_star, safety: float = SAFETY, tol: float = 1e-9,
                   max_steps: int = 5000, peak_limit: float = np.inf) -> SchemeChoice:
     """The step rule: of the Jacobi-scaled schemes (``jacobi_scheme``) for a few factor pairs
     whose linearisation at u* is stable (spectral radius <= 1; = 1 allowed for the neutral
@@ -243,7 +247,7 @@ def choose_scheme(problem: GraspProblem, u_star, safety: float = 1.0, tol: float
                          "linearisation in the transient; the pyramid model has no such limit)", np.inf)
 
 
-def stable_scheme(problem: GraspProblem, u_star, safety: float = 1.0, tol: float = 1e-9,
+def stable_scheme(problem: GraspProblem, u_star, safety: float = SAFETY, tol: float = 1e-9,
                   max_steps: int = 5000) -> DiscreteScheme:
     """The scheme of ``choose_scheme`` (the step rule)."""
     return choose_scheme(problem, u_star, safety, tol, max_steps).scheme
