@@ -1,7 +1,7 @@
 """The discrete-time map the C core runs, in float64, and its stable step (SPEC.md section 4).
 
-One step of the network with per-block steps (h lam for each integrator group, as a circuit whose
-x, y and z integrators have different RC would have), updating x first and then y and z from the
+One step of the network with per-integrator steps (h lam for each integrator, as a circuit whose
+integrators have different RC would have; a number per group is the special case), updating x first and then y and z from the
 new x (a Gauss-Seidel sweep of forward Euler, which keeps the saddle-point dynamics stable at far
 larger steps than the simultaneous update):
 
@@ -11,6 +11,11 @@ larger steps than the simultaneous update):
 
 With 0 < hy <= 1, y+ = (1 - hy) y + hy max(.,0) >= 0 whenever y >= 0 (Theorem 1 holds exactly).
 Equilibria of the map are exactly those of equation (4), i.e. the KKT points.
+
+The step rule (``choose_scheme`` / ``stable_scheme``) scales each integrator's step by its own
+loop gain at the optimum (Jacobi scaling) and picks, among a few overall factors, the one that
+settles the map fastest from the cold start, with a margin ``SAFETY``. On the paper's example it
+reaches a relative force error of 1e-6 in about 150 steps (paraboloid) and 270 (pyramid:20).
 """
 
 from __future__ import annotations
