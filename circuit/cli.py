@@ -23,7 +23,7 @@ def _friction_violation(problem, x):
     return float(max(np.max(g), 0.0))
 
 
-def _solve(problem, method, lam):
+def _solve(problem, method, lam, max_steps=None):
     """Run one method; returns (status, x, details)."""
     from circuit.network import split_state
 
@@ -49,6 +49,8 @@ def _solve(problem, method, lam):
         details = {"message": result.message, "steps": int(result.time),
                    "scheme": {name: np.asarray(getattr(scheme, name)).tolist()
                               for name in ("step_x", "step_y", "step_z")}}
+    elif method == "fixed":
+        return _solve_fixed(problem, max_steps)
     else:
         raise ValueError(f"--method: unknown method {method!r}")
     x, _, _ = split_state(problem, result.u)
@@ -60,6 +62,35 @@ def _solve(problem, method, lam):
         details["message"] += "; the reference solver confirms the grasp cannot resist this wrench"
         return "infeasible", x, details
     return "not_settled", x, details
+
+
+def _solve_fixed(problem, max_steps=None):
+    """The C core in its compiled format (through the binding); returns (status, x, details)."""
+    from circuit.reference import reference_solve
+    from fixedpoint.core import DEFAULT_MAX_STEPS, FixedPointSolver
+    from fixedpoint.qformat import FormatError
+
+    ref = reference_solve(problem)
+    if ref.status != "optimal":  # the scaling needs the optimum's size
+        return ref.status, None, {"message": ref.message}
+    try:
+        solver = FixedPointSolver(problem, u_star=ref.state)
+    except FormatError as err:
+        raise ProblemError(str(err)) from None
+    return fixed_outcome(solver, solver.solve(DEFAULT_MAX_STEPS if max_steps is None else max_steps))
+
+
+def fixed_outcome(solver, result):
+    """(status, x, details) of a FixedPointResult: 'solved' only when the core converged without
+    saturation; 'saturated' and 'not_settled' (step budget spent) otherwise."""
+    status = {"converged": "solved", "saturated": "saturated", "max_steps": "not_settled"}[result.status]
+    details = {"message": result.message, "format": result.format, "steps": result.steps,
+               "saturations": result.saturations, "last_residual_lsb": result.last_residual,
+               "tolerance_lsb": solver.tolerance, "force_unit": solver.setup.scaling.force,
+               "length_unit": solver.setup.scaling.length}
+    if status == "saturated":
+        details["message"] += f"; {result.saturations} saturations: the forces are not to be trusted"
+    return status, np.ravel(result.forces), details
 
 
 def _report(problem, method, status, x, details):
@@ -91,6 +122,8 @@ def _print_table(report):
     print(f"status   {report['status']}    method {report['method']}    friction {report['friction']}")
     if report.get("message"):
         print(f"         {report['message']}")
+    if report.get("format"):
+        print(f"         format {report['format']}   steps {report['steps']}   saturations {report['saturations']}")
     if report["force_norm"] is None:
         return
     print(f"{'contact':>7}  {'t1':>11} {'t2':>11} {'n':>11}  |  {'fx':>11} {'fy':>11} {'fz':>11}  slip ratio")
@@ -116,7 +149,7 @@ def _load(args):
 
 def cmd_solve(args):
     problem = _load(args)
-    status, x, details = _solve(problem, args.method, args.lam)
+    status, x, details = _solve(problem, args.method, args.lam, args.max_steps)
     report = _report(problem, args.method, status, x, details)
     if args.json:
         print(json.dumps(report))
@@ -156,10 +189,40 @@ def cmd_reproduce(args):
     return EXIT_SOLVED
 
 
+def cmd_codegen(args):
+    from pathlib import Path
+
+    from fixedpoint.codegen import generate
+    from fixedpoint.qformat import FormatError
+
+    problem = _load(args)
+    try:
+        code = generate(problem, args.frac_bits, args.name)
+    except FormatError as err:
+        raise ProblemError(str(err)) from None
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, text in code.files.items():
+        (out / name).write_text(text)
+    print(f"wrote {', '.join(str(out / name) for name in code.files)} ({code.fixed.format.name}, "
+          f"{problem.friction.name}, {problem.m} contacts)")
+    return EXIT_SOLVED
+
+
 def _positive(text):
     value = float(text)
     if not (np.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
     return value
 
 
@@ -171,7 +234,10 @@ def build_parser():
     solve = sub.add_parser("solve", help="solve one problem file")
     solve.add_argument("problem", help="problem JSON file")
     solve.add_argument("--friction", help="override the model: paraboloid, cone or pyramid:K")
-    solve.add_argument("--method", default="network", choices=["network", "discrete", "reference"])
+    solve.add_argument("--method", default="network", choices=["network", "discrete", "reference", "fixed"],
+                       help="fixed: the C fixed-point core in its compiled format")
+    solve.add_argument("--max-steps", type=_positive_int, default=None,
+                       help="step budget of --method fixed (default 100000)")
     solve.add_argument("--lam", type=_positive, default=1000.0, help="network gain 1/RC in 1/s (default 1000, as in the paper's Fig. 6)")
     solve.add_argument("--json", action="store_true", help="print exactly one JSON object")
     solve.set_defaults(run=cmd_solve)
@@ -184,6 +250,15 @@ def build_parser():
     circuit.add_argument("problem", nargs="?", help="problem JSON file (default: the paper's example)")
     circuit.add_argument("--friction", help="override the model: paraboloid, cone or pyramid:K")
     circuit.set_defaults(run=cmd_circuit)
+
+    codegen = sub.add_parser("codegen", help="a C header of the scaled problem and an example main.c for the core")
+    codegen.add_argument("problem", help="problem JSON file")
+    codegen.add_argument("--friction", help="override the model: paraboloid or pyramid:K")
+    codegen.add_argument("--out", default=".", help="output folder (default: the current one)")
+    codegen.add_argument("--frac-bits", type=int, default=24, help="fraction bits F of the format Q(31-F).F "
+                         "(default 24, the core's default GFO_FRAC_BITS)")
+    codegen.add_argument("--name", default="grasp", help="prefix of the generated symbols (default grasp)")
+    codegen.set_defaults(run=cmd_codegen)
 
     from circuit.hardware_cli import add_commands as add_hardware_commands
 
