@@ -67,9 +67,15 @@ def _solve(problem, method, lam, max_steps=None):
 def _solve_fixed(problem, max_steps=None):
     """The C core in its compiled format (through the binding); returns (status, x, details)."""
     from circuit.reference import reference_solve
+    from fixedpoint.binding import COMPILED_FRAC_BITS
+    from fixedpoint.codegen import check_supported
     from fixedpoint.core import DEFAULT_MAX_STEPS, FixedPointSolver
     from fixedpoint.qformat import FormatError
 
+    try:
+        check_supported(problem, COMPILED_FRAC_BITS)
+    except FormatError as err:
+        raise ProblemError(str(err)) from None
     ref = reference_solve(problem)
     if ref.status != "optimal":  # the scaling needs the optimum's size
         return ref.status, None, {"message": ref.message}

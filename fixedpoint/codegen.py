@@ -20,10 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from circuit.friction import Paraboloid, Pyramid
 from circuit.problem import GraspProblem
 from fixedpoint.constants import PARABOLOID, FixedPointProblem, prepare
 from fixedpoint.core import DEFAULT_MAX_STEPS, deadband
-from fixedpoint.qformat import DEFAULT_FRAC_BITS, FormatError
+from fixedpoint.qformat import DEFAULT_FRAC_BITS, FormatError, QFormat
 from fixedpoint.scaling import ScaledSetup
 
 LINE_WIDTH = 100
@@ -38,6 +39,15 @@ class GeneratedCode:
     setup: ScaledSetup
     fixed: FixedPointProblem
     tolerance: int  # LSBs of the residual
+
+
+def check_supported(physical: GraspProblem, frac_bits: int) -> None:
+    """Refuse at once what no scaling can fix (a model the core does not run, a format outside
+    8..29), before ``prepare`` searches the formats for one that fits."""
+    QFormat(frac_bits)
+    if not isinstance(physical.friction, (Paraboloid, Pyramid)):
+        raise FormatError(f"friction: the fixed-point core runs 'paraboloid' and 'pyramid:K', not "
+                          f"{physical.friction.name!r} (see firmware_c/README.md for why not the cone)")
 
 
 def c_array(name: str, values) -> str:
@@ -191,6 +201,7 @@ def generate(physical: GraspProblem, frac_bits: int = DEFAULT_FRAC_BITS, name: s
     format that fits) or ``name`` is not a usable identifier."""
     if not isinstance(name, str) or not _IDENTIFIER.fullmatch(name) or name.startswith("gfo"):
         raise FormatError(f"name: expected a lower-case C identifier not starting with 'gfo', got {name!r}")
+    check_supported(physical, frac_bits)
     setup, fixed = prepare(physical, frac_bits, u_star)
     tolerance = deadband(fixed)
     files = {f"{name}_problem.h": _header(physical, setup, fixed, tolerance, name),

@@ -1,12 +1,17 @@
 """The gfonet command: solve's table and JSON, exit codes, bad input."""
 
 import json
+import re
+import shutil
+import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from circuit.cli import main
+from circuit.cli import fixed_outcome, main
 from circuit.problem import paper_example
+from circuit.reference import reference_solve
 
 # The paper's example at theta = 0, solved by hand: by symmetry contacts 1 and 3 each carry half the
 # load 0.988 N as tangential force t = 0.494 N along z, contact 2 carries nothing, and the smallest
@@ -101,3 +106,114 @@ def test_hardware_commands_are_registered(capsys, paper_file):
     assert main(["bom", str(paper_file)]) == 0
     out = capsys.readouterr().out
     assert "paper 4m+6 = 18" in out and "built 18" in out
+
+
+# --- the fixed-point core: solve --method fixed and codegen --------------------------------------
+
+FIXED_FRICTIONS = ["paraboloid", "pyramid:20"]
+FIRMWARE = Path(__file__).resolve().parent.parent / "firmware_c"
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+
+
+@pytest.mark.parametrize("friction", FIXED_FRICTIONS)
+def test_solve_fixed_matches_the_reference(capsys, paper_file, friction):
+    code, report = run_json(capsys, paper_file, "--friction", friction, "--method", "fixed")
+    assert code == 0 and report["status"] == "solved"
+    assert report["format"] == "Q7.24" and report["saturations"] == 0 and report["steps"] > 0
+    x_ref = reference_solve(paper_example(friction)).x
+    x = np.concatenate([f["local"] for f in report["forces"]])
+    assert np.linalg.norm(x - x_ref) <= 1e-6 * np.linalg.norm(x_ref)  # issue 3's target for Q7.24
+    if friction == "paraboloid":
+        assert report["force_norm"] == pytest.approx(HAND_NORM["paraboloid"], rel=1e-6)
+
+
+def test_solve_fixed_out_of_steps_exits_nonzero(capsys, paper_file):
+    code, report = run_json(capsys, paper_file, "--method", "fixed", "--max-steps", "10")
+    assert code == 1
+    assert report["status"] == "not_settled" and report["steps"] == 10
+    assert "max_steps" in report["message"]
+    main(["solve", str(paper_file), "--method", "fixed", "--max-steps", "10"])
+    assert "format Q7.24   steps 10   saturations 0" in capsys.readouterr().out
+
+
+def test_fixed_outcome_reports_saturation():
+    from fixedpoint.core import FixedPointSolver
+
+    problem = paper_example()
+    solver = FixedPointSolver(problem, u_star=reference_solve(problem).state)
+    solver.set_wrench(12 * problem.wrench)  # representable, but its transient is not
+    status, x, details = fixed_outcome(solver, solver.solve(2000))
+    assert status == "saturated" and details["saturations"] > 0
+    assert "not to be trusted" in details["message"] and x.shape == (9,)
+
+
+def test_solve_fixed_refuses_the_cone(capsys, paper_file):
+    assert main(["solve", str(paper_file), "--friction", "cone", "--method", "fixed"]) == 2
+    assert "error: friction: the fixed-point core runs 'paraboloid' and 'pyramid:K'" in capsys.readouterr().err
+
+
+def codegen(capsys, problem_file, out, *args):
+    code = main(["codegen", str(problem_file), "--out", str(out), *map(str, args)])
+    capsys.readouterr()
+    return code
+
+
+def compile_and_run(folder, frac_bits):
+    compiler = shutil.which("gcc")
+    assert compiler, "gcc is needed (Debian package gcc)"
+    program = folder / "program"
+    build = subprocess.run([compiler, *STRICT, f"-DGFO_FRAC_BITS={frac_bits}", f"-I{FIRMWARE / 'include'}",
+                            str(folder / "main.c"), str(FIRMWARE / "src" / "gfo.c"), "-o", str(program)],
+                           capture_output=True, text=True, timeout=60)
+    assert build.returncode == 0 and not build.stderr, build.stderr
+    run = subprocess.run([str(program)], capture_output=True, text=True, timeout=60)
+    forces = re.findall(r"contact \d+: t1 (\S+)  t2 (\S+)  n (\S+) N", run.stdout)
+    return run.returncode, run.stdout, np.array(forces, dtype=float).ravel()
+
+
+@pytest.mark.parametrize("friction, frac_bits, bound", [
+    ("paraboloid", 24, 1e-6), ("pyramid:20", 24, 1e-6),  # issue 3's target for Q7.24
+    ("paraboloid", 20, 16 * 2.0**-20),  # a coarser format: a few LSBs of relative error
+])
+def test_codegen_compiles_runs_and_matches_the_optimum(capsys, tmp_path, friction, frac_bits, bound):
+    problem = paper_example(friction)
+    problem_file = tmp_path / "problem.json"
+    problem.save(problem_file)
+    assert codegen(capsys, problem_file, tmp_path / "out", "--frac-bits", frac_bits) == 0
+    code, stdout, x = compile_and_run(tmp_path / "out", frac_bits)
+    assert code == 0, stdout
+    assert stdout.startswith("converged") and f"0 saturations (Q{31 - frac_bits}.{frac_bits})" in stdout
+    x_ref = reference_solve(problem).x
+    assert x.shape == x_ref.shape
+    assert np.linalg.norm(x - x_ref) <= bound * np.linalg.norm(x_ref)
+
+
+def test_codegen_is_reproducible_and_const(capsys, tmp_path, paper_file):
+    first, second = tmp_path / "a", tmp_path / "b"
+    assert codegen(capsys, paper_file, first) == 0
+    assert codegen(capsys, paper_file, second) == 0
+    names = sorted(p.name for p in first.iterdir())
+    assert names == ["grasp_problem.h", "main.c"]
+    for name in names:
+        assert (first / name).read_bytes() == (second / name).read_bytes()
+    header = (first / "grasp_problem.h").read_text()
+    assert "static const gfo_problem grasp_problem" in header and "#if GFO_FRAC_BITS != 24" in header
+    assert not re.search(r"20\d\d-\d\d-\d\d|\d\d:\d\d:\d\d", header + (first / "main.c").read_text())
+
+
+def test_codegen_refuses_a_format_too_small_and_names_one_that_fits(capsys, tmp_path):
+    problem_file = tmp_path / "pyramid.json"
+    paper_example("pyramid:20").save(problem_file)
+    assert main(["codegen", str(problem_file), "--out", str(tmp_path), "--frac-bits", "29"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("gfonet: error: ")
+    suggested = re.search(r"the whole problem fits Q\d+\.\d+ \(frac_bits=(\d+)\)", err)
+    assert suggested, err
+    assert codegen(capsys, problem_file, tmp_path / "fits", "--frac-bits", suggested.group(1)) == 0
+    assert not (tmp_path / "main.c").exists()  # nothing written for the refused format
+
+
+@pytest.mark.parametrize("args, field", [(["--name", "Bad-Name"], "name"), (["--frac-bits", "40"], "frac_bits")])
+def test_codegen_bad_options(capsys, tmp_path, paper_file, args, field):
+    assert main(["codegen", str(paper_file), "--out", str(tmp_path), *args]) == 2
+    assert f"error: {field}" in capsys.readouterr().err
