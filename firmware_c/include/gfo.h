@@ -115,6 +115,9 @@ typedef struct {
     gfo_q z[6];
     gfo_q wrench[6];
     gfo_q work[3 * GFO_MAX_CONTACTS];
+    int64_t x_bias[3 * GFO_MAX_CONTACTS]; /* q 2^F + rounding offset: where x's accumulators start */
+    int64_t z_bias[6];                    /* f_ext 2^F + rounding offset: where z's start */
+    gfo_q g_columns[3 * GFO_MAX_CONTACTS][6]; /* G transposed: x row i reads its column contiguously */
 } gfo_solver;
 
 /* Check the problem (sizes, steps, and that every accumulation fits 64 bits for any signal

@@ -3,8 +3,9 @@
  *
  * Overflow: gfo_init checks that, for every accumulation, the sum of the magnitudes of its
  * coefficients (terms that add a 32-bit value times 2^F count as 2^F) is at most 2^31. Since
- * every signal is at most 2^31 - 1 in magnitude, every 64-bit accumulator then stays below
- * 2^62 whatever the signal values, so no overflow can happen anywhere.
+ * every signal is at most 2^31 - 1 in magnitude, every sum of products then stays below 2^62
+ * whatever the signal values (the paraboloid's g below 2^62 + 2^61), and with the rounding
+ * offset the accumulations start from (below 2^60) below 2^63: no overflow can happen anywhere.
  */
 #include "gfo.h"
 
@@ -13,36 +14,75 @@
 
 /* ---- fixed-point helpers ------------------------------------------------------------------- */
 
-/* floor(v / 2^k + 1/2), 1 <= k <= 62, for v < 2^63 - 2^(k-1). Shifts the offset-binary value
- * v + 2^63 (an unsigned number) so that no negative number is ever shifted. */
-static int64_t gfo_round_shift(int64_t v, int k)
+/* The step's helpers must be inlined for speed (-Os alone keeps them as calls); GFO_INLINE asks
+ * GCC and Clang for it and is plain `static inline` elsewhere. */
+#if defined(__GNUC__)
+#define GFO_INLINE static inline __attribute__((always_inline))
+#else
+#define GFO_INLINE static inline
+#endif
+
+/* Count one clip; the counter stops at UINT32_MAX. */
+static void gfo_count_clip(uint32_t *clips)
 {
-    uint64_t biased = (uint64_t)v + ((uint64_t)1 << 63) + ((uint64_t)1 << (k - 1));
-    return (int64_t)(biased >> k) - ((int64_t)1 << (63 - k));
+    if (*clips < UINT32_MAX) {
+        ++*clips;
+    }
 }
 
-/* Clamp to [-GFO_Q_MAX, GFO_Q_MAX], counting a clip (the counter stops at UINT32_MAX). */
-static gfo_q gfo_saturate(int64_t v, uint32_t *clips)
+/* The end of the range a clipped value goes to (GFO_Q_MAX if above, -GFO_Q_MAX if below), the
+ * clip counted; out of line, so that the inlined fast paths stay short. */
+static gfo_q gfo_clip(int above, uint32_t *clips)
 {
-    if (v > GFO_Q_MAX || v < -(int64_t)GFO_Q_MAX) {
-        if (*clips < UINT32_MAX) {
-            ++*clips;
-        }
-        return v > 0 ? GFO_Q_MAX : -GFO_Q_MAX;
+    gfo_count_clip(clips);
+    return above ? GFO_Q_MAX : -GFO_Q_MAX;
+}
+
+/* Rounding and saturation in one test. For 1 <= k <= 30 and the offset c(k) = GFO_Q_MAX 2^k +
+ * 2^(k-1), a value v with |v| <= 2^62 + 2^61 (every accumulation of the step) rounds half up to
+ * r = floor(v / 2^k + 1/2) in [-GFO_Q_MAX, GFO_Q_MAX] exactly when t = v + c(k), computed
+ * modulo 2^64, is below (2 GFO_Q_MAX + 1) 2^k (a v below the range wraps t to at least 2^63),
+ * and then r = floor(t / 2^k) - GFO_Q_MAX: one unsigned comparison tests both ends, and no
+ * negative number is ever shifted. The step's accumulators start from c(F) (gfo_solver's biases), so their t is
+ * the accumulator itself. */
+#define GFO_OFFSET(k) (((uint64_t)GFO_Q_MAX << (k)) + ((uint64_t)1 << ((k) - 1)))
+
+/* r from t = v + c(k) (see GFO_OFFSET), clamped to [-GFO_Q_MAX, GFO_Q_MAX], a clip counted. */
+GFO_INLINE gfo_q gfo_narrow_offset(uint64_t t, int k, uint32_t *clips)
+{
+    if (t >= (((uint64_t)2 * GFO_Q_MAX + 1) << k)) {
+        return gfo_clip(t < ((uint64_t)1 << 63), clips);
     }
-    return (gfo_q)v;
+    return (gfo_q)((int64_t)(t >> k) - GFO_Q_MAX);
+}
+
+/* floor(v / 2^k + 1/2) clamped to [-GFO_Q_MAX, GFO_Q_MAX], a clip counted; |v| <= 2^62 + 2^61. */
+GFO_INLINE gfo_q gfo_round_narrow(int64_t v, int k, uint32_t *clips)
+{
+    return gfo_narrow_offset((uint64_t)v + GFO_OFFSET(k), k, clips);
 }
 
 /* A 64-bit accumulator with 2F fraction bits back to a Q.F signal: round half up, saturate. */
-static gfo_q gfo_narrow(int64_t acc, uint32_t *clips)
+GFO_INLINE gfo_q gfo_narrow(int64_t acc, uint32_t *clips)
 {
-    return gfo_saturate(gfo_round_shift(acc, GFO_FRAC_BITS), clips);
+    return gfo_round_narrow(acc, GFO_FRAC_BITS, clips);
 }
 
 /* a * b for two Q.F numbers, rounded half up and saturated. */
-static gfo_q gfo_mul(gfo_q a, gfo_q b, uint32_t *clips)
+GFO_INLINE gfo_q gfo_mul(gfo_q a, gfo_q b, uint32_t *clips)
 {
     return gfo_narrow((int64_t)a * b, clips);
+}
+
+/* a - b clamped to [-GFO_Q_MAX, GFO_Q_MAX] (a clip is counted), for a and b in that range. The
+ * bounds b - GFO_Q_MAX (b >= 0) and b + GFO_Q_MAX (b < 0) cannot overflow, and a - b is only
+ * formed when it is in range. */
+GFO_INLINE gfo_q gfo_sub(gfo_q a, gfo_q b, uint32_t *clips)
+{
+    if (b >= 0 ? a < b - GFO_Q_MAX : a > b + GFO_Q_MAX) {
+        return gfo_clip(b < 0, clips);
+    }
+    return a - b;
 }
 
 static int64_t gfo_abs64(gfo_q v)
@@ -51,7 +91,7 @@ static int64_t gfo_abs64(gfo_q v)
 }
 
 /* max(largest, |v|) for largest >= 0; safe: narrowed signals and y differences are never -2^31. */
-static int32_t gfo_larger(int32_t largest, gfo_q v)
+GFO_INLINE int32_t gfo_larger(int32_t largest, gfo_q v)
 {
     const int32_t magnitude = v < 0 ? -v : v;
     return magnitude > largest ? magnitude : largest;
@@ -184,7 +224,7 @@ static gfo_error gfo_check_solver(const gfo_solver *solver)
 /* The paraboloid's g_i = x1^2 + x2^2 - mu x3. The squares are summed unsigned (exact, < 2^63)
  * and capped at 2^62: beyond it g saturates anyway (F <= 29, |mu| <= 2^30), so the cap changes
  * nothing but keeps the accumulator in range. */
-static gfo_q gfo_paraboloid_g(const gfo_q *x, gfo_q mu, uint32_t *clips)
+GFO_INLINE gfo_q gfo_paraboloid_g(const gfo_q *x, gfo_q mu, uint32_t *clips)
 {
     const uint64_t cap = (uint64_t)1 << 62;
     uint64_t squares = (uint64_t)((int64_t)x[0] * x[0]) + (uint64_t)((int64_t)x[1] * x[1]);
@@ -194,84 +234,130 @@ static gfo_q gfo_paraboloid_g(const gfo_q *x, gfo_q mu, uint32_t *clips)
     return gfo_narrow((int64_t)squares - (int64_t)mu * x[2], clips);
 }
 
+/* The part of x row i's residual that every model shares, q_i + (Q x)_i - (G' z)_i, exact with
+ * 2F fraction bits, plus the offset c(F); neg_z holds -z. */
+GFO_INLINE int64_t gfo_x_common(const gfo_solver *s, const gfo_q neg_z[6], int32_t i, int32_t n)
+{
+    const gfo_problem *p = s->problem;
+    const gfo_q *column = s->g_columns[i], *x = s->x;
+    int64_t acc = s->x_bias[i];
+    if (p->q_diagonal) {
+        acc += (int64_t)p->Q[i] * x[i];
+    } else {
+        const gfo_q *row = &p->Q[(size_t)i * (size_t)n];
+        int32_t j;
+        for (j = 0; j < n; ++j) {
+            acc += (int64_t)row[j] * x[j];
+        }
+    }
+    return acc + (int64_t)column[0] * neg_z[0] + (int64_t)column[1] * neg_z[1] + (int64_t)column[2] * neg_z[2] +
+           (int64_t)column[3] * neg_z[3] + (int64_t)column[4] * neg_z[4] + (int64_t)column[5] * neg_z[5];
+}
+
+/* Narrow x row i's accumulator to its residual, fold it into the largest, and apply the step:
+ * with a diagonal Q a row reads no other x, so x_i is updated at once; otherwise the change
+ * waits in work until every row has read the old x. */
+GFO_INLINE int32_t gfo_x_update(gfo_solver *s, int32_t i, int64_t acc, int32_t largest, uint32_t *clips)
+{
+    const gfo_q residual = gfo_narrow_offset((uint64_t)acc, GFO_FRAC_BITS, clips);
+    const gfo_q change = gfo_mul(s->problem->step_x[i], residual, clips);
+    if (s->problem->q_diagonal) {
+        s->x[i] = gfo_sub(s->x[i], change, clips);
+    } else {
+        s->work[i] = change;
+    }
+    return gfo_larger(largest, residual);
+}
+
+/* y row update from its constraint value g: y + hy (max(y + g, 0) - y) lies between y and
+ * max(y + g, 0) >= 0. With y >= 0, y + g >= -GFO_Q_MAX always, and it exceeds GFO_Q_MAX exactly
+ * when g > GFO_Q_MAX - y. The step's product hy r (hy <= 1, |r| <= GFO_Q_MAX) never clips. */
+GFO_INLINE int32_t gfo_y_update(gfo_q *y, gfo_q g, gfo_q step, int32_t largest, uint32_t *clips)
+{
+    gfo_q target, residual;
+    if (g > GFO_Q_MAX - *y) {
+        target = gfo_clip(1, clips);
+    } else {
+        target = *y + g > 0 ? *y + g : 0;
+    }
+    residual = target - *y;
+    *y += gfo_mul(step, residual, clips);
+    return gfo_larger(largest, residual);
+}
+
 /* One step of the map; returns the largest |residual| (the integrators' inputs before the step
  * h: stationarity, projection and equilibrium), in LSBs. */
 static int32_t gfo_step(gfo_solver *s, uint32_t *clips)
 {
     const gfo_problem *p = s->problem;
     const int32_t m = p->contacts, k = p->facets, n = 3 * m;
-    int32_t i, j, r, largest = 0;
-    gfo_q residual;
+    int32_t i, j, r, contact, largest = 0;
+    gfo_q neg_z[6];
 
-    /* x: every residual from the old state, then all x at once */
-    for (i = 0; i < n; ++i) {
-        const int32_t contact = i / 3, component = i % 3;
-        int64_t acc = (int64_t)p->q[i] * GFO_Q_ONE;
-        if (p->q_diagonal) {
-            acc += (int64_t)p->Q[i] * s->x[i];
-        } else {
-            for (j = 0; j < n; ++j) {
-                acc += (int64_t)p->Q[(size_t)i * (size_t)n + (size_t)j] * s->x[j];
-            }
-        }
-        for (r = 0; r < 6; ++r) {
-            acc -= (int64_t)p->G[(size_t)r * (size_t)n + (size_t)i] * s->z[r];
-        }
+    for (r = 0; r < 6; ++r) {
+        neg_z[r] = -s->z[r]; /* safe: signals are never -2^31 */
+    }
+
+    /* x: every residual from the old state (rows 3c, 3c+1, 3c+2 are contact c's t1, t2, n) */
+    for (contact = 0, i = 0; contact < m; ++contact, i += 3) {
+        int64_t acc0 = gfo_x_common(s, neg_z, i, n);
+        int64_t acc1 = gfo_x_common(s, neg_z, i + 1, n);
+        int64_t acc2 = gfo_x_common(s, neg_z, i + 2, n);
+        const gfo_q mu = p->mu[contact];
         if (p->model == GFO_PARABOLOID) {
+            /* d g / d x_t = 2 x_t: 2 x_t y, rounded to Q.F */
             const gfo_q y = s->y[contact];
-            if (component < 2) { /* d g / d x_t = 2 x_t: 2 x_t y, rounded to Q.F */
-                const int64_t twice = gfo_round_shift((int64_t)s->x[i] * y, GFO_FRAC_BITS - 1);
-                acc += (int64_t)gfo_saturate(twice, clips) * GFO_Q_ONE;
-            } else {
-                acc -= (int64_t)p->mu[contact] * y;
-            }
+            acc0 += (int64_t)gfo_round_narrow((int64_t)s->x[i] * y, GFO_FRAC_BITS - 1, clips) * GFO_Q_ONE;
+            acc1 += (int64_t)gfo_round_narrow((int64_t)s->x[i + 1] * y, GFO_FRAC_BITS - 1, clips) * GFO_Q_ONE;
+            acc2 -= (int64_t)mu * y;
         } else {
             const gfo_q *y = &s->y[contact * k];
             for (j = 0; j < k; ++j) {
-                if (component == 2) {
-                    acc -= (int64_t)p->mu[contact] * y[j];
-                } else {
-                    acc += (int64_t)(component == 0 ? p->facet_cos[j] : p->facet_sin[j]) * y[j];
-                }
+                acc0 += (int64_t)p->facet_cos[j] * y[j];
+                acc1 += (int64_t)p->facet_sin[j] * y[j];
+                acc2 -= (int64_t)mu * y[j];
             }
         }
-        residual = gfo_narrow(acc, clips);
-        largest = gfo_larger(largest, residual);
-        s->work[i] = gfo_mul(p->step_x[i], residual, clips);
+        largest = gfo_x_update(s, i, acc0, largest, clips);
+        largest = gfo_x_update(s, i + 1, acc1, largest, clips);
+        largest = gfo_x_update(s, i + 2, acc2, largest, clips);
     }
-    for (i = 0; i < n; ++i) {
-        s->x[i] = gfo_saturate((int64_t)s->x[i] - s->work[i], clips);
-    }
-
-    /* y from the new x: y + hy (max(y + g, 0) - y) stays between y and max(y + g, 0) >= 0 */
-    for (i = 0; i < m; ++i) {
-        const gfo_q *x = &s->x[3 * i];
-        for (j = 0; j < k; ++j) {
-            const int32_t row = i * k + j;
-            gfo_q g, target;
-            if (p->model == GFO_PARABOLOID) {
-                g = gfo_paraboloid_g(x, p->mu[i], clips);
-            } else {
-                g = gfo_narrow((int64_t)p->facet_cos[j] * x[0] + (int64_t)p->facet_sin[j] * x[1] -
-                                   (int64_t)p->mu[i] * x[2], clips);
-            }
-            target = gfo_saturate((int64_t)s->y[row] + g, clips);
-            target = target > 0 ? target : 0;
-            residual = target - s->y[row];
-            largest = gfo_larger(largest, residual);
-            s->y[row] += gfo_mul(p->step_y[row], residual, clips);
+    if (!p->q_diagonal) {
+        for (i = 0; i < n; ++i) {
+            s->x[i] = gfo_sub(s->x[i], s->work[i], clips);
         }
     }
 
-    /* z from the new x */
+    /* y from the new x */
+    for (contact = 0; contact < m; ++contact) {
+        const gfo_q *x = &s->x[3 * contact];
+        if (p->model == GFO_PARABOLOID) {
+            largest = gfo_y_update(&s->y[contact], gfo_paraboloid_g(x, p->mu[contact], clips), p->step_y[contact],
+                                   largest, clips);
+        } else {
+            const int64_t normal = -(int64_t)p->mu[contact] * x[2];
+            for (j = 0; j < k; ++j) {
+                const int32_t row = contact * k + j;
+                const gfo_q g = gfo_narrow((int64_t)p->facet_cos[j] * x[0] + (int64_t)p->facet_sin[j] * x[1] + normal,
+                                           clips);
+                largest = gfo_y_update(&s->y[row], g, p->step_y[row], largest, clips);
+            }
+        }
+    }
+
+    /* z from the new x: three columns (one contact) per pass */
     for (r = 0; r < 6; ++r) {
-        int64_t acc = (int64_t)s->wrench[r] * GFO_Q_ONE;
-        for (j = 0; j < n; ++j) {
-            acc += (int64_t)p->G[(size_t)r * (size_t)n + (size_t)j] * s->x[j];
+        const gfo_q *row = &p->G[(size_t)r * (size_t)n], *x = s->x, *end = s->x + n;
+        int64_t acc = s->z_bias[r];
+        gfo_q residual;
+        while (x != end) {
+            acc += (int64_t)row[0] * x[0] + (int64_t)row[1] * x[1] + (int64_t)row[2] * x[2];
+            row += 3;
+            x += 3;
         }
-        residual = gfo_narrow(acc, clips);
+        residual = gfo_narrow_offset((uint64_t)acc, GFO_FRAC_BITS, clips);
         largest = gfo_larger(largest, residual);
-        s->z[r] = gfo_saturate((int64_t)s->z[r] - gfo_mul(p->step_z[r], residual, clips), clips);
+        s->z[r] = gfo_sub(s->z[r], gfo_mul(p->step_z[r], residual, clips), clips);
     }
     return largest;
 }
@@ -293,8 +379,24 @@ static void gfo_zero_state(gfo_solver *solver)
     }
 }
 
+/* Where an accumulation of the step starts: value 2^F plus the rounding offset c(F). */
+static int64_t gfo_bias(gfo_q value)
+{
+    return (int64_t)value * GFO_Q_ONE + (int64_t)GFO_OFFSET(GFO_FRAC_BITS);
+}
+
+static void gfo_store_wrench(gfo_solver *solver, const gfo_q wrench[6])
+{
+    int32_t i;
+    for (i = 0; i < 6; ++i) {
+        solver->wrench[i] = wrench[i];
+        solver->z_bias[i] = gfo_bias(wrench[i]);
+    }
+}
+
 gfo_error gfo_init(gfo_solver *solver, const gfo_problem *problem)
 {
+    static const gfo_q no_wrench[6] = {0, 0, 0, 0, 0, 0};
     gfo_error e;
     int32_t i;
     if (solver == NULL || problem == NULL) {
@@ -307,9 +409,14 @@ gfo_error gfo_init(gfo_solver *solver, const gfo_problem *problem)
     }
     solver->problem = problem;
     gfo_zero_state(solver);
-    for (i = 0; i < 6; ++i) {
-        solver->wrench[i] = 0;
+    for (i = 0; i < 3 * problem->contacts; ++i) {
+        int32_t r;
+        solver->x_bias[i] = gfo_bias(problem->q[i]);
+        for (r = 0; r < 6; ++r) {
+            solver->g_columns[i][r] = problem->G[(size_t)r * (size_t)(3 * problem->contacts) + (size_t)i];
+        }
     }
+    gfo_store_wrench(solver, no_wrench);
     solver->ready = GFO_READY;
     return GFO_OK;
 }
@@ -326,16 +433,13 @@ gfo_error gfo_reset(gfo_solver *solver)
 gfo_error gfo_set_wrench(gfo_solver *solver, const gfo_q wrench[6])
 {
     gfo_error e = gfo_check_solver(solver);
-    int32_t i;
     if (e != GFO_OK) {
         return e;
     }
     if (wrench == NULL) {
         return GFO_ERR_NULL;
     }
-    for (i = 0; i < 6; ++i) {
-        solver->wrench[i] = wrench[i];
-    }
+    gfo_store_wrench(solver, wrench);
     return GFO_OK;
 }
 

@@ -22,39 +22,50 @@ static int checks = 0;
 
 #define ONE ((int64_t)GFO_Q_ONE)
 
-static void test_round_shift(void)
-{
-    /* floor(v / 2 + 1/2): halves go up, for negative values too */
-    CHECK(gfo_round_shift(1, 1) == 1);   /*  0.5 ->  1 */
-    CHECK(gfo_round_shift(-1, 1) == 0);  /* -0.5 ->  0 */
-    CHECK(gfo_round_shift(3, 1) == 2);   /*  1.5 ->  2 */
-    CHECK(gfo_round_shift(-3, 1) == -1); /* -1.5 -> -1 */
-    CHECK(gfo_round_shift(-2, 1) == -1);
-    CHECK(gfo_round_shift(0, 1) == 0);
-    CHECK(gfo_round_shift(5, 2) == 1);   /*  1.25 ->  1 */
-    CHECK(gfo_round_shift(-5, 2) == -1); /* -1.25 -> -1 */
-    CHECK(gfo_round_shift(-6, 2) == -1); /* -1.5  -> -1 */
-    CHECK(gfo_round_shift(-7, 2) == -2); /* -1.75 -> -2 */
-    /* the extremes the accumulators can reach */
-    CHECK(gfo_round_shift((int64_t)1 << 62, 24) == (int64_t)1 << 38);
-    CHECK(gfo_round_shift(-((int64_t)1 << 62), 24) == -((int64_t)1 << 38));
-    CHECK(gfo_round_shift(INT64_MIN, 62) == -2);
-    CHECK(gfo_round_shift(((int64_t)1 << 62) - 1, 62) == 1); /* just below 1, rounds up */
-    CHECK(gfo_round_shift(-((int64_t)1 << 61), 62) == 0);    /* -0.5 -> 0 */
-    CHECK(gfo_round_shift(-((int64_t)1 << 61) - 1, 62) == -1);
-}
-
-static void test_saturate_and_mul(void)
+static void test_round_narrow(void)
 {
     uint32_t clips = 0;
-    CHECK(gfo_saturate(GFO_Q_MAX, &clips) == GFO_Q_MAX && clips == 0);
-    CHECK(gfo_saturate(-(int64_t)GFO_Q_MAX, &clips) == -GFO_Q_MAX && clips == 0);
-    CHECK(gfo_saturate((int64_t)GFO_Q_MAX + 1, &clips) == GFO_Q_MAX && clips == 1);
-    CHECK(gfo_saturate(INT32_MIN, &clips) == -GFO_Q_MAX && clips == 2); /* -2^31 is never produced */
-    CHECK(gfo_saturate(INT64_MAX, &clips) == GFO_Q_MAX && clips == 3);
+    /* floor(v / 2 + 1/2): halves go up, for negative values too */
+    CHECK(gfo_round_narrow(1, 1, &clips) == 1);   /*  0.5 ->  1 */
+    CHECK(gfo_round_narrow(-1, 1, &clips) == 0);  /* -0.5 ->  0 */
+    CHECK(gfo_round_narrow(3, 1, &clips) == 2);   /*  1.5 ->  2 */
+    CHECK(gfo_round_narrow(-3, 1, &clips) == -1); /* -1.5 -> -1 */
+    CHECK(gfo_round_narrow(-2, 1, &clips) == -1);
+    CHECK(gfo_round_narrow(0, 1, &clips) == 0);
+    CHECK(gfo_round_narrow(5, 2, &clips) == 1);   /*  1.25 ->  1 */
+    CHECK(gfo_round_narrow(-5, 2, &clips) == -1); /* -1.25 -> -1 */
+    CHECK(gfo_round_narrow(-6, 2, &clips) == -1); /* -1.5  -> -1 */
+    CHECK(gfo_round_narrow(-7, 2, &clips) == -2); /* -1.75 -> -2 */
+    CHECK(clips == 0);
+    /* the ends of the range: (2^31 - 1) 2^k - 2^(k-1) is the largest v that rounds to 2^31 - 1,
+     * -(2^31 - 1) 2^k - 2^(k-1) the smallest that rounds to -(2^31 - 1) */
+    CHECK(gfo_round_narrow((int64_t)GFO_Q_MAX * 1024 + 511, 10, &clips) == GFO_Q_MAX && clips == 0);
+    CHECK(gfo_round_narrow((int64_t)GFO_Q_MAX * 1024 + 512, 10, &clips) == GFO_Q_MAX && clips == 1);
+    CHECK(gfo_round_narrow(-(int64_t)GFO_Q_MAX * 1024 - 512, 10, &clips) == -GFO_Q_MAX && clips == 1);
+    CHECK(gfo_round_narrow(-(int64_t)GFO_Q_MAX * 1024 - 513, 10, &clips) == -GFO_Q_MAX && clips == 2);
+    /* the extremes the accumulators can reach, at the largest shift used (F) */
+    CHECK(gfo_round_narrow((int64_t)1 << 62, GFO_FRAC_BITS, &clips) == GFO_Q_MAX && clips == 3);
+    CHECK(gfo_round_narrow(-((int64_t)1 << 62), GFO_FRAC_BITS, &clips) == -GFO_Q_MAX && clips == 4);
+    CHECK(gfo_round_narrow((int64_t)3 << (GFO_FRAC_BITS - 1), GFO_FRAC_BITS, &clips) == 2); /*  1.5 ->  2 */
+    CHECK(gfo_round_narrow(-((int64_t)3 << (GFO_FRAC_BITS - 1)), GFO_FRAC_BITS, &clips) == -1);
+    CHECK(clips == 4);
     clips = UINT32_MAX; /* the counter stops, it does not wrap */
-    (void)gfo_saturate(INT64_MIN, &clips);
+    (void)gfo_round_narrow((int64_t)1 << 62, 1, &clips);
     CHECK(clips == UINT32_MAX);
+}
+
+static void test_sub_and_mul(void)
+{
+    uint32_t clips = 0;
+    CHECK(gfo_sub(GFO_Q_MAX, 0, &clips) == GFO_Q_MAX && clips == 0);
+    CHECK(gfo_sub(0, GFO_Q_MAX, &clips) == -GFO_Q_MAX && clips == 0);
+    CHECK(gfo_sub(-1, GFO_Q_MAX - 1, &clips) == -GFO_Q_MAX && clips == 0);
+    CHECK(gfo_sub(GFO_Q_MAX - 5, -5, &clips) == GFO_Q_MAX && clips == 0);
+    CHECK(gfo_sub(-2, GFO_Q_MAX - 1, &clips) == -GFO_Q_MAX && clips == 1); /* -2^31: clipped */
+    CHECK(gfo_sub(GFO_Q_MAX, -1, &clips) == GFO_Q_MAX && clips == 2);
+    CHECK(gfo_sub(-GFO_Q_MAX, GFO_Q_MAX, &clips) == -GFO_Q_MAX && clips == 3);
+    CHECK(gfo_sub(GFO_Q_MAX, -GFO_Q_MAX, &clips) == GFO_Q_MAX && clips == 4);
+    CHECK(gfo_sub(7, 3, &clips) == 4 && gfo_sub(-7, -3, &clips) == -4 && clips == 4);
 
     clips = 0;
     CHECK(gfo_mul((gfo_q)(3 * ONE / 2), (gfo_q)(2 * ONE), &clips) == 3 * ONE); /* 1.5 * 2 = 3 */
@@ -65,6 +76,7 @@ static void test_saturate_and_mul(void)
     CHECK(clips == 0);
     CHECK(gfo_mul(GFO_Q_MAX, GFO_Q_MAX, &clips) == GFO_Q_MAX && clips == 1);
     CHECK(gfo_mul(GFO_Q_MAX, -GFO_Q_MAX, &clips) == -GFO_Q_MAX && clips == 2);
+    CHECK(gfo_mul(GFO_Q_MAX, (gfo_q)ONE, &clips) == GFO_Q_MAX && clips == 2); /* times 1: exact */
 }
 
 /* One contact at the origin with inward normal +z and frame R = I: G = [I; 0] (the torque rows
@@ -290,8 +302,8 @@ static void test_saturation_is_counted(void)
 
 int main(void)
 {
-    test_round_shift();
-    test_saturate_and_mul();
+    test_round_narrow();
+    test_sub_and_mul();
     test_argument_checks();
     test_messages();
     test_first_step_by_hand();
