@@ -261,8 +261,10 @@ def build_parser():
     codegen.add_argument("problem", help="problem JSON file")
     codegen.add_argument("--friction", help="override the model: paraboloid or pyramid:K")
     codegen.add_argument("--out", default=".", help="output folder (default: the current one)")
-    codegen.add_argument("--frac-bits", type=int, default=24, help="fraction bits F of the format Q(31-F).F "
-                         "(default 24, the core's default GFO_FRAC_BITS)")
+    from fixedpoint.qformat import DEFAULT_FRAC_BITS
+
+    codegen.add_argument("--frac-bits", type=int, default=DEFAULT_FRAC_BITS, help="fraction bits F of the format "
+                         f"Q(31-F).F (default {DEFAULT_FRAC_BITS}, the core's default GFO_FRAC_BITS)")
     codegen.add_argument("--name", default="grasp", help="prefix of the generated symbols (default grasp)")
     codegen.set_defaults(run=cmd_codegen)
 
