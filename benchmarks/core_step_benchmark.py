@@ -172,7 +172,7 @@ def main() -> int:
     print(f"machine: {platform.machine()}, {platform.processor() or 'unknown processor'}; "
           f"python {platform.python_version()}, numpy {np.__version__}")
     print(f"C core: cc -O2, Q{31 - FRAC_BITS}.{FRAC_BITS}, best of {REPEATS} runs of {STEPS_PER_RUN} steps\n")
-    print("| model | m | C core, ns/step | float map (numpy), x C | bit-true model, x C |")
+    print("| model | m | C core, ns/step | float map (numpy), us/step (x C) | bit-true model, us/step (x C) |")
     print("|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for friction in FRICTIONS:
@@ -182,8 +182,8 @@ def main() -> int:
                 c_ns = c_nanoseconds_per_step(code, Path(tmp))
                 float_ns = python_nanoseconds_per_step(float_stepper(code.setup))
                 model_ns = python_nanoseconds_per_step(model_stepper(code))
-                print(f"| {friction} | {contacts} | {c_ns:.0f} | {float_ns / c_ns:.0f} | {model_ns / c_ns:.0f} |",
-                      flush=True)
+                print(f"| {friction} | {contacts} | {c_ns:.0f} | {float_ns / 1e3:.0f} ({float_ns / c_ns:.0f}) "
+                      f"| {model_ns / 1e3:.0f} ({model_ns / c_ns:.0f}) |", flush=True)
     print(f"\nsteps from the cold start until the relative force error stays below a threshold "
           f"(paper's example, first {TRAJECTORY_STEPS} steps):\n")
     print("| model | " + " | ".join(f"core, to {t:g} | float map, to {t:g}" for t in THRESHOLDS) + " |")
