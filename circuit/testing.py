@@ -65,11 +65,11 @@ class Cylinder:
 
 
 def _size():
-    return st.floats(*SIZE_RANGE, allow_nan=False)
+    return st.floats(*SIZE_RANGE, allow_nan=False, allow_subnormal=False)
 
 
 def _angle():
-    return st.floats(0.0, 2 * math.pi, allow_nan=False)
+    return st.floats(0.0, 2 * math.pi, allow_nan=False, allow_subnormal=False)
 
 
 def shapes(kinds=SHAPES):
@@ -95,7 +95,7 @@ def _orthonormal_pair(d):
 @st.composite
 def _unit_vectors(draw):
     """Uniform on the sphere: z uniform in [-1, 1], azimuth uniform."""
-    z = draw(st.floats(-1.0, 1.0, allow_nan=False))
+    z = draw(st.floats(-1.0, 1.0, allow_nan=False, allow_subnormal=False))
     phi = draw(_angle())
     s = math.sqrt(max(0.0, 1.0 - z * z))
     return np.array([s * math.cos(phi), s * math.sin(phi), z])
@@ -104,7 +104,7 @@ def _unit_vectors(draw):
 @st.composite
 def _tilted(draw, axis, max_angle):
     """A unit vector within ``max_angle`` (rad) of the unit vector ``axis``."""
-    angle = draw(st.floats(0.0, max_angle, allow_nan=False))
+    angle = draw(st.floats(0.0, max_angle, allow_nan=False, allow_subnormal=False))
     phi = draw(_angle())
     e1, e2 = _orthonormal_pair(axis)
     return math.cos(angle) * axis + math.sin(angle) * (math.cos(phi) * e1 + math.sin(phi) * e2)
@@ -120,7 +120,7 @@ def _surface_point(draw, obj):
         axis = draw(st.integers(0, 2))
         sign = draw(st.sampled_from((-1.0, 1.0)))
         h = np.asarray(obj.half_extents)
-        p = np.array([draw(st.floats(-h[a], h[a], allow_nan=False)) for a in range(3)])
+        p = np.array([draw(st.floats(-h[a], h[a], allow_nan=False, allow_subnormal=False)) for a in range(3)])
         p[axis] = sign * h[axis]
         n = np.zeros(3)
         n[axis] = -sign
@@ -129,11 +129,11 @@ def _surface_point(draw, obj):
     part = draw(st.sampled_from(("side", "top", "bottom")))
     phi = draw(_angle())
     if part == "side":
-        z = draw(st.floats(-obj.half_height, obj.half_height, allow_nan=False))
+        z = draw(st.floats(-obj.half_height, obj.half_height, allow_nan=False, allow_subnormal=False))
         radial = np.array([math.cos(phi), math.sin(phi), 0.0])
         return obj.radius * radial + np.array([0.0, 0.0, z]), -radial
     # uniform on the disc: radius r sqrt(w)
-    rho = obj.radius * math.sqrt(draw(st.floats(0.0, 1.0, allow_nan=False)))
+    rho = obj.radius * math.sqrt(draw(st.floats(0.0, 1.0, allow_nan=False, allow_subnormal=False)))
     sign = 1.0 if part == "top" else -1.0
     return np.array([rho * math.cos(phi), rho * math.sin(phi), sign * obj.half_height]), np.array([0, 0, -sign])
 
@@ -152,16 +152,16 @@ def _surface_point_facing(draw, obj, d, max_angle):
     if isinstance(obj, Box):
         axis = int(np.argmax(np.abs(d)))
         h = np.asarray(obj.half_extents)
-        p = np.array([draw(st.floats(-h[a], h[a], allow_nan=False)) for a in range(3)])
+        p = np.array([draw(st.floats(-h[a], h[a], allow_nan=False, allow_subnormal=False)) for a in range(3)])
         p[axis] = -d[axis] * h[axis]
         return p, d.copy()
     if abs(d[2]) == 1.0:  # a cap: its inward normal is d
         phi = draw(_angle())
-        rho = obj.radius * math.sqrt(draw(st.floats(0.0, 1.0, allow_nan=False)))
+        rho = obj.radius * math.sqrt(draw(st.floats(0.0, 1.0, allow_nan=False, allow_subnormal=False)))
         return np.array([rho * math.cos(phi), rho * math.sin(phi), -d[2] * obj.half_height]), d.copy()
     centre = math.atan2(d[1], d[0])
-    phi = centre + draw(st.floats(-max_angle, max_angle, allow_nan=False))
-    z = draw(st.floats(-obj.half_height, obj.half_height, allow_nan=False))
+    phi = centre + draw(st.floats(-max_angle, max_angle, allow_nan=False, allow_subnormal=False))
+    z = draw(st.floats(-obj.half_height, obj.half_height, allow_nan=False, allow_subnormal=False))
     n = np.array([math.cos(phi), math.sin(phi), 0.0])
     return -obj.radius * n + np.array([0.0, 0.0, z]), n
 
@@ -179,7 +179,7 @@ def friction_coefficients(low=MU_RANGE[0], high=MU_RANGE[1]):
     """Friction coefficients uniform-ish in [low, high] (hypothesis floats)."""
     if not (0 < low <= high and math.isfinite(high)):
         raise ValueError(f"mu range: expected 0 < low <= high, got ({low!r}, {high!r})")
-    return st.floats(low, high, allow_nan=False)
+    return st.floats(low, high, allow_nan=False, allow_subnormal=False)
 
 
 def surface_contacts(obj, random_tangent=True):
@@ -210,8 +210,8 @@ def wrenches(max_force=5.0, max_torque=2.0):
     """External wrenches (f; tau) with each component in [-max, max] (N and N m)."""
     if not (0 < max_force < math.inf and 0 < max_torque < math.inf):
         raise ValueError(f"max_force, max_torque: must be finite and > 0, got {max_force!r}, {max_torque!r}")
-    f = st.floats(-max_force, max_force, allow_nan=False)
-    t = st.floats(-max_torque, max_torque, allow_nan=False)
+    f = st.floats(-max_force, max_force, allow_nan=False, allow_subnormal=False)
+    t = st.floats(-max_torque, max_torque, allow_nan=False, allow_subnormal=False)
     return st.tuples(f, f, f, t, t, t).map(np.array)
 
 
@@ -219,10 +219,10 @@ def wrenches(max_force=5.0, max_torque=2.0):
 def objectives(draw, n):
     """(Q, q) of size 3m = n: Q = L L' + a I with L entries in [-0.5, 0.5] and a in [0.2, 1]
     (symmetric positive definite), q entries in [-1, 1]."""
-    entries = st.floats(-0.5, 0.5, allow_nan=False)
+    entries = st.floats(-0.5, 0.5, allow_nan=False, allow_subnormal=False)
     L = np.array(draw(st.lists(entries, min_size=n * n, max_size=n * n))).reshape(n, n)
-    a = draw(st.floats(0.2, 1.0, allow_nan=False))
-    q = np.array(draw(st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=n, max_size=n)))
+    a = draw(st.floats(0.2, 1.0, allow_nan=False, allow_subnormal=False))
+    q = np.array(draw(st.lists(st.floats(-1.0, 1.0, allow_nan=False, allow_subnormal=False), min_size=n, max_size=n)))
     return L @ L.T + a * np.eye(n), q
 
 
@@ -304,8 +304,8 @@ def _resistible(draw, min_contacts, max_contacts, shape, frictions, margin, rand
     contacts, forces = [], []
     for _ in range(m):
         contact = draw(surface_contacts(obj, random_tangents))
-        n = draw(st.floats(*NORMAL_FORCE_RANGE, allow_nan=False))
-        rho = draw(st.floats(0.0, 1.0 - margin, allow_nan=False))
+        n = draw(st.floats(*NORMAL_FORCE_RANGE, allow_nan=False, allow_subnormal=False))
+        rho = draw(st.floats(0.0, 1.0 - margin, allow_nan=False, allow_subnormal=False))
         direction = draw(_angle())
         t = rho * min(c * contact.mu * n, math.sqrt(contact.mu * n))
         contacts.append(contact)
@@ -360,7 +360,7 @@ def _unresistible(draw, min_contacts, max_contacts, shape, frictions, margin, ra
         beta = (1 - margin) * (math.pi / 2 - math.atan(mu))
         p, n = draw(_surface_point_facing(obj, d, beta))
         contacts.append(Contact.make(p, n, mu, _with_tangent(draw, n, random_tangents)))
-    pull = draw(st.floats(0.2, 2.0, allow_nan=False))
+    pull = draw(st.floats(0.2, 2.0, allow_nan=False, allow_subnormal=False))
     across = draw(wrenches())
     across[:3] -= (across[:3] @ d) * d
     probe = GraspProblem(tuple(contacts), across, parse_friction(friction))
