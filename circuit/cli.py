@@ -154,8 +154,14 @@ def _load(args):
 
 
 def cmd_solve(args):
+    from circuit.reference import ReferenceSolverError
+
     problem = _load(args)
-    status, x, details = _solve(problem, args.method, args.lam, args.max_steps)
+    try:
+        status, x, details = _solve(problem, args.method, args.lam, args.max_steps)
+    except ReferenceSolverError as err:
+        # Clarabel ended neither solved nor provably infeasible (e.g. AlmostPrimalInfeasible)
+        status, x, details = "solver_failed", None, {"message": f"reference solver: {err}"}
     report = _report(problem, args.method, status, x, details)
     if args.json:
         print(json.dumps(report))

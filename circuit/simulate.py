@@ -30,6 +30,8 @@ from circuit.problem import GraspProblem
 
 DEFAULT_TOL = 1e-10
 DEFAULT_MAX_TIME = 2e4  # in time constants 1/lam
+STALL_CALLS = 50_000  # right-hand-side calls one chunk of settle may take before it counts as stalled
+STALL_FALLBACK = "BDF"
 
 
 @dataclass
@@ -84,11 +86,20 @@ def simulate(problem: GraspProblem, t_span, lam: float = 1.0, u0=None, wrench=No
                       t_eval, method, rtol, atol)
 
 
-def _integrate(problem, t_span, lam, u0, wrench_of_t, t_eval, method, rtol=1e-10, atol=None):
+class _Stalled(Exception):
+    """The integrator used more right-hand-side calls than a chunk may take."""
+
+
+def _integrate(problem, t_span, lam, u0, wrench_of_t, t_eval, method, rtol=1e-10, atol=None, max_calls=None):
     atol = 1e-13 * problem.force_scale if atol is None else atol
     t0, t1 = t_span
+    calls = 0
 
     def rhs(tau, u):
+        nonlocal calls
+        calls += 1
+        if max_calls is not None and calls > max_calls:
+            raise _Stalled
         return network_rhs(problem, u, wrench_of_t(tau / lam), 1.0)
 
     tau_eval = None if t_eval is None else lam * np.asarray(t_eval)
@@ -103,13 +114,28 @@ def _integrate(problem, t_span, lam, u0, wrench_of_t, t_eval, method, rtol=1e-10
 def settle(problem: GraspProblem, lam: float = 1.0, u0=None, tol: float = DEFAULT_TOL,
            max_time: float = DEFAULT_MAX_TIME, method: str = "LSODA") -> SettleResult:
     """Run the network under the problem's constant wrench until it settles or ``max_time``
-    (in units of 1/lam) has passed; time in the result is in seconds."""
+    (in units of 1/lam) has passed; time in the result is in seconds.
+
+    The run goes in chunks of growing length. LSODA is fast on these problems but can stall (tens
+    of thousands of tiny steps) on the smoothed cone when a contact sits at the vertex; a chunk
+    that needs more than ``STALL_CALLS`` right-hand-side calls is redone with BDF, and if BDF
+    stalls too the run ends as ``not_settled`` saying so."""
     _check_lam(lam)
     u = _check_start(problem, u0)
     constant = _wrench_function(problem, None)
     tau, chunk = 0.0, 10.0
     while True:
-        sol = _integrate(problem, (tau / lam, (tau + chunk) / lam), lam, u, constant, None, method)
+        span = (tau / lam, (tau + chunk) / lam)
+        try:
+            sol = _integrate(problem, span, lam, u, constant, None, method, max_calls=STALL_CALLS)
+        except _Stalled:
+            try:
+                sol = _integrate(problem, span, lam, u, constant, None, STALL_FALLBACK, max_calls=STALL_CALLS)
+            except _Stalled:
+                res = float(natural_residual(problem, u))
+                return SettleResult("not_settled", f"the integrator stalled ({method} and {STALL_FALLBACK} "
+                                    f"each took over {STALL_CALLS} calls for the chunk at {tau:g} time constants)",
+                                    u, tau / lam, res, kkt_residuals(problem, u))
         if not sol.success:
             res = float(natural_residual(problem, u))
             return SettleResult("not_settled", f"integrator failed: {sol.message}", u, tau / lam, res,

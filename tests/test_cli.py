@@ -217,3 +217,17 @@ def test_codegen_refuses_a_format_too_small_and_names_one_that_fits(capsys, tmp_
 def test_codegen_bad_options(capsys, tmp_path, paper_file, args, field):
     assert main(["codegen", str(paper_file), "--out", str(tmp_path), *args]) == 2
     assert f"error: {field}" in capsys.readouterr().err
+
+
+def test_a_reference_solver_failure_is_reported(capsys, paper_file, monkeypatch):
+    import circuit.reference
+    from circuit.reference import ReferenceSolverError
+
+    def failing(problem):
+        raise ReferenceSolverError("Clarabel: AlmostPrimalInfeasible")
+
+    monkeypatch.setattr(circuit.reference, "reference_solve", failing)
+    code, report = run_json(capsys, paper_file, "--method", "reference")
+    assert code == 1
+    assert report["status"] == "solver_failed" and "AlmostPrimalInfeasible" in report["message"]
+    assert report["forces"] == []
