@@ -109,3 +109,17 @@ def test_kkt_residuals_at_settled_paper_example():
     assert r.success
     k = kkt_residuals(p, r.u)
     assert k.worst < 1e-9
+
+
+def test_settle_survives_an_lsoda_stall_on_the_cone_vertex():
+    # a finger on top that the optimum leaves unloaded sits at the smoothed cone's vertex, where
+    # LSODA crawls (over STALL_CALLS calls in a chunk); settle redoes that chunk with BDF
+    mu = 0.5
+    contacts = (Contact.make([-1, 0, 0], [1, 0, 0], mu), Contact.make([1, 0, 0], [-1, 0, 0], mu),
+                Contact.make([0, 0, 1], [0, 0, -1], mu))
+    problem = GraspProblem(contacts, [0, 0, -3, 0, 0, 0], "cone")
+    result = settle(problem)
+    assert result.success, result.message
+    # by hand (exact cone): each squeezing finger lifts 1.5 N and presses 1.5 / mu = 3 N
+    x = result.u[:9].reshape(3, 3)
+    np.testing.assert_allclose(np.abs(x[:2, 1:]), [[1.5, 3.0], [1.5, 3.0]], rtol=1e-4)
