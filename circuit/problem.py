@@ -126,6 +126,8 @@ class GraspProblem:
         object.__setattr__(self, "q", q)
         G = np.hstack([np.vstack([c.frame, skew(c.position) @ c.frame]) for c in self.contacts])
         object.__setattr__(self, "_G", G)
+        # bound once: the hot paths (network rhs, discrete map) evaluate g and grad g every step
+        object.__setattr__(self, "_constraints", self.friction.bind(self.mu, self.force_scale))
 
     # --- sizes and derived data -------------------------------------------------------------
     @property
@@ -168,7 +170,7 @@ class GraspProblem:
     @property
     def constraints(self):
         """The friction model bound to this problem's mu and force scale."""
-        return self.friction.bind(self.mu, self.force_scale)
+        return self._constraints
 
     def with_wrench(self, wrench) -> "GraspProblem":
         return GraspProblem(self.contacts, wrench, self.friction, self.Q, self.q)
