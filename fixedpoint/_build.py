@@ -21,7 +21,8 @@ typedef enum { GFO_PARABOLOID, GFO_PYRAMID, ... } gfo_model;
 #define GFO_MAX_FACETS ...
 typedef struct {
     gfo_model model; int32_t contacts; int32_t facets; int32_t q_diagonal;
-    const gfo_q *Q; const gfo_q *q; const gfo_q *G; const gfo_q *mu;
+    const gfo_q *step_Q; const gfo_q *q; const gfo_q *step_Gt; const gfo_q *step_G; const gfo_q *mu;
+    const gfo_q *step_mu;
     const gfo_q *facet_cos; const gfo_q *facet_sin;
     const gfo_q *step_x; const gfo_q *step_y; const gfo_q *step_z;
     ...;

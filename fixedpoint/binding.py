@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fixedpoint._gfo import ffi, lib
-from fixedpoint.constants import FixedPointProblem
+from fixedpoint.constants import FixedPointProblem, problem_arrays
 from fixedpoint.qformat import FormatError
 
 COMPILED_FRAC_BITS = int(lib.GFO_FRAC_BITS)
@@ -61,10 +61,7 @@ class CCore:
         diagonal = fixed.q_diagonal
         # the C struct points into these buffers: keep them alive with the solver
         self._buffers = {name: ffi.new("gfo_q[]", [int(v) for v in np.ravel(value)] or [0])
-                         for name, value in (("Q", np.diag(fixed.Q) if diagonal else fixed.Q), ("q", fixed.q),
-                                             ("G", fixed.G), ("mu", fixed.mu), ("facet_cos", fixed.facet_cos),
-                                             ("facet_sin", fixed.facet_sin), ("step_x", fixed.step_x),
-                                             ("step_y", fixed.step_y), ("step_z", fixed.step_z))}
+                         for name, value in problem_arrays(fixed).items()}
         self._problem = ffi.new("gfo_problem *")
         self._problem.model = fixed.model
         self._problem.contacts = fixed.m

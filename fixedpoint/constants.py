@@ -1,10 +1,13 @@
 """The constants handed to the C core: a scaled problem and its steps as raw Q-format integers.
 
-``FixedPointProblem`` holds exactly the arrays of the C ``gfo_problem`` struct (gfo.h), as int64
-numpy arrays of raw values (value * 2^F). ``check_range`` is the Python twin of the core's
-overflow check: for every 64-bit accumulation, the magnitudes of its coefficients (terms that add a
-32-bit value times 2^F count as 2^F) must sum to at most 2^31, so that no signal values whatever
-can overflow an accumulator.
+``FixedPointProblem`` holds the quantised constants of one scaled problem, as int64 numpy arrays of
+raw values (value * 2^F), and derives from them the step-folded constants of the C ``gfo_problem``
+struct (gfo.h): ``step_Q`` = hx Q, ``step_Gt`` = hx G', ``step_G`` = hz G and ``step_mu`` = hx mu,
+each the exact product of two raw values rounded once (half up) back to Q.F. ``check_range`` is the
+Python twin of the core's overflow check: for every 64-bit accumulation, the magnitudes of its
+coefficients (a term that adds a 32-bit value times a constant counts the constant; hx q and
+hz f_ext count hx and hz) must sum to at most 2^31, so that no signal values whatever can overflow
+an accumulator.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import numpy as np
 from circuit.discrete import DiscreteScheme
 from circuit.friction import Paraboloid, Pyramid
 from circuit.problem import GraspProblem
-from fixedpoint.qformat import MIN_FRAC_BITS, FormatError, QFormat
+from fixedpoint.qformat import MIN_FRAC_BITS, Q_MAX, FormatError, QFormat, round_shift
 from fixedpoint.scaling import ScaledSetup, scale_for_format
 
 ACC_LIMIT = 2**31
@@ -56,6 +59,30 @@ class FixedPointProblem:
     def format(self) -> QFormat:
         return QFormat(self.frac_bits)
 
+    def _fold(self, steps, values) -> np.ndarray:
+        """steps * values (raw, broadcast) rounded half up to Q.F, as the core receives them."""
+        return round_shift(np.asarray(steps, np.int64) * np.asarray(values, np.int64), self.frac_bits)
+
+    @property
+    def step_Q(self) -> np.ndarray:
+        """hx_i Q_ij, (n, n)."""
+        return self._fold(self.step_x[:, None], self.Q)
+
+    @property
+    def step_Gt(self) -> np.ndarray:
+        """hx_i G_ri, (n, 6): G' with row i scaled by x's step."""
+        return self._fold(self.step_x[:, None], self.G.T)
+
+    @property
+    def step_G(self) -> np.ndarray:
+        """hz_r G_rj, (6, n)."""
+        return self._fold(self.step_z[:, None], self.G)
+
+    @property
+    def step_mu(self) -> np.ndarray:
+        """hx_(3i+2) mu_i, (m,): the normal row's step times mu."""
+        return self._fold(self.step_x[2::3], self.mu)
+
     @property
     def q_diagonal(self) -> bool:
         return bool(np.array_equal(self.Q, np.diag(np.diag(self.Q))))
@@ -87,26 +114,38 @@ class FixedPointProblem:
         return fixed
 
 
+def problem_arrays(p: FixedPointProblem) -> dict[str, np.ndarray]:
+    """The arrays of the C gfo_problem struct, by field name, in the core's layout (step_Q as its
+    diagonal when Q is diagonal, as q_diagonal tells the core)."""
+    step_Q = p.step_Q
+    return {"step_Q": np.diag(step_Q) if p.q_diagonal else step_Q, "q": p.q, "step_Gt": p.step_Gt,
+            "step_G": p.step_G, "mu": p.mu, "step_mu": p.step_mu, "facet_cos": p.facet_cos,
+            "facet_sin": p.facet_sin, "step_x": p.step_x, "step_y": p.step_y, "step_z": p.step_z}
+
+
 def coefficient_sums(p: FixedPointProblem) -> np.ndarray:
     """Per accumulation (x rows, z rows, paraboloid mu or pyramid facet rows), the raw
     coefficient magnitude sum that ``check_range`` holds to ACC_LIMIT."""
-    unit = 1 << p.frac_bits
     n = 3 * p.m
-    mu = np.abs(p.mu)
-    x_rows = np.abs(p.Q).sum(axis=1) + unit + np.abs(p.G).sum(axis=0)
+    mu, step_x, step_mu = np.abs(p.mu), np.abs(p.step_x), np.abs(p.step_mu)
+    x_rows = np.abs(p.step_Q).sum(axis=1) + step_x + np.abs(p.step_Gt).sum(axis=1)
+    # the tangential rows add hx times a rounded 2 x_t y or facet sum; the normal row hx mu y per facet
+    x_rows = x_rows + np.where(np.arange(n) % 3 < 2, step_x, p.facets * np.repeat(step_mu, 3))
     if p.model == PARABOLOID:
-        x_rows = x_rows + np.where(np.arange(n) % 3 < 2, unit, np.repeat(mu, 3))
         g_rows = 2 * mu  # the paraboloid's mu * x3 must stay below 2^61
     else:
-        per_component = np.array([np.abs(p.facet_cos).sum(), np.abs(p.facet_sin).sum(), 0])
-        x_rows = x_rows + np.where(np.arange(n) % 3 < 2, np.tile(per_component, p.m), p.facets * np.repeat(mu, 3))
-        g_rows = (np.abs(p.facet_cos) + np.abs(p.facet_sin))[None, :] + mu[:, None]
-    z_rows = np.abs(p.G).sum(axis=1) + unit
+        g_rows = np.concatenate([np.ravel((np.abs(p.facet_cos) + np.abs(p.facet_sin))[None, :] + mu[:, None]),
+                                 [np.abs(p.facet_cos).sum(), np.abs(p.facet_sin).sum()]])
+    z_rows = np.abs(p.step_G).sum(axis=1) + np.abs(p.step_z)
     return np.concatenate([x_rows, z_rows, np.ravel(g_rows)])
 
 
 def check_range(p: FixedPointProblem) -> None:
     """Refuse constants whose accumulations could overflow 64 bits, naming a format that fits."""
+    for name in ("step_Q", "step_Gt", "step_G", "step_mu"):
+        if np.any(np.abs(getattr(p, name)) > Q_MAX):
+            raise FormatError(f"constants: {name} (a step times a constant) exceeds the 32-bit range of "
+                              f"Q{31 - p.frac_bits}.{p.frac_bits}; use fewer fraction bits or smaller steps")
     sums = coefficient_sums(p)
     worst = float(sums.max())
     if worst <= ACC_LIMIT:

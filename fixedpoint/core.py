@@ -25,17 +25,18 @@ DEFAULT_MAX_STEPS = 100_000
 
 
 def deadband(fixed: FixedPointProblem) -> int:
-    """The default convergence tolerance, in LSBs of the residual: an integrator with step h does
-    not move while |h r| rounds to zero, i.e. for |r| up to 1 / (2 h) LSBs, so the map settles in a
-    limit cycle within ceil(1 / (2 h_min)) + 1 LSBs of the residual, and no tighter test can pass."""
-    smallest = int(min(fixed.step_x.min(), fixed.step_y.min(), fixed.step_z.min()))
-    return -(-fixed.format.one // (2 * smallest)) + 1
+    """The default convergence tolerance, in LSBs of the increment: the map settles in a limit
+    cycle whose residuals are about one LSB, and an integrator's increment is its step h times its
+    residual, so the increments cycle within about h LSBs; no test tighter than
+    ceil(h_max) + 1 LSBs can be relied upon to pass (h_max the largest x or z step; hy <= 1)."""
+    largest = int(max(fixed.step_x.max(), fixed.step_z.max()))
+    return -(-largest // fixed.format.one) + 1
 
 
 @dataclass(frozen=True)
 class FixedPointResult:
     """How a run ended. ``status``: 'converged', 'max_steps' or 'saturated'; ``forces`` (m, 3)
-    physical contact-frame forces; ``last_residual`` the largest residual of the last step in
+    physical contact-frame forces; ``last_residual`` the largest increment of the last step in
     LSBs (see gfo_run in gfo.h); ``format`` the number format's name (e.g. 'Q7.24')."""
 
     status: str
@@ -57,7 +58,7 @@ class FixedPointSolver:
     ``frac_bits`` must be the compiled format (``COMPILED_FRAC_BITS``; the bit-true model
     ``fixedpoint.model.BitTrueModel`` runs any other). ``u_star`` (the physical optimum as a state)
     is only needed to skip the reference solve used for scaling and the step rule. ``tolerance``
-    (LSBs of the residual, see gfo_run) defaults to ``deadband``.
+    (LSBs of the increment, see gfo_run) defaults to ``deadband``.
     """
 
     def __init__(self, problem: GraspProblem, frac_bits: int = COMPILED_FRAC_BITS, u_star=None,

@@ -45,7 +45,8 @@ class BitTrueModel:
         def stack(name):
             return np.stack([getattr(p, name) for p in problems]).astype(np.int64)
 
-        self.Q, self.q, self.G, self.mu = stack("Q"), stack("q"), stack("G"), stack("mu")
+        self.step_Q, self.step_Gt, self.step_G = stack("step_Q"), stack("step_Gt"), stack("step_G")
+        self.q, self.mu, self.step_mu = stack("q"), stack("mu"), stack("step_mu")
         self.facet_cos, self.facet_sin = stack("facet_cos"), stack("facet_sin")
         self.step_x, self.step_y, self.step_z = stack("step_x"), stack("step_y"), stack("step_z")
         batch = len(problems)
@@ -81,24 +82,25 @@ class BitTrueModel:
         return self._narrow(a * b, clips)
 
     def step(self):
-        """One step of the map for every problem; returns (saturations, largest |residual|) per
+        """One step of the map for every problem; returns (saturations, largest |increment|) per
         problem, as gfo_step."""
-        F, unit = self.frac_bits, np.int64(1 << self.frac_bits)
+        F = self.frac_bits
         clips = np.zeros(self.batch, np.int64)
         x, y, z = self.x, self.y, self.z
-        acc = self.q * unit + np.einsum("bij,bj->bi", self.Q, x) - np.einsum("bri,br->bi", self.G, z)
+        acc = self.step_x * self.q + np.einsum("bij,bj->bi", self.step_Q, x) - np.einsum("bir,br->bi", self.step_Gt, z)
         acc = acc.reshape(self.batch, self.m, 3)
+        step_t = self.step_x.reshape(self.batch, self.m, 3)[:, :, :2]
         if self.model == PARABOLOID:
             twice = saturate(round_shift(x.reshape(self.batch, self.m, 3)[:, :, :2] * y[:, :, None], F - 1), clips)
-            acc[:, :, :2] += twice * unit
-            acc[:, :, 2] -= self.mu * y
+            acc[:, :, :2] += twice * step_t
+            acc[:, :, 2] -= self.step_mu * y
         else:
             yk = y.reshape(self.batch, self.m, self.facets)
-            acc[:, :, 0] += np.einsum("bk,bmk->bm", self.facet_cos, yk)
-            acc[:, :, 1] += np.einsum("bk,bmk->bm", self.facet_sin, yk)
-            acc[:, :, 2] -= self.mu * yk.sum(axis=2)
-        residual_x = self._narrow(acc.reshape(self.batch, -1), clips)
-        change_x = self._mul(self.step_x, residual_x, clips)
+            sums = np.stack([np.einsum("bk,bmk->bm", self.facet_cos, yk), np.einsum("bk,bmk->bm", self.facet_sin, yk)],
+                            axis=2)
+            acc[:, :, :2] += self._narrow(sums, clips) * step_t
+            acc[:, :, 2] -= self.step_mu * yk.sum(axis=2)
+        change_x = self._narrow(acc.reshape(self.batch, -1), clips)
         x_new = saturate(x - change_x, clips)
 
         xc = x_new.reshape(self.batch, self.m, 3)
@@ -109,19 +111,18 @@ class BitTrueModel:
             g = self._narrow(self.facet_cos[:, None, :] * xc[:, :, :1] + self.facet_sin[:, None, :] * xc[:, :, 1:2]
                              - self.mu[:, :, None] * xc[:, :, 2:], clips).reshape(self.batch, -1)
         target = np.maximum(saturate(y + g, clips), 0)
-        residual_y = target - y
-        change_y = self._mul(self.step_y, residual_y, clips)
+        change_y = self._mul(self.step_y, target - y, clips)
 
-        acc_z = self.wrench * unit + np.einsum("brj,bj->br", self.G, x_new)
-        residual_z = self._narrow(acc_z, clips)
-        z_new = saturate(z - self._mul(self.step_z, residual_z, clips), clips)
+        acc_z = self.step_z * self.wrench + np.einsum("brj,bj->br", self.step_G, x_new)
+        change_z = self._narrow(acc_z, clips)
+        z_new = saturate(z - change_z, clips)
 
         self.x, self.y, self.z = x_new, y + change_y, z_new
-        largest = np.max(np.abs(np.concatenate([residual_x, residual_y, residual_z], axis=1)), axis=1)
+        largest = np.max(np.abs(np.concatenate([change_x, change_y, change_z], axis=1)), axis=1)
         return clips, largest
 
     def run(self, max_steps: int, tolerance: int = 0) -> BatchInfo:
-        """As gfo_run, per problem: stop after the first step whose largest residual is <= tolerance."""
+        """As gfo_run, per problem: stop after the first step whose largest increment is <= tolerance."""
         if max_steps < 1:
             raise ValueError(f"max_steps: must be at least 1, got {max_steps}")
         if tolerance < 0:

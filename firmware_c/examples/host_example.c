@@ -4,7 +4,8 @@
  * in its own units (reference force 1 N, reference length 1 m), so that every constant below can
  * be read against SPEC.md section 3. The constants would normally come from the Python package
  * (fixedpoint), which also chooses the scaling and the per-integrator steps; here the steps are a
- * plain choice that settles this problem (hx = 1/4, hy = 1, hz = 1).
+ * plain choice that settles this problem (hx = 1/4, hy = 1, hz = 1), folded into the constants as
+ * the core takes them: hx Q = I/4, hx G' (below), hz G = G, hx mu = 0.15.
  *
  * Prints the contact forces [t1, t2, n] per finger; the optimum is
  * (0, -0.494, 0.406727), (0, 0, 0), (0, 0.494, 0.406727) N. Exit status 0 when the core
@@ -28,10 +29,23 @@ static const gfo_q grasp[6 * 9] = {
     0, 0, 0, 0, Q_INT(1), 0, 0, 0, 0,
     Q_INT(-1), 0, 0, Q_INT(1), 0, Q_RATIO(1, 2), Q_INT(1), 0, 0,
 };
-static const gfo_q identity[9] = {Q_INT(1), Q_INT(1), Q_INT(1), Q_INT(1), Q_INT(1),
-                                  Q_INT(1), Q_INT(1), Q_INT(1), Q_INT(1)};
+/* hx G' with hx = 1/4: row i is column i of the grasp matrix above, divided by 4 */
+static const gfo_q step_grasp_t[9 * 6] = {
+    Q_RATIO(1, 4), 0, 0, 0, 0, -Q_RATIO(1, 4),
+    0, 0, Q_RATIO(1, 4), Q_RATIO(1, 4), 0, 0,
+    0, -Q_RATIO(1, 4), 0, 0, 0, 0,
+    0, Q_RATIO(1, 4), 0, 0, 0, Q_RATIO(1, 4),
+    0, 0, -Q_RATIO(1, 4), -Q_RATIO(1, 8), Q_RATIO(1, 4), 0,
+    -Q_RATIO(1, 4), 0, 0, 0, 0, Q_RATIO(1, 8),
+    Q_RATIO(1, 4), 0, 0, 0, 0, Q_RATIO(1, 4),
+    0, 0, -Q_RATIO(1, 4), Q_RATIO(1, 4), 0, 0,
+    0, Q_RATIO(1, 4), 0, 0, 0, 0,
+};
+static const gfo_q step_identity[9] = {Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4),
+                                       Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4)};
 static const gfo_q zeros[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
 static const gfo_q mu[3] = {Q_RATIO(6, 10), Q_RATIO(6, 10), Q_RATIO(6, 10)};
+static const gfo_q step_mu[3] = {Q_RATIO(15, 100), Q_RATIO(15, 100), Q_RATIO(15, 100)};
 static const gfo_q step_x[9] = {Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4),
                                 Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4)};
 static const gfo_q step_y[3] = {Q_INT(1), Q_INT(1), Q_INT(1)};
@@ -39,8 +53,8 @@ static const gfo_q step_z[6] = {Q_INT(1), Q_INT(1), Q_INT(1), Q_INT(1), Q_INT(1)
 
 int main(void)
 {
-    const gfo_problem problem = {GFO_PARABOLOID, 3, 1, 1, identity, zeros, grasp, mu,
-                                 NULL, NULL, step_x, step_y, step_z};
+    const gfo_problem problem = {GFO_PARABOLOID, 3, 1, 1, step_identity, zeros, step_grasp_t, grasp, mu,
+                                 step_mu, NULL, NULL, step_x, step_y, step_z};
     const gfo_q wrench[6] = {0, 0, Q_RATIO(988, 1000), 0, 0, 0};
     static gfo_solver solver; /* static: large, keep it off the stack */
     gfo_info info;
@@ -53,7 +67,7 @@ int main(void)
         error = gfo_set_wrench(&solver, wrench);
     }
     if (error == GFO_OK) {
-        error = gfo_run(&solver, 20000, 3, &info);
+        error = gfo_run(&solver, 20000, 1, &info);
     }
     if (error == GFO_OK) {
         error = gfo_get_forces(&solver, forces, 9);

@@ -14,12 +14,18 @@
  * of a reference length); the Python package `fixedpoint` computes all constants, including the
  * per-integrator steps, and the scaling back to physical units.
  *
- * One step of the map (x first, then y and z from the new x; all residuals of a group from the
+ * One step of the map (x first, then y and z from the new x; all increments of a group from the
  * old values of that group), with hx, hy, hz the per-integrator steps:
  *
- *     x+ = x - hx * ( Q x + q + grad_g(x) y - G' z )
+ *     x+ = x - ( (hx Q) x + hx q + hx grad_g(x) y - (hx G') z )
  *     y+ = y + hy * ( max(y + g(x+), 0) - y )          0 < hy <= 1 keeps y >= 0 exactly
- *     z+ = z - hz * ( G x+ + f_ext )
+ *     z+ = z - ( (hz G) x+ + hz f_ext )
+ *
+ * The steps are folded into the constants (step_Q = hx Q, step_Gt = hx G', step_G = hz G,
+ * step_mu = hx mu, each rounded once by the Python side), so an x or z increment is one exact
+ * multiply-accumulate per weight and one rounding. hx q and hz f_ext are formed exactly; the
+ * paraboloid's grad_g y = (2 x1 y, 2 x2 y, -mu y) and the pyramid's facet sums sum_j cos_j y_j,
+ * sum_j sin_j y_j are rounded to Q.F before their step hx multiplies them.
  *
  * Friction models: GFO_PARABOLOID, g_i = x_i1^2 + x_i2^2 - mu_i x_i3 (mu is the scaled mu/s), and
  * GFO_PYRAMID, g_ij = cos_j x_i1 + sin_j x_i2 - c_i x_i3 with c_i = mu_i cos(pi/K). The smoothed
@@ -73,7 +79,7 @@ typedef enum {
 
 /* Outcomes: how a run that did run ended. */
 typedef enum {
-    GFO_CONVERGED = 0, /* the largest residual of a step was <= tolerance */
+    GFO_CONVERGED = 0, /* the largest increment of a step was <= tolerance */
     GFO_MAX_STEPS = 1, /* max_steps ran without passing the convergence test */
     GFO_SATURATED = 2  /* a signal saturated during the run: the forces are not to be trusted */
 } gfo_status;
@@ -87,10 +93,12 @@ typedef struct {
     int32_t contacts;       /* m, 1 .. GFO_MAX_CONTACTS */
     int32_t facets;         /* K for GFO_PYRAMID (3 .. GFO_MAX_FACETS); must be 1 for GFO_PARABOLOID */
     int32_t q_diagonal;     /* nonzero: Q holds only its n diagonal entries */
-    const gfo_q *Q;         /* n x n row-major (or n diagonal entries) */
+    const gfo_q *step_Q;    /* hx_i Q_ij: n x n row-major (or the n diagonal entries hx_i Q_ii) */
     const gfo_q *q;         /* n */
-    const gfo_q *G;         /* 6 x n row-major, the scaled grasp matrix */
+    const gfo_q *step_Gt;   /* hx_i G_ri: n x 6 row-major (G' with row i scaled by hx_i) */
+    const gfo_q *step_G;    /* hz_r G_rj: 6 x n row-major (G with row r scaled by hz_r) */
     const gfo_q *mu;        /* m: the paraboloid's mu_i, or the pyramid's mu_i cos(pi/K) */
+    const gfo_q *step_mu;   /* m: hx_(3i+2) mu_i, the normal row's step times mu_i */
     const gfo_q *facet_cos; /* K: cos(2 pi j / K); pyramid only (may be NULL otherwise) */
     const gfo_q *facet_sin; /* K: sin(2 pi j / K); pyramid only (may be NULL otherwise) */
     const gfo_q *step_x;    /* n,   each > 0 */
@@ -103,7 +111,7 @@ typedef struct {
     gfo_status status;
     uint32_t steps;        /* steps run in this call */
     uint32_t saturations;  /* signals clipped in this call (stops counting at UINT32_MAX) */
-    int32_t last_residual; /* largest |residual| of the last step, in LSBs (see gfo_run) */
+    int32_t last_residual; /* largest |increment| of the last step, in LSBs (see gfo_run) */
 } gfo_info;
 
 /* The solver: state kept between calls (warm start). Treat the fields as private. */
@@ -115,9 +123,8 @@ typedef struct {
     gfo_q z[6];
     gfo_q wrench[6];
     gfo_q work[3 * GFO_MAX_CONTACTS];
-    int64_t x_bias[3 * GFO_MAX_CONTACTS]; /* q 2^F + rounding offset: where x's accumulators start */
-    int64_t z_bias[6];                    /* f_ext 2^F + rounding offset: where z's start */
-    gfo_q g_columns[3 * GFO_MAX_CONTACTS][6]; /* G transposed: x row i reads its column contiguously */
+    int64_t x_bias[3 * GFO_MAX_CONTACTS]; /* hx q + rounding offset: where x's accumulators start */
+    int64_t z_bias[6];                    /* hz f_ext + rounding offset: where z's start */
 } gfo_solver;
 
 /* Check the problem (sizes, steps, and that every accumulation fits 64 bits for any signal
@@ -130,11 +137,11 @@ gfo_error gfo_reset(gfo_solver *solver);
 /* Set the scaled external wrench f_ext (6 values: force, then torque / reference length). */
 gfo_error gfo_set_wrench(gfo_solver *solver, const gfo_q wrench[6]);
 
-/* Run up to max_steps steps, stopping after the first step whose largest residual is <= tolerance
- * (in LSBs, >= 0). The residuals are the integrators' inputs before the step factor: the
- * stationarity Q x + q + grad_g y - G' z, the projection max(y + g, 0) - y and the equilibrium
- * G x + f_ext, as rounded to Q.F (the fixed-point natural residual). The map ends in a limit
- * cycle of about one LSB, so a tolerance of 0 may never pass; 1 is the natural choice.
+/* Run up to max_steps steps, stopping after the first step whose largest increment is <= tolerance
+ * (in LSBs, >= 0). The increments are the integrators' inputs times their steps, as rounded to
+ * Q.F before the state is updated: hx times the stationarity Q x + q + grad_g y - G' z, hy times
+ * the projection max(y + g, 0) - y and hz times the equilibrium G x + f_ext. The map ends in a
+ * limit cycle of about one LSB, so a tolerance of 0 may never pass; 1 is the natural choice.
  * `info` may be NULL. The outcome is in info->status. */
 gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo_info *info);
 

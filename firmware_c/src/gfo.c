@@ -2,7 +2,8 @@
  * gfo.c - the fixed-point core (see gfo.h for the map, the number format and the API).
  *
  * Overflow: gfo_init checks that, for every accumulation, the sum of the magnitudes of its
- * coefficients (terms that add a 32-bit value times 2^F count as 2^F) is at most 2^31. Since
+ * coefficients (a term that adds a 32-bit value times a constant counts the constant's magnitude;
+ * hx q and hz f_ext count hx and hz) is at most 2^31. Since
  * every signal is at most 2^31 - 1 in magnitude, every sum of products then stays below 2^62
  * whatever the signal values (the paraboloid's g below 2^62 + 2^61), and with the rounding
  * offset the accumulations start from (below 2^60) below 2^63: no overflow can happen anywhere.
@@ -119,7 +120,6 @@ static gfo_error gfo_check_steps(const gfo_q *steps, int32_t count, gfo_q larges
 static gfo_error gfo_check_range(const gfo_problem *p)
 {
     const int32_t n = 3 * p->contacts;
-    const int64_t unit = (int64_t)GFO_Q_ONE;
     int32_t i, j, r;
     int64_t facet_sum[2] = {0, 0};
 
@@ -128,6 +128,9 @@ static gfo_error gfo_check_range(const gfo_problem *p)
             facet_sum[0] += gfo_abs64(p->facet_cos[j]);
             facet_sum[1] += gfo_abs64(p->facet_sin[j]);
         }
+    }
+    if (facet_sum[0] > GFO_ACC_LIMIT || facet_sum[1] > GFO_ACC_LIMIT) {
+        return GFO_ERR_RANGE; /* the facet sums sum_j cos_j y_j and sum_j sin_j y_j */
     }
     for (i = 0; i < p->contacts; ++i) {
         int64_t mu = gfo_abs64(p->mu[i]);
@@ -142,33 +145,32 @@ static gfo_error gfo_check_range(const gfo_problem *p)
             }
         }
     }
-    for (i = 0; i < n; ++i) { /* the x rows: Q x + q + grad_g y - G' z */
-        int64_t sum = unit;
-        const int32_t component = i % 3;
-        const int64_t mu = gfo_abs64(p->mu[i / 3]);
+    for (i = 0; i < n; ++i) { /* the x rows: hx Q x + hx q + hx grad_g y - hx G' z */
+        const int64_t step = gfo_abs64(p->step_x[i]), step_mu = gfo_abs64(p->step_mu[i / 3]);
+        int64_t sum = step; /* hx q */
         if (p->q_diagonal) {
-            sum += gfo_abs64(p->Q[i]);
+            sum += gfo_abs64(p->step_Q[i]);
         } else {
             for (j = 0; j < n; ++j) {
-                sum += gfo_abs64(p->Q[(size_t)i * (size_t)n + (size_t)j]);
+                sum += gfo_abs64(p->step_Q[(size_t)i * (size_t)n + (size_t)j]);
             }
         }
         for (r = 0; r < 6; ++r) {
-            sum += gfo_abs64(p->G[(size_t)r * (size_t)n + (size_t)i]);
+            sum += gfo_abs64(p->step_Gt[(size_t)i * 6 + (size_t)r]);
         }
-        if (p->model == GFO_PARABOLOID) {
-            sum += component < 2 ? unit : mu;
+        if (i % 3 < 2) {
+            sum += step; /* hx times the rounded 2 x_t y or facet sum */
         } else {
-            sum += component < 2 ? facet_sum[component] : (int64_t)p->facets * mu;
+            sum += p->model == GFO_PARABOLOID ? step_mu : (int64_t)p->facets * step_mu;
         }
         if (sum > GFO_ACC_LIMIT) {
             return GFO_ERR_RANGE;
         }
     }
-    for (r = 0; r < 6; ++r) { /* the z rows: G x + f_ext */
-        int64_t sum = unit;
+    for (r = 0; r < 6; ++r) { /* the z rows: hz G x + hz f_ext */
+        int64_t sum = gfo_abs64(p->step_z[r]);
         for (j = 0; j < n; ++j) {
-            sum += gfo_abs64(p->G[(size_t)r * (size_t)n + (size_t)j]);
+            sum += gfo_abs64(p->step_G[(size_t)r * (size_t)n + (size_t)j]);
         }
         if (sum > GFO_ACC_LIMIT) {
             return GFO_ERR_RANGE;
@@ -180,8 +182,8 @@ static gfo_error gfo_check_range(const gfo_problem *p)
 static gfo_error gfo_check_problem(const gfo_problem *p)
 {
     gfo_error e;
-    if (p->Q == NULL || p->q == NULL || p->G == NULL || p->mu == NULL || p->step_x == NULL ||
-        p->step_y == NULL || p->step_z == NULL) {
+    if (p->step_Q == NULL || p->q == NULL || p->step_Gt == NULL || p->step_G == NULL || p->mu == NULL ||
+        p->step_mu == NULL || p->step_x == NULL || p->step_y == NULL || p->step_z == NULL) {
         return GFO_ERR_NULL;
     }
     if (p->contacts < 1 || p->contacts > GFO_MAX_CONTACTS) {
@@ -234,17 +236,17 @@ GFO_INLINE gfo_q gfo_paraboloid_g(const gfo_q *x, gfo_q mu, uint32_t *clips)
     return gfo_narrow((int64_t)squares - (int64_t)mu * x[2], clips);
 }
 
-/* The part of x row i's residual that every model shares, q_i + (Q x)_i - (G' z)_i, exact with
- * 2F fraction bits, plus the offset c(F); neg_z holds -z. */
+/* The part of x row i's increment that every model shares, hx_i (q_i + (Q x)_i - (G' z)_i), exact
+ * with 2F fraction bits, plus the offset c(F); neg_z holds -z. */
 GFO_INLINE int64_t gfo_x_common(const gfo_solver *s, const gfo_q neg_z[6], int32_t i, int32_t n)
 {
     const gfo_problem *p = s->problem;
-    const gfo_q *column = s->g_columns[i], *x = s->x;
+    const gfo_q *column = &p->step_Gt[(size_t)i * 6], *x = s->x;
     int64_t acc = s->x_bias[i];
     if (p->q_diagonal) {
-        acc += (int64_t)p->Q[i] * x[i];
+        acc += (int64_t)p->step_Q[i] * x[i];
     } else {
-        const gfo_q *row = &p->Q[(size_t)i * (size_t)n];
+        const gfo_q *row = &p->step_Q[(size_t)i * (size_t)n];
         int32_t j;
         for (j = 0; j < n; ++j) {
             acc += (int64_t)row[j] * x[j];
@@ -254,19 +256,18 @@ GFO_INLINE int64_t gfo_x_common(const gfo_solver *s, const gfo_q neg_z[6], int32
            (int64_t)column[3] * neg_z[3] + (int64_t)column[4] * neg_z[4] + (int64_t)column[5] * neg_z[5];
 }
 
-/* Narrow x row i's accumulator to its residual, fold it into the largest, and apply the step:
- * with a diagonal Q a row reads no other x, so x_i is updated at once; otherwise the change
- * waits in work until every row has read the old x. */
+/* Narrow x row i's accumulator to its increment, fold it into the largest, and apply it: with a
+ * diagonal Q a row reads no other x, so x_i is updated at once; otherwise the increment waits in
+ * work until every row has read the old x. */
 GFO_INLINE int32_t gfo_x_update(gfo_solver *s, int32_t i, int64_t acc, int32_t largest, uint32_t *clips)
 {
-    const gfo_q residual = gfo_narrow_offset((uint64_t)acc, GFO_FRAC_BITS, clips);
-    const gfo_q change = gfo_mul(s->problem->step_x[i], residual, clips);
+    const gfo_q change = gfo_narrow_offset((uint64_t)acc, GFO_FRAC_BITS, clips);
     if (s->problem->q_diagonal) {
         s->x[i] = gfo_sub(s->x[i], change, clips);
     } else {
         s->work[i] = change;
     }
-    return gfo_larger(largest, residual);
+    return gfo_larger(largest, change);
 }
 
 /* y row update from its constraint value g: y + hy (max(y + g, 0) - y) lies between y and
@@ -274,19 +275,19 @@ GFO_INLINE int32_t gfo_x_update(gfo_solver *s, int32_t i, int64_t acc, int32_t l
  * when g > GFO_Q_MAX - y. The step's product hy r (hy <= 1, |r| <= GFO_Q_MAX) never clips. */
 GFO_INLINE int32_t gfo_y_update(gfo_q *y, gfo_q g, gfo_q step, int32_t largest, uint32_t *clips)
 {
-    gfo_q target, residual;
+    gfo_q target, change;
     if (g > GFO_Q_MAX - *y) {
         target = gfo_clip(1, clips);
     } else {
         target = *y + g > 0 ? *y + g : 0;
     }
-    residual = target - *y;
-    *y += gfo_mul(step, residual, clips);
-    return gfo_larger(largest, residual);
+    change = gfo_mul(step, target - *y, clips);
+    *y += change;
+    return gfo_larger(largest, change);
 }
 
-/* One step of the map; returns the largest |residual| (the integrators' inputs before the step
- * h: stationarity, projection and equilibrium), in LSBs. */
+/* One step of the map; returns the largest |increment| (the integrators' inputs times their
+ * steps: stationarity, projection and equilibrium), in LSBs. */
 static int32_t gfo_step(gfo_solver *s, uint32_t *clips)
 {
     const gfo_problem *p = s->problem;
@@ -303,20 +304,24 @@ static int32_t gfo_step(gfo_solver *s, uint32_t *clips)
         int64_t acc0 = gfo_x_common(s, neg_z, i, n);
         int64_t acc1 = gfo_x_common(s, neg_z, i + 1, n);
         int64_t acc2 = gfo_x_common(s, neg_z, i + 2, n);
-        const gfo_q mu = p->mu[contact];
+        const gfo_q step_mu = p->step_mu[contact];
         if (p->model == GFO_PARABOLOID) {
-            /* d g / d x_t = 2 x_t: 2 x_t y, rounded to Q.F */
+            /* d g / d x_t = 2 x_t: 2 x_t y, rounded to Q.F, times hx */
             const gfo_q y = s->y[contact];
-            acc0 += (int64_t)gfo_round_narrow((int64_t)s->x[i] * y, GFO_FRAC_BITS - 1, clips) * GFO_Q_ONE;
-            acc1 += (int64_t)gfo_round_narrow((int64_t)s->x[i + 1] * y, GFO_FRAC_BITS - 1, clips) * GFO_Q_ONE;
-            acc2 -= (int64_t)mu * y;
+            acc0 += (int64_t)gfo_round_narrow((int64_t)s->x[i] * y, GFO_FRAC_BITS - 1, clips) * p->step_x[i];
+            acc1 += (int64_t)gfo_round_narrow((int64_t)s->x[i + 1] * y, GFO_FRAC_BITS - 1, clips) * p->step_x[i + 1];
+            acc2 -= (int64_t)step_mu * y;
         } else {
+            /* the facet sums, rounded to Q.F, times hx */
             const gfo_q *y = &s->y[contact * k];
+            int64_t sum_cos = 0, sum_sin = 0;
             for (j = 0; j < k; ++j) {
-                acc0 += (int64_t)p->facet_cos[j] * y[j];
-                acc1 += (int64_t)p->facet_sin[j] * y[j];
-                acc2 -= (int64_t)mu * y[j];
+                sum_cos += (int64_t)p->facet_cos[j] * y[j];
+                sum_sin += (int64_t)p->facet_sin[j] * y[j];
+                acc2 -= (int64_t)step_mu * y[j];
             }
+            acc0 += (int64_t)gfo_narrow(sum_cos, clips) * p->step_x[i];
+            acc1 += (int64_t)gfo_narrow(sum_sin, clips) * p->step_x[i + 1];
         }
         largest = gfo_x_update(s, i, acc0, largest, clips);
         largest = gfo_x_update(s, i + 1, acc1, largest, clips);
@@ -347,17 +352,17 @@ static int32_t gfo_step(gfo_solver *s, uint32_t *clips)
 
     /* z from the new x: three columns (one contact) per pass */
     for (r = 0; r < 6; ++r) {
-        const gfo_q *row = &p->G[(size_t)r * (size_t)n], *x = s->x, *end = s->x + n;
+        const gfo_q *row = &p->step_G[(size_t)r * (size_t)n], *x = s->x, *end = s->x + n;
         int64_t acc = s->z_bias[r];
-        gfo_q residual;
+        gfo_q change;
         while (x != end) {
             acc += (int64_t)row[0] * x[0] + (int64_t)row[1] * x[1] + (int64_t)row[2] * x[2];
             row += 3;
             x += 3;
         }
-        residual = gfo_narrow_offset((uint64_t)acc, GFO_FRAC_BITS, clips);
-        largest = gfo_larger(largest, residual);
-        s->z[r] = gfo_sub(s->z[r], gfo_mul(p->step_z[r], residual, clips), clips);
+        change = gfo_narrow_offset((uint64_t)acc, GFO_FRAC_BITS, clips);
+        largest = gfo_larger(largest, change);
+        s->z[r] = gfo_sub(s->z[r], change, clips);
     }
     return largest;
 }
@@ -379,10 +384,11 @@ static void gfo_zero_state(gfo_solver *solver)
     }
 }
 
-/* Where an accumulation of the step starts: value 2^F plus the rounding offset c(F). */
-static int64_t gfo_bias(gfo_q value)
+/* Where an accumulation of the step starts: step * value (exact, 2F fraction bits) plus the
+ * rounding offset c(F). */
+static int64_t gfo_bias(gfo_q step, gfo_q value)
 {
-    return (int64_t)value * GFO_Q_ONE + (int64_t)GFO_OFFSET(GFO_FRAC_BITS);
+    return (int64_t)step * value + (int64_t)GFO_OFFSET(GFO_FRAC_BITS);
 }
 
 static void gfo_store_wrench(gfo_solver *solver, const gfo_q wrench[6])
@@ -390,7 +396,7 @@ static void gfo_store_wrench(gfo_solver *solver, const gfo_q wrench[6])
     int32_t i;
     for (i = 0; i < 6; ++i) {
         solver->wrench[i] = wrench[i];
-        solver->z_bias[i] = gfo_bias(wrench[i]);
+        solver->z_bias[i] = gfo_bias(solver->problem->step_z[i], wrench[i]);
     }
 }
 
@@ -410,11 +416,7 @@ gfo_error gfo_init(gfo_solver *solver, const gfo_problem *problem)
     solver->problem = problem;
     gfo_zero_state(solver);
     for (i = 0; i < 3 * problem->contacts; ++i) {
-        int32_t r;
-        solver->x_bias[i] = gfo_bias(problem->q[i]);
-        for (r = 0; r < 6; ++r) {
-            solver->g_columns[i][r] = problem->G[(size_t)r * (size_t)(3 * problem->contacts) + (size_t)i];
-        }
+        solver->x_bias[i] = gfo_bias(problem->step_x[i], problem->q[i]);
     }
     gfo_store_wrench(solver, no_wrench);
     solver->ready = GFO_READY;
@@ -581,7 +583,7 @@ const char *gfo_error_message(gfo_error error)
 const char *gfo_status_message(gfo_status status)
 {
     switch (status) {
-    case GFO_CONVERGED: return "converged: the largest residual of a step is within the tolerance";
+    case GFO_CONVERGED: return "converged: the largest increment of a step is within the tolerance";
     case GFO_MAX_STEPS: return "not converged: max_steps ran out";
     case GFO_SATURATED: return "saturated: a signal was clipped during the run (scale the problem down)";
     }

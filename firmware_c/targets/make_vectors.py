@@ -45,7 +45,7 @@ if str(ROOT) not in sys.path:
 
 from circuit.friction import parse_friction  # noqa: E402
 from circuit.problem import Contact, GraspProblem, paper_example, paper_wrench  # noqa: E402
-from fixedpoint.constants import PARABOLOID, FixedPointProblem  # noqa: E402
+from fixedpoint.constants import PARABOLOID, FixedPointProblem, problem_arrays  # noqa: E402
 from fixedpoint.model import BitTrueModel  # noqa: E402
 
 JSON_PATH = HERE / "vectors.json"
@@ -125,7 +125,7 @@ def build_cases() -> list[Case]:
     paper = paper_example("paraboloid")
     cases = [
         _case("paper_cold", "the paper's example (paraboloid, theta = 0) from the cold start",
-              paper, paper_wrench(0.0), first_steps=200, final_steps=1000, final_tolerance=1),
+              paper, paper_wrench(0.0), first_steps=200, final_steps=1000, final_tolerance=0),
         _case("paper_track", "the paper's trajectory: theta from 0 to 2 pi, a wrench update every tick",
               paper, np.array([paper_wrench(t) for t in thetas]), first_steps=200, steps_per_row=8,
               final_steps=500, final_tolerance=16),
@@ -200,12 +200,12 @@ def render_header(cases) -> str:
         f = c.fixed
         diagonal = f.q_diagonal
         out.append(f"/* {c.name}: {c.description} */")
-        out.append(_c_array(f"fw_case{i}_Q", np.diag(f.Q) if diagonal else f.Q))
-        for name in _ARRAYS[1:]:
-            out.append(_c_array(f"fw_case{i}_{name}", getattr(f, name)))
+        arrays = problem_arrays(f)
+        for name, values in arrays.items():
+            out.append(_c_array(f"fw_case{i}_{name}", values))
         out.append(_c_array(f"fw_case{i}_rows", c.rows))
         model = "GFO_PARABOLOID" if f.model == PARABOLOID else "GFO_PYRAMID"
-        fields = "".join(f"    .{name} = fw_case{i}_{name},\n" for name in _ARRAYS)
+        fields = "".join(f"    .{name} = fw_case{i}_{name},\n" for name in arrays)
         out.append(f"static const gfo_problem fw_case{i}_problem = {{\n    .model = {model},\n"
                    f"    .contacts = {f.m},\n    .facets = {f.facets},\n    .q_diagonal = {int(diagonal)},\n"
                    f"{fields}}};\n")

@@ -80,10 +80,12 @@ static void test_sub_and_mul(void)
 }
 
 /* One contact at the origin with inward normal +z and frame R = I: G = [I; 0] (the torque rows
- * are zero), Q = I, q = 0. Its constants fit every format up to GFO_FRAC_BITS = 28. Under f_ext = (0, 0, -w, 0, 0, 0) the only balancing force is
+ * are zero), Q = I, q = 0, mu = 1/2, with the steps hx = hz = 1/2, hy = 1 folded in by hand:
+ * hx Q = I/2, hx G' = [I/2, 0], hz G = [I/2; 0], hx mu = 1/4. Its constants fit every format up
+ * to GFO_FRAC_BITS = 28. Under f_ext = (0, 0, -w, 0, 0, 0) the only balancing force is
  * x = (0, 0, w), and it is the optimum for any mu > 0 (no tangential force is needed). */
 typedef struct {
-    gfo_q Q[3], q[3], G[18], mu[1], cos4[4], sin4[4], hx[3], hy[4], hz[6];
+    gfo_q step_Q[3], q[3], step_Gt[18], step_G[18], mu[1], step_mu[1], cos4[4], sin4[4], hx[3], hy[4], hz[6];
     gfo_problem problem;
 } single_contact;
 
@@ -93,12 +95,14 @@ static void single_contact_setup(single_contact *c, gfo_model model)
     static const gfo_q cos4[4] = {(gfo_q)ONE, 0, (gfo_q)-ONE, 0};
     static const gfo_q sin4[4] = {0, (gfo_q)ONE, 0, (gfo_q)-ONE};
     for (i = 0; i < 18; ++i) {
-        c->G[i] = 0;
+        c->step_Gt[i] = 0;
+        c->step_G[i] = 0;
     }
     for (i = 0; i < 3; ++i) {
-        c->Q[i] = (gfo_q)ONE;
+        c->step_Q[i] = (gfo_q)(ONE / 2);
         c->q[i] = 0;
-        c->G[i * 3 + i] = (gfo_q)ONE; /* row i, column i */
+        c->step_Gt[i * 6 + i] = (gfo_q)(ONE / 2); /* hx G': row i, column i */
+        c->step_G[i * 3 + i] = (gfo_q)(ONE / 2);  /* hz G: row i, column i */
         c->hx[i] = (gfo_q)(ONE / 2);
     }
     for (i = 0; i < 4; ++i) {
@@ -110,14 +114,17 @@ static void single_contact_setup(single_contact *c, gfo_model model)
         c->hz[i] = (gfo_q)(ONE / 2);
     }
     c->mu[0] = (gfo_q)(ONE / 2);
+    c->step_mu[0] = (gfo_q)(ONE / 4);
     c->problem.model = model;
     c->problem.contacts = 1;
     c->problem.facets = model == GFO_PYRAMID ? 4 : 1;
     c->problem.q_diagonal = 1;
-    c->problem.Q = c->Q;
+    c->problem.step_Q = c->step_Q;
     c->problem.q = c->q;
-    c->problem.G = c->G;
+    c->problem.step_Gt = c->step_Gt;
+    c->problem.step_G = c->step_G;
     c->problem.mu = c->mu;
+    c->problem.step_mu = c->step_mu;
     c->problem.facet_cos = c->cos4;
     c->problem.facet_sin = c->sin4;
     c->problem.step_x = c->hx;
@@ -158,9 +165,12 @@ static void test_argument_checks(void)
     CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_NULL);
     single_contact_setup(&c, GFO_PARABOLOID);
 
-    c.problem.G = NULL;
+    c.problem.step_G = NULL;
     CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_NULL);
-    c.problem.G = c.G;
+    c.problem.step_G = c.step_G;
+    c.problem.step_mu = NULL;
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_NULL);
+    c.problem.step_mu = c.step_mu;
     c.hx[1] = 0;
     CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_STEP);
     c.hx[1] = -5;
@@ -172,9 +182,12 @@ static void test_argument_checks(void)
     c.hz[5] = 0;
     CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_STEP);
     c.hz[5] = (gfo_q)(ONE / 2);
-    c.G[0] = GFO_Q_MAX; /* |G| up to 2^(31-F): the x row's coefficients sum past 2^31 */
+    c.step_Gt[0] = GFO_Q_MAX; /* the x row's coefficients sum past 2^31 */
     CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_RANGE);
-    c.G[0] = (gfo_q)ONE;
+    c.step_Gt[0] = (gfo_q)(ONE / 2);
+    c.step_G[0] = GFO_Q_MAX; /* the z row's coefficients sum past 2^31 */
+    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_RANGE);
+    c.step_G[0] = (gfo_q)(ONE / 2);
     c.mu[0] = (gfo_q)(((int64_t)1 << 30) + 1);
     CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_RANGE); /* paraboloid mu above 2^30 (raw) */
     c.mu[0] = (gfo_q)(ONE / 2);
@@ -222,9 +235,9 @@ static void test_messages(void)
 
 static void test_first_step_by_hand(void)
 {
-    /* From the cold start the x and y residuals are zero (Q 0 + q - G' 0 = 0, g(0) = 0) and the
-     * z residual is G 0 + f = f, so one step gives x = 0, y = 0, z = -hz f: with hz = 1/2 and
-     * f = (0, 0, -2, 0, 0, 0), z = (0, 0, 1, 0, 0, 0). */
+    /* From the cold start the x and y increments are zero (Q 0 + q - G' 0 = 0, g(0) = 0) and the
+     * z increment is hz (G 0 + f) = hz f, so one step gives x = 0, y = 0, z = -hz f: with hz = 1/2
+     * and f = (0, 0, -2, 0, 0, 0), z = (0, 0, 1, 0, 0, 0). */
     single_contact c;
     gfo_solver solver;
     gfo_info info;
@@ -236,12 +249,12 @@ static void test_first_step_by_hand(void)
     CHECK(gfo_set_wrench(&solver, wrench) == GFO_OK);
     CHECK(gfo_run(&solver, 1, 0, &info) == GFO_OK);
     CHECK(info.steps == 1 && info.saturations == 0 && info.status == GFO_MAX_STEPS);
-    CHECK(info.last_residual == 2 * ONE); /* |f_3| */
+    CHECK(info.last_residual == ONE); /* |hz f_3| */
     CHECK(gfo_get_state(&solver, state, 10) == GFO_OK);
     for (i = 0; i < 10; ++i) {
         CHECK(state[i] == (i == 6 ? ONE : 0));
     }
-    /* second step: x residual = x - G'z = -(0, 0, 1), so x = (0, 0, 1/2) */
+    /* second step: x increment = hx (x - G'z) = -(0, 0, 1/2), so x = (0, 0, 1/2) */
     CHECK(gfo_run(&solver, 1, 0, &info) == GFO_OK);
     CHECK(gfo_get_state(&solver, state, 10) == GFO_OK);
     CHECK(state[0] == 0 && state[1] == 0 && state[2] == ONE / 2);
@@ -262,8 +275,8 @@ static void test_converges_to_hand_optimum(gfo_model model)
     single_contact_setup(&c, model);
     CHECK(gfo_init(&solver, &c.problem) == GFO_OK);
     CHECK(gfo_set_wrench(&solver, wrench) == GFO_OK);
-    CHECK(gfo_run(&solver, 10000, 2, &info) == GFO_OK);
-    CHECK(info.status == GFO_CONVERGED && info.saturations == 0 && info.last_residual <= 2);
+    CHECK(gfo_run(&solver, 10000, 1, &info) == GFO_OK);
+    CHECK(info.status == GFO_CONVERGED && info.saturations == 0 && info.last_residual <= 1);
     cold_steps = info.steps;
     CHECK(gfo_get_forces(&solver, forces, 3) == GFO_OK);
     CHECK(forces[0] >= -4 && forces[0] <= 4 && forces[1] >= -4 && forces[1] <= 4);
@@ -274,14 +287,14 @@ static void test_converges_to_hand_optimum(gfo_model model)
     }
     /* warm start: a heavier load, from the previous state */
     CHECK(gfo_set_wrench(&solver, heavier) == GFO_OK);
-    CHECK(gfo_run(&solver, 10000, 2, &info) == GFO_OK);
+    CHECK(gfo_run(&solver, 10000, 1, &info) == GFO_OK);
     CHECK(info.status == GFO_CONVERGED);
     CHECK(gfo_get_forces(&solver, forces, 3) == GFO_OK);
     CHECK(forces[2] >= 3 * ONE - 4 && forces[2] <= 3 * ONE + 4);
     /* reset is a cold start again: the same run takes the same steps */
     CHECK(gfo_reset(&solver) == GFO_OK);
     CHECK(gfo_set_wrench(&solver, wrench) == GFO_OK);
-    CHECK(gfo_run(&solver, 10000, 2, &info) == GFO_OK);
+    CHECK(gfo_run(&solver, 10000, 1, &info) == GFO_OK);
     CHECK(info.steps == cold_steps);
 }
 
