@@ -23,6 +23,15 @@
 #define GFO_INLINE static inline
 #endif
 
+/* A helper with several copies per contact: inlined for speed, except when the build optimises for
+ * size (GCC and Clang define __OPTIMIZE_SIZE__ under -Os), where one out-of-line copy saves far
+ * more text than its calls cost. */
+#if defined(__OPTIMIZE_SIZE__)
+#define GFO_ROW_HELPER static
+#else
+#define GFO_ROW_HELPER GFO_INLINE
+#endif
+
 /* Count one clip; the counter stops at UINT32_MAX. */
 static void gfo_count_clip(uint32_t *clips)
 {
@@ -237,8 +246,10 @@ GFO_INLINE gfo_q gfo_paraboloid_g(const gfo_q *x, gfo_q mu, uint32_t *clips)
 }
 
 /* The part of x row i's increment that every model shares, hx_i (q_i + (Q x)_i - (G' z)_i), exact
- * with 2F fraction bits, plus the offset c(F); neg_z holds -z. */
-GFO_INLINE int64_t gfo_x_common(const gfo_solver *s, const gfo_q neg_z[6], int32_t i, int32_t n)
+ * with 2F fraction bits, plus the offset c(F); neg_z holds -z. Out of line under -Os: on Cortex-M4
+ * its three inlined copies per contact cost some 370 B of text, the calls about 9 instructions per
+ * step (m = 3; docs/footprint.md). */
+GFO_ROW_HELPER int64_t gfo_x_common(const gfo_solver *s, const gfo_q neg_z[6], int32_t i, int32_t n)
 {
     const gfo_problem *p = s->problem;
     const gfo_q *column = &p->step_Gt[(size_t)i * 6], *x = s->x;
