@@ -295,11 +295,16 @@ def resistible_grasps(min_contacts=2, max_contacts=4, shape=None, frictions=None
     return _resistible(min_contacts, max_contacts, shape, frictions, margin, random_objective, random_tangents)
 
 
-@st.composite
-def _resistible(draw, min_contacts, max_contacts, shape, frictions, margin, random_objective, random_tangents):
+def _draw_object_size_model(draw, shape, min_contacts, max_contacts, frictions):
+    """The object, the number of contacts and the friction model of a constructed grasp."""
     obj = draw(shapes() if shape is None else shape)
     m = draw(st.integers(min_contacts, max_contacts))
-    friction = draw(friction_models() if frictions is None else frictions)
+    return obj, m, draw(friction_models() if frictions is None else frictions)
+
+
+@st.composite
+def _resistible(draw, min_contacts, max_contacts, shape, frictions, margin, random_objective, random_tangents):
+    obj, m, friction = _draw_object_size_model(draw, shape, min_contacts, max_contacts, frictions)
     c = inscribed_radius_factor(friction)
     contacts, forces = [], []
     for _ in range(m):
@@ -350,9 +355,7 @@ def unresistible_grasps(min_contacts=2, max_contacts=4, shape=None, frictions=No
 
 @st.composite
 def _unresistible(draw, min_contacts, max_contacts, shape, frictions, margin, random_objective, random_tangents):
-    obj = draw(shapes() if shape is None else shape)
-    m = draw(st.integers(min_contacts, max_contacts))
-    friction = draw(friction_models() if frictions is None else frictions)
+    obj, m, friction = _draw_object_size_model(draw, shape, min_contacts, max_contacts, frictions)
     d = _pull_direction(draw, obj)
     contacts = []
     for _ in range(m):
