@@ -21,13 +21,13 @@ typedef enum { GFO_PARABOLOID, GFO_PYRAMID, ... } gfo_model;
 #define GFO_MAX_FACETS ...
 typedef struct {
     gfo_model model; int32_t contacts; int32_t facets; int32_t q_diagonal;
-    const gfo_q *step_Q; const gfo_q *q; const gfo_q *step_Gt; const gfo_q *step_G; const gfo_q *mu;
+    const gfo_q *weight_xx; const gfo_q *q; const gfo_q *weight_xz; const gfo_q *weight_zx; const gfo_q *mu;
     const gfo_q *step_mu;
     const gfo_q *facet_cos; const gfo_q *facet_sin;
     const gfo_q *step_x; const gfo_q *step_y; const gfo_q *step_z;
     ...;
 } gfo_problem;
-typedef struct { gfo_status status; uint32_t steps; uint32_t saturations; int32_t last_residual; ...; } gfo_info;
+typedef struct { gfo_status status; uint32_t steps; uint32_t saturations; uint32_t last_residual; ...; } gfo_info;
 typedef struct { ...; } gfo_solver;
 gfo_error gfo_init(gfo_solver *solver, const gfo_problem *problem);
 gfo_error gfo_reset(gfo_solver *solver);

@@ -1,13 +1,14 @@
 """The constants handed to the C core: a scaled problem and its steps as raw Q-format integers.
 
 ``FixedPointProblem`` holds the quantised constants of one scaled problem, as int64 numpy arrays of
-raw values (value * 2^F), and derives from them the step-folded constants of the C ``gfo_problem``
-struct (gfo.h): ``step_Q`` = hx Q, ``step_Gt`` = hx G', ``step_G`` = hz G and ``step_mu`` = hx mu,
-each the exact product of two raw values rounded once (half up) back to Q.F. ``check_range`` is the
-Python twin of the core's overflow check: for every 64-bit accumulation, the magnitudes of its
-coefficients (a term that adds a 32-bit value times a constant counts the constant; hx q and
-hz f_ext count hx and hz) must sum to at most 2^31, so that no signal values whatever can overflow
-an accumulator.
+raw values (value * 2^F), and derives from them the weights of the C ``gfo_problem`` struct
+(gfo.h), the map folded into an affine iteration: ``weight_xx`` = I - hx Q, ``weight_xz`` = hx G',
+``weight_zx`` = -hz G and ``step_mu`` = hx mu, each product of a step and a constant the exact
+product of two raw values rounded once (half up) back to Q.F, the identity exact.
+``check_range`` is the Python twin of the core's overflow check: for every 64-bit accumulation,
+the magnitudes of its coefficients (a term that adds a 32-bit value times a constant counts the
+constant; hx q and hz f_ext count hx and hz, z's own term 1) must sum to at most 2^31, so that no
+signal values whatever can overflow an accumulator.
 """
 
 from __future__ import annotations
@@ -64,19 +65,20 @@ class FixedPointProblem:
         return round_shift(np.asarray(steps, np.int64) * np.asarray(values, np.int64), self.frac_bits)
 
     @property
-    def step_Q(self) -> np.ndarray:
-        """hx_i Q_ij, (n, n)."""
-        return self._fold(self.step_x[:, None], self.Q)
+    def weight_xx(self) -> np.ndarray:
+        """I - hx_i Q_ij, (n, n): x row i's weights on the old x, its own term included."""
+        one = np.int64(1) << self.frac_bits
+        return one * np.eye(3 * self.m, dtype=np.int64) - self._fold(self.step_x[:, None], self.Q)
 
     @property
-    def step_Gt(self) -> np.ndarray:
+    def weight_xz(self) -> np.ndarray:
         """hx_i G_ri, (n, 6): G' with row i scaled by x's step."""
         return self._fold(self.step_x[:, None], self.G.T)
 
     @property
-    def step_G(self) -> np.ndarray:
-        """hz_r G_rj, (6, n)."""
-        return self._fold(self.step_z[:, None], self.G)
+    def weight_zx(self) -> np.ndarray:
+        """-hz_r G_rj, (6, n)."""
+        return -self._fold(self.step_z[:, None], self.G)
 
     @property
     def step_mu(self) -> np.ndarray:
@@ -115,11 +117,11 @@ class FixedPointProblem:
 
 
 def problem_arrays(p: FixedPointProblem) -> dict[str, np.ndarray]:
-    """The arrays of the C gfo_problem struct, by field name, in the core's layout (step_Q as its
-    diagonal when Q is diagonal, as q_diagonal tells the core)."""
-    step_Q = p.step_Q
-    return {"step_Q": np.diag(step_Q) if p.q_diagonal else step_Q, "q": p.q, "step_Gt": p.step_Gt,
-            "step_G": p.step_G, "mu": p.mu, "step_mu": p.step_mu, "facet_cos": p.facet_cos,
+    """The arrays of the C gfo_problem struct, by field name, in the core's layout (weight_xx as
+    its diagonal when Q is diagonal, as q_diagonal tells the core)."""
+    weight_xx = p.weight_xx
+    return {"weight_xx": np.diag(weight_xx) if p.q_diagonal else weight_xx, "q": p.q, "weight_xz": p.weight_xz,
+            "weight_zx": p.weight_zx, "mu": p.mu, "step_mu": p.step_mu, "facet_cos": p.facet_cos,
             "facet_sin": p.facet_sin, "step_x": p.step_x, "step_y": p.step_y, "step_z": p.step_z}
 
 
@@ -128,7 +130,7 @@ def coefficient_sums(p: FixedPointProblem) -> np.ndarray:
     coefficient magnitude sum that ``check_range`` holds to ACC_LIMIT."""
     n = 3 * p.m
     mu, step_x, step_mu = np.abs(p.mu), np.abs(p.step_x), np.abs(p.step_mu)
-    x_rows = np.abs(p.step_Q).sum(axis=1) + step_x + np.abs(p.step_Gt).sum(axis=1)
+    x_rows = np.abs(p.weight_xx).sum(axis=1) + step_x + np.abs(p.weight_xz).sum(axis=1)
     # the tangential rows add hx times a rounded 2 x_t y or facet sum; the normal row hx mu y per facet
     x_rows = x_rows + np.where(np.arange(n) % 3 < 2, step_x, p.facets * np.repeat(step_mu, 3))
     if p.model == PARABOLOID:
@@ -136,15 +138,15 @@ def coefficient_sums(p: FixedPointProblem) -> np.ndarray:
     else:
         g_rows = np.concatenate([np.ravel((np.abs(p.facet_cos) + np.abs(p.facet_sin))[None, :] + mu[:, None]),
                                  [np.abs(p.facet_cos).sum(), np.abs(p.facet_sin).sum()]])
-    z_rows = np.abs(p.step_G).sum(axis=1) + np.abs(p.step_z)
+    z_rows = (1 << p.frac_bits) + np.abs(p.weight_zx).sum(axis=1) + np.abs(p.step_z)
     return np.concatenate([x_rows, z_rows, np.ravel(g_rows)])
 
 
 def check_range(p: FixedPointProblem) -> None:
     """Refuse constants whose accumulations could overflow 64 bits, naming a format that fits."""
-    for name in ("step_Q", "step_Gt", "step_G", "step_mu"):
+    for name in ("weight_xx", "weight_xz", "weight_zx", "step_mu"):
         if np.any(np.abs(getattr(p, name)) > Q_MAX):
-            raise FormatError(f"constants: {name} (a step times a constant) exceeds the 32-bit range of "
+            raise FormatError(f"constants: {name} (built from a step times a constant) exceeds the 32-bit range of "
                               f"Q{31 - p.frac_bits}.{p.frac_bits}; use fewer fraction bits or smaller steps")
     sums = coefficient_sums(p)
     worst = float(sums.max())

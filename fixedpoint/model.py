@@ -45,7 +45,7 @@ class BitTrueModel:
         def stack(name):
             return np.stack([getattr(p, name) for p in problems]).astype(np.int64)
 
-        self.step_Q, self.step_Gt, self.step_G = stack("step_Q"), stack("step_Gt"), stack("step_G")
+        self.weight_xx, self.weight_xz, self.weight_zx = stack("weight_xx"), stack("weight_xz"), stack("weight_zx")
         self.q, self.mu, self.step_mu = stack("q"), stack("mu"), stack("step_mu")
         self.facet_cos, self.facet_sin = stack("facet_cos"), stack("facet_sin")
         self.step_x, self.step_y, self.step_z = stack("step_x"), stack("step_y"), stack("step_z")
@@ -82,26 +82,25 @@ class BitTrueModel:
         return self._narrow(a * b, clips)
 
     def step(self):
-        """One step of the map for every problem; returns (saturations, largest |increment|) per
-        problem, as gfo_step."""
+        """One step of the map for every problem; returns (saturations, largest |change| of a signal)
+        per problem, as gfo_step."""
         F = self.frac_bits
         clips = np.zeros(self.batch, np.int64)
         x, y, z = self.x, self.y, self.z
-        acc = self.step_x * self.q + np.einsum("bij,bj->bi", self.step_Q, x) - np.einsum("bir,br->bi", self.step_Gt, z)
-        acc = acc.reshape(self.batch, self.m, 3)
+        acc = (np.einsum("bij,bj->bi", self.weight_xx, x) + np.einsum("bir,br->bi", self.weight_xz, z)
+               - self.step_x * self.q).reshape(self.batch, self.m, 3)
         step_t = self.step_x.reshape(self.batch, self.m, 3)[:, :, :2]
         if self.model == PARABOLOID:
             twice = saturate(round_shift(x.reshape(self.batch, self.m, 3)[:, :, :2] * y[:, :, None], F - 1), clips)
-            acc[:, :, :2] += twice * step_t
-            acc[:, :, 2] -= self.step_mu * y
+            acc[:, :, :2] -= twice * step_t
+            acc[:, :, 2] += self.step_mu * y
         else:
             yk = y.reshape(self.batch, self.m, self.facets)
             sums = np.stack([np.einsum("bk,bmk->bm", self.facet_cos, yk), np.einsum("bk,bmk->bm", self.facet_sin, yk)],
                             axis=2)
-            acc[:, :, :2] += self._narrow(sums, clips) * step_t
-            acc[:, :, 2] -= self.step_mu * yk.sum(axis=2)
-        change_x = self._narrow(acc.reshape(self.batch, -1), clips)
-        x_new = saturate(x - change_x, clips)
+            acc[:, :, :2] -= self._narrow(sums, clips) * step_t
+            acc[:, :, 2] += self.step_mu * yk.sum(axis=2)
+        x_new = self._narrow(acc.reshape(self.batch, -1), clips)
 
         xc = x_new.reshape(self.batch, self.m, 3)
         if self.model == PARABOLOID:
@@ -111,15 +110,14 @@ class BitTrueModel:
             g = self._narrow(self.facet_cos[:, None, :] * xc[:, :, :1] + self.facet_sin[:, None, :] * xc[:, :, 1:2]
                              - self.mu[:, :, None] * xc[:, :, 2:], clips).reshape(self.batch, -1)
         target = np.maximum(saturate(y + g, clips), 0)
-        change_y = self._mul(self.step_y, target - y, clips)
+        y_new = y + self._mul(self.step_y, target - y, clips)
 
-        acc_z = self.step_z * self.wrench + np.einsum("brj,bj->br", self.step_G, x_new)
-        change_z = self._narrow(acc_z, clips)
-        z_new = saturate(z - change_z, clips)
+        z_new = self._narrow((z << F) + np.einsum("brj,bj->br", self.weight_zx, x_new) - self.step_z * self.wrench,
+                             clips)
 
-        self.x, self.y, self.z = x_new, y + change_y, z_new
-        largest = np.max(np.abs(np.concatenate([change_x, change_y, change_z], axis=1)), axis=1)
-        return clips, largest
+        changes = np.concatenate([x_new - x, y_new - y, z_new - z], axis=1)
+        self.x, self.y, self.z = x_new, y_new, z_new
+        return clips, np.max(np.abs(changes), axis=1)
 
     def run(self, max_steps: int, tolerance: int = 0) -> BatchInfo:
         """As gfo_run, per problem: stop after the first step whose largest increment is <= tolerance."""

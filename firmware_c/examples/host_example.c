@@ -4,8 +4,9 @@
  * in its own units (reference force 1 N, reference length 1 m), so that every constant below can
  * be read against SPEC.md section 3. The constants would normally come from the Python package
  * (fixedpoint), which also chooses the scaling and the per-integrator steps; here the steps are a
- * plain choice that settles this problem (hx = 1/4, hy = 1, hz = 1), folded into the constants as
- * the core takes them: hx Q = I/4, hx G' (below), hz G = G, hx mu = 0.15.
+ * plain choice that settles this problem (hx = 1/4, hy = 1, hz = 1), folded into the weights as
+ * the core takes them: Wxx = I - hx Q = 3I/4, Wxz = hx G' (below), Wzx = -hz G = -G (below),
+ * hx mu = 0.15.
  *
  * Prints the contact forces [t1, t2, n] per finger; the optimum is
  * (0, -0.494, 0.406727), (0, 0, 0), (0, 0.494, 0.406727) N. Exit status 0 when the core
@@ -19,17 +20,17 @@
 #define Q_RATIO(num, den) ((gfo_q)(((int64_t)(num) * GFO_Q_ONE + (den) / 2) / (den)))
 #define Q_INT(v) ((gfo_q)((v) * GFO_Q_ONE))
 
-/* G = [R_i ; skew(p_i) R_i], p = (0,1,0), (1,0.5,0), (0,-1,0), inward normals (0,-1,0),
+/* -G, G = [R_i ; skew(p_i) R_i], p = (0,1,0), (1,0.5,0), (0,-1,0), inward normals (0,-1,0),
  * (-1,0,0), (0,1,0), default tangents (gfonet's convention, circuit/problem.py) */
-static const gfo_q grasp[6 * 9] = {
-    Q_INT(1), 0, 0, 0, 0, Q_INT(-1), Q_INT(1), 0, 0,
-    0, 0, Q_INT(-1), Q_INT(1), 0, 0, 0, 0, Q_INT(1),
-    0, Q_INT(1), 0, 0, Q_INT(-1), 0, 0, Q_INT(-1), 0,
-    0, Q_INT(1), 0, 0, -Q_RATIO(1, 2), 0, 0, Q_INT(1), 0,
-    0, 0, 0, 0, Q_INT(1), 0, 0, 0, 0,
-    Q_INT(-1), 0, 0, Q_INT(1), 0, Q_RATIO(1, 2), Q_INT(1), 0, 0,
+static const gfo_q minus_grasp[6 * 9] = {
+    Q_INT(-1), 0, 0, 0, 0, Q_INT(1), Q_INT(-1), 0, 0,
+    0, 0, Q_INT(1), Q_INT(-1), 0, 0, 0, 0, Q_INT(-1),
+    0, Q_INT(-1), 0, 0, Q_INT(1), 0, 0, Q_INT(1), 0,
+    0, Q_INT(-1), 0, 0, Q_RATIO(1, 2), 0, 0, Q_INT(-1), 0,
+    0, 0, 0, 0, Q_INT(-1), 0, 0, 0, 0,
+    Q_INT(1), 0, 0, Q_INT(-1), 0, -Q_RATIO(1, 2), Q_INT(-1), 0, 0,
 };
-/* hx G' with hx = 1/4: row i is column i of the grasp matrix above, divided by 4 */
+/* hx G' with hx = 1/4: row i is column i of G, divided by 4 */
 static const gfo_q step_grasp_t[9 * 6] = {
     Q_RATIO(1, 4), 0, 0, 0, 0, -Q_RATIO(1, 4),
     0, 0, Q_RATIO(1, 4), Q_RATIO(1, 4), 0, 0,
@@ -41,8 +42,8 @@ static const gfo_q step_grasp_t[9 * 6] = {
     0, 0, -Q_RATIO(1, 4), Q_RATIO(1, 4), 0, 0,
     0, Q_RATIO(1, 4), 0, 0, 0, 0,
 };
-static const gfo_q step_identity[9] = {Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4),
-                                       Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4), Q_RATIO(1, 4)};
+static const gfo_q x_self[9] = {Q_RATIO(3, 4), Q_RATIO(3, 4), Q_RATIO(3, 4), Q_RATIO(3, 4), Q_RATIO(3, 4),
+                                Q_RATIO(3, 4), Q_RATIO(3, 4), Q_RATIO(3, 4), Q_RATIO(3, 4)}; /* 1 - hx Q_ii */
 static const gfo_q zeros[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
 static const gfo_q mu[3] = {Q_RATIO(6, 10), Q_RATIO(6, 10), Q_RATIO(6, 10)};
 static const gfo_q step_mu[3] = {Q_RATIO(15, 100), Q_RATIO(15, 100), Q_RATIO(15, 100)};
@@ -53,7 +54,7 @@ static const gfo_q step_z[6] = {Q_INT(1), Q_INT(1), Q_INT(1), Q_INT(1), Q_INT(1)
 
 int main(void)
 {
-    const gfo_problem problem = {GFO_PARABOLOID, 3, 1, 1, step_identity, zeros, step_grasp_t, grasp, mu,
+    const gfo_problem problem = {GFO_PARABOLOID, 3, 1, 1, x_self, zeros, step_grasp_t, minus_grasp, mu,
                                  step_mu, NULL, NULL, step_x, step_y, step_z};
     const gfo_q wrench[6] = {0, 0, Q_RATIO(988, 1000), 0, 0, 0};
     static gfo_solver solver; /* static: large, keep it off the stack */

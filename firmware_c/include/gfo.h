@@ -14,18 +14,21 @@
  * of a reference length); the Python package `fixedpoint` computes all constants, including the
  * per-integrator steps, and the scaling back to physical units.
  *
- * One step of the map (x first, then y and z from the new x; all increments of a group from the
- * old values of that group), with hx, hy, hz the per-integrator steps:
+ * One step of the map (x first, then y and z from the new x; all updates of a group from the
+ * old values of that group), with hx, hy, hz the per-integrator steps, written as the affine
+ * iteration the Python side folds it into:
  *
- *     x+ = x - ( (hx Q) x + hx q + hx grad_g(x) y - (hx G') z )
- *     y+ = y + hy * ( max(y + g(x+), 0) - y )          0 < hy <= 1 keeps y >= 0 exactly
- *     z+ = z - ( (hz G) x+ + hz f_ext )
+ *     x+ = [ Wxx x + Wxz z - hx grad_g(x) y - hx q ]     Wxx = I - hx Q, Wxz = hx G'
+ *     y+ = y + [ hy * ( max(y + g(x+), 0) - y ) ]         0 < hy <= 1 keeps y >= 0 exactly
+ *     z+ = [ z + Wzx x+ - hz f_ext ]                       Wzx = -hz G
  *
- * The steps are folded into the constants (step_Q = hx Q, step_Gt = hx G', step_G = hz G,
- * step_mu = hx mu, each rounded once by the Python side), so an x or z increment is one exact
- * multiply-accumulate per weight and one rounding. hx q and hz f_ext are formed exactly; the
- * paraboloid's grad_g y = (2 x1 y, 2 x2 y, -mu y) and the pyramid's facet sums sum_j cos_j y_j,
- * sum_j sin_j y_j are rounded to Q.F before their step hx multiplies them.
+ * [.] is one rounding (half up) of an exact 64-bit sum to Q.F, then saturation. The weights
+ * weight_xx = Wxx, weight_xz = Wxz, weight_zx = Wzx and step_mu = hx mu come from the Python side,
+ * each product of a step and a constant rounded once there; the identity in Wxx is exact. So a row
+ * of x or z is one multiply-accumulate per weight, one rounding and one saturation. hx q and
+ * hz f_ext are formed exactly; the paraboloid's grad_g y = (2 x1 y, 2 x2 y, -mu y) and the
+ * pyramid's facet sums sum_j cos_j y_j, sum_j sin_j y_j are rounded to Q.F before their step hx
+ * multiplies them.
  *
  * Friction models: GFO_PARABOLOID, g_i = x_i1^2 + x_i2^2 - mu_i x_i3 (mu is the scaled mu/s), and
  * GFO_PYRAMID, g_ij = cos_j x_i1 + sin_j x_i2 - c_i x_i3 with c_i = mu_i cos(pi/K). The smoothed
@@ -92,11 +95,11 @@ typedef struct {
     gfo_model model;
     int32_t contacts;       /* m, 1 .. GFO_MAX_CONTACTS */
     int32_t facets;         /* K for GFO_PYRAMID (3 .. GFO_MAX_FACETS); must be 1 for GFO_PARABOLOID */
-    int32_t q_diagonal;     /* nonzero: Q holds only its n diagonal entries */
-    const gfo_q *step_Q;    /* hx_i Q_ij: n x n row-major (or the n diagonal entries hx_i Q_ii) */
+    int32_t q_diagonal;     /* nonzero: Q is diagonal, and weight_xx holds only its n diagonal entries */
+    const gfo_q *weight_xx; /* 1 - hx_i Q_ii on the diagonal, -hx_i Q_ij off it: n x n row-major (or n) */
     const gfo_q *q;         /* n */
-    const gfo_q *step_Gt;   /* hx_i G_ri: n x 6 row-major (G' with row i scaled by hx_i) */
-    const gfo_q *step_G;    /* hz_r G_rj: 6 x n row-major (G with row r scaled by hz_r) */
+    const gfo_q *weight_xz; /* hx_i G_ri: n x 6 row-major (G' with row i scaled by hx_i) */
+    const gfo_q *weight_zx; /* -hz_r G_rj: 6 x n row-major (-G with row r scaled by hz_r) */
     const gfo_q *mu;        /* m: the paraboloid's mu_i, or the pyramid's mu_i cos(pi/K) */
     const gfo_q *step_mu;   /* m: hx_(3i+2) mu_i, the normal row's step times mu_i */
     const gfo_q *facet_cos; /* K: cos(2 pi j / K); pyramid only (may be NULL otherwise) */
@@ -111,7 +114,7 @@ typedef struct {
     gfo_status status;
     uint32_t steps;        /* steps run in this call */
     uint32_t saturations;  /* signals clipped in this call (stops counting at UINT32_MAX) */
-    int32_t last_residual; /* largest |increment| of the last step, in LSBs (see gfo_run) */
+    uint32_t last_residual; /* largest |change| of a signal in the last step, in LSBs (see gfo_run) */
 } gfo_info;
 
 /* The solver: state kept between calls (warm start). Treat the fields as private. */
@@ -122,9 +125,10 @@ typedef struct {
     gfo_q y[GFO_MAX_CONTACTS * GFO_MAX_FACETS];
     gfo_q z[6];
     gfo_q wrench[6];
-    gfo_q work[3 * GFO_MAX_CONTACTS];
-    int64_t x_bias[3 * GFO_MAX_CONTACTS]; /* hx q + rounding offset: where x's accumulators start */
-    int64_t z_bias[6];                    /* hz f_ext + rounding offset: where z's start */
+    gfo_q work[3 * GFO_MAX_CONTACTS];      /* the new x while a dense Q's rows still read the old */
+    int64_t x_bias[3 * GFO_MAX_CONTACTS];  /* rounding offset - hx q */
+    int64_t x_start[3 * GFO_MAX_CONTACTS]; /* x_bias - hx grad_g(x) y: where a step's x rows start */
+    int64_t z_bias[6];                     /* rounding offset - hz f_ext: where the z rows start */
 } gfo_solver;
 
 /* Check the problem (sizes, steps, and that every accumulation fits 64 bits for any signal
@@ -137,12 +141,12 @@ gfo_error gfo_reset(gfo_solver *solver);
 /* Set the scaled external wrench f_ext (6 values: force, then torque / reference length). */
 gfo_error gfo_set_wrench(gfo_solver *solver, const gfo_q wrench[6]);
 
-/* Run up to max_steps steps, stopping after the first step whose largest increment is <= tolerance
- * (in LSBs, >= 0). The increments are the integrators' inputs times their steps, as rounded to
- * Q.F before the state is updated: hx times the stationarity Q x + q + grad_g y - G' z, hy times
- * the projection max(y + g, 0) - y and hz times the equilibrium G x + f_ext. The map ends in a
- * limit cycle of about one LSB, so a tolerance of 0 may never pass; 1 is the natural choice.
- * `info` may be NULL. The outcome is in info->status. */
+/* Run up to max_steps steps, stopping after the first step in which no signal (x, y or z) changed
+ * by more than tolerance LSBs (tolerance >= 0). A change is an integrator's input times its step as
+ * the step applies it: hx times the stationarity Q x + q + grad_g y - G' z, hy times the projection
+ * max(y + g, 0) - y, hz times the equilibrium G x + f_ext, each rounded to Q.F (and clipped where
+ * the signal saturates). The map ends in a limit cycle of about one LSB, so a tolerance of 0 may
+ * never pass; 1 is the natural choice. `info` may be NULL. The outcome is in info->status. */
 gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo_info *info);
 
 /* Copy the 3m contact forces x (contact by contact, [t1, t2, n] in the contact frame). */

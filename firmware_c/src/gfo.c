@@ -3,10 +3,10 @@
  *
  * Overflow: gfo_init checks that, for every accumulation, the sum of the magnitudes of its
  * coefficients (a term that adds a 32-bit value times a constant counts the constant's magnitude;
- * hx q and hz f_ext count hx and hz) is at most 2^31. Since
- * every signal is at most 2^31 - 1 in magnitude, every sum of products then stays below 2^62
- * whatever the signal values (the paraboloid's g below 2^62 + 2^61), and with the rounding
- * offset the accumulations start from (below 2^60) below 2^63: no overflow can happen anywhere.
+ * hx q and hz f_ext count hx and hz, z's own term 1) is at most 2^31. Since every signal is at
+ * most 2^31 - 1 in magnitude, every sum of products then stays below 2^62 whatever the signal
+ * values (the paraboloid's g below 2^62 + 2^61), and with the rounding offset the accumulations
+ * start from (below 2^61) below 2^63: no overflow can happen anywhere.
  */
 #include "gfo.h"
 
@@ -21,15 +21,6 @@
 #define GFO_INLINE static inline __attribute__((always_inline))
 #else
 #define GFO_INLINE static inline
-#endif
-
-/* A helper with several copies per contact: inlined for speed, except when the build optimises for
- * size (GCC and Clang define __OPTIMIZE_SIZE__ under -Os), where one out-of-line copy saves far
- * more text than its calls cost. */
-#if defined(__OPTIMIZE_SIZE__)
-#define GFO_ROW_HELPER static
-#else
-#define GFO_ROW_HELPER GFO_INLINE
 #endif
 
 /* Count one clip; the counter stops at UINT32_MAX. */
@@ -48,22 +39,25 @@ static gfo_q gfo_clip(int above, uint32_t *clips)
     return above ? GFO_Q_MAX : -GFO_Q_MAX;
 }
 
-/* Rounding and saturation in one test. For 1 <= k <= 30 and the offset c(k) = GFO_Q_MAX 2^k +
- * 2^(k-1), a value v with |v| <= 2^62 + 2^61 (every accumulation of the step) rounds half up to
- * r = floor(v / 2^k + 1/2) in [-GFO_Q_MAX, GFO_Q_MAX] exactly when t = v + c(k), computed
- * modulo 2^64, is below (2 GFO_Q_MAX + 1) 2^k (a v below the range wraps t to at least 2^63),
- * and then r = floor(t / 2^k) - GFO_Q_MAX: one unsigned comparison tests both ends, and no
- * negative number is ever shifted. The step's accumulators start from c(F) (gfo_solver's biases), so their t is
- * the accumulator itself. */
-#define GFO_OFFSET(k) (((uint64_t)GFO_Q_MAX << (k)) + ((uint64_t)1 << ((k) - 1)))
+/* Rounding and saturation from one shifted word. For 1 <= k <= 29 and the offset
+ * c(k) = 2^31 2^k + 2^(k-1) (below 2^61), a value v with |v| <= 2^62 + 2^61 (every accumulation of
+ * the step) rounds half up to r = floor(v / 2^k + 1/2) = floor(t / 2^k) - 2^31, where t = v + c(k)
+ * is taken modulo 2^64. r is in [-GFO_Q_MAX, GFO_Q_MAX] exactly when 2^k <= t < 2^(32+k): t's high
+ * word is below 2^k, and its low 32 bits after the shift, w, are not 0. A v above the range leaves
+ * t below 2^63 with a high word of at least 2^k; a v below it wraps t to at least 2^63 (high word
+ * at least 2^31) or leaves w = 0. No negative number is ever shifted, and r is w - 2^31, one add.
+ * The step's accumulators start from c(F) (the solver's biases), so their t is the accumulator
+ * itself. */
+#define GFO_OFFSET(k) (((uint64_t)1 << (31 + (k))) + ((uint64_t)1 << ((k) - 1)))
 
 /* r from t = v + c(k) (see GFO_OFFSET), clamped to [-GFO_Q_MAX, GFO_Q_MAX], a clip counted. */
 GFO_INLINE gfo_q gfo_narrow_offset(uint64_t t, int k, uint32_t *clips)
 {
-    if (t >= (((uint64_t)2 * GFO_Q_MAX + 1) << k)) {
-        return gfo_clip(t < ((uint64_t)1 << 63), clips);
+    const uint32_t high = (uint32_t)(t >> 32), w = (uint32_t)(t >> k);
+    if (high >= ((uint32_t)1 << k) || w == 0) {
+        return gfo_clip(high >= ((uint32_t)1 << k) && high < ((uint32_t)1 << 31), clips);
     }
-    return (gfo_q)((int64_t)(t >> k) - GFO_Q_MAX);
+    return (gfo_q)((int64_t)w - ((int64_t)1 << 31));
 }
 
 /* floor(v / 2^k + 1/2) clamped to [-GFO_Q_MAX, GFO_Q_MAX], a clip counted; |v| <= 2^62 + 2^61. */
@@ -84,27 +78,16 @@ GFO_INLINE gfo_q gfo_mul(gfo_q a, gfo_q b, uint32_t *clips)
     return gfo_narrow((int64_t)a * b, clips);
 }
 
-/* a - b clamped to [-GFO_Q_MAX, GFO_Q_MAX] (a clip is counted), for a and b in that range. The
- * bounds b - GFO_Q_MAX (b >= 0) and b + GFO_Q_MAX (b < 0) cannot overflow, and a - b is only
- * formed when it is in range. */
-GFO_INLINE gfo_q gfo_sub(gfo_q a, gfo_q b, uint32_t *clips)
-{
-    if (b >= 0 ? a < b - GFO_Q_MAX : a > b + GFO_Q_MAX) {
-        return gfo_clip(b < 0, clips);
-    }
-    return a - b;
-}
-
 static int64_t gfo_abs64(gfo_q v)
 {
     return v < 0 ? -(int64_t)v : (int64_t)v;
 }
 
-/* max(largest, |v|) for largest >= 0; safe: narrowed signals and y differences are never -2^31. */
-GFO_INLINE int32_t gfo_larger(int32_t largest, gfo_q v)
+/* max(largest, |after - before|) for two signals (the difference can need all 32 bits). */
+GFO_INLINE uint32_t gfo_larger_change(uint32_t largest, gfo_q before, gfo_q after)
 {
-    const int32_t magnitude = v < 0 ? -v : v;
-    return magnitude > largest ? magnitude : largest;
+    const uint32_t change = before >= after ? (uint32_t)before - (uint32_t)after : (uint32_t)after - (uint32_t)before;
+    return change > largest ? change : largest;
 }
 
 /* ---- sizes and checks ----------------------------------------------------------------------- */
@@ -125,63 +108,51 @@ static gfo_error gfo_check_steps(const gfo_q *steps, int32_t count, gfo_q larges
     return GFO_OK;
 }
 
+/* sum_i |v_i| over count values */
+static int64_t gfo_abs_sum(const gfo_q *v, int32_t count)
+{
+    int64_t sum = 0;
+    int32_t i;
+    for (i = 0; i < count; ++i) {
+        sum += gfo_abs64(v[i]);
+    }
+    return sum;
+}
+
 /* The coefficient magnitude sum of each accumulation, against GFO_ACC_LIMIT. */
 static gfo_error gfo_check_range(const gfo_problem *p)
 {
-    const int32_t n = 3 * p->contacts;
-    int32_t i, j, r;
-    int64_t facet_sum[2] = {0, 0};
+    const int32_t m = p->contacts, k = p->facets, n = 3 * m, xx_length = p->q_diagonal ? 1 : n;
+    int32_t contact, i, j, r;
 
-    if (p->model == GFO_PYRAMID) {
-        for (j = 0; j < p->facets; ++j) {
-            facet_sum[0] += gfo_abs64(p->facet_cos[j]);
-            facet_sum[1] += gfo_abs64(p->facet_sin[j]);
-        }
-    }
-    if (facet_sum[0] > GFO_ACC_LIMIT || facet_sum[1] > GFO_ACC_LIMIT) {
+    if (p->model == GFO_PYRAMID && (gfo_abs_sum(p->facet_cos, k) > GFO_ACC_LIMIT ||
+                                    gfo_abs_sum(p->facet_sin, k) > GFO_ACC_LIMIT)) {
         return GFO_ERR_RANGE; /* the facet sums sum_j cos_j y_j and sum_j sin_j y_j */
     }
-    for (i = 0; i < p->contacts; ++i) {
-        int64_t mu = gfo_abs64(p->mu[i]);
+    for (contact = 0, i = 0; contact < m; ++contact) {
+        const int64_t mu = gfo_abs64(p->mu[contact]), step_mu = gfo_abs64(p->step_mu[contact]);
         if (p->model == GFO_PARABOLOID && mu > (GFO_ACC_LIMIT >> 1)) {
             return GFO_ERR_RANGE; /* keeps g's mu * x3 below 2^61 */
         }
-        if (p->model == GFO_PYRAMID) {
-            for (j = 0; j < p->facets; ++j) {
-                if (gfo_abs64(p->facet_cos[j]) + gfo_abs64(p->facet_sin[j]) + mu > GFO_ACC_LIMIT) {
-                    return GFO_ERR_RANGE;
-                }
+        for (j = 0; p->model == GFO_PYRAMID && j < k; ++j) {
+            if (gfo_abs64(p->facet_cos[j]) + gfo_abs64(p->facet_sin[j]) + mu > GFO_ACC_LIMIT) {
+                return GFO_ERR_RANGE; /* a facet's g */
+            }
+        }
+        for (r = 0; r < 3; ++r, ++i) { /* the x rows: Wxx x + Wxz z - hx grad_g y - hx q */
+            const int64_t step = gfo_abs64(p->step_x[i]);
+            /* hx times the rounded 2 x_t y or facet sum (t1, t2), hx mu times each multiplier (n) */
+            const int64_t gradient = r < 2 ? step : (int64_t)k * step_mu;
+            const gfo_q *xx = &p->weight_xx[(size_t)i * (size_t)xx_length];
+            if (step + gradient + gfo_abs_sum(xx, xx_length) + gfo_abs_sum(&p->weight_xz[(size_t)i * 6], 6) >
+                GFO_ACC_LIMIT) {
+                return GFO_ERR_RANGE;
             }
         }
     }
-    for (i = 0; i < n; ++i) { /* the x rows: hx Q x + hx q + hx grad_g y - hx G' z */
-        const int64_t step = gfo_abs64(p->step_x[i]), step_mu = gfo_abs64(p->step_mu[i / 3]);
-        int64_t sum = step; /* hx q */
-        if (p->q_diagonal) {
-            sum += gfo_abs64(p->step_Q[i]);
-        } else {
-            for (j = 0; j < n; ++j) {
-                sum += gfo_abs64(p->step_Q[(size_t)i * (size_t)n + (size_t)j]);
-            }
-        }
-        for (r = 0; r < 6; ++r) {
-            sum += gfo_abs64(p->step_Gt[(size_t)i * 6 + (size_t)r]);
-        }
-        if (i % 3 < 2) {
-            sum += step; /* hx times the rounded 2 x_t y or facet sum */
-        } else {
-            sum += p->model == GFO_PARABOLOID ? step_mu : (int64_t)p->facets * step_mu;
-        }
-        if (sum > GFO_ACC_LIMIT) {
-            return GFO_ERR_RANGE;
-        }
-    }
-    for (r = 0; r < 6; ++r) { /* the z rows: hz G x + hz f_ext */
-        int64_t sum = gfo_abs64(p->step_z[r]);
-        for (j = 0; j < n; ++j) {
-            sum += gfo_abs64(p->step_G[(size_t)r * (size_t)n + (size_t)j]);
-        }
-        if (sum > GFO_ACC_LIMIT) {
+    for (r = 0; r < 6; ++r) { /* the z rows: z + Wzx x - hz f_ext */
+        if (GFO_Q_ONE + gfo_abs64(p->step_z[r]) + gfo_abs_sum(&p->weight_zx[(size_t)r * (size_t)n], n) >
+            GFO_ACC_LIMIT) {
             return GFO_ERR_RANGE;
         }
     }
@@ -191,7 +162,7 @@ static gfo_error gfo_check_range(const gfo_problem *p)
 static gfo_error gfo_check_problem(const gfo_problem *p)
 {
     gfo_error e;
-    if (p->step_Q == NULL || p->q == NULL || p->step_Gt == NULL || p->step_G == NULL || p->mu == NULL ||
+    if (p->weight_xx == NULL || p->q == NULL || p->weight_xz == NULL || p->weight_zx == NULL || p->mu == NULL ||
         p->step_mu == NULL || p->step_x == NULL || p->step_y == NULL || p->step_z == NULL) {
         return GFO_ERR_NULL;
     }
@@ -232,115 +203,105 @@ static gfo_error gfo_check_solver(const gfo_solver *solver)
 
 /* ---- the map -------------------------------------------------------------------------------- */
 
-/* The paraboloid's g_i = x1^2 + x2^2 - mu x3. The squares are summed unsigned (exact, < 2^63)
- * and capped at 2^62: beyond it g saturates anyway (F <= 29, |mu| <= 2^30), so the cap changes
- * nothing but keeps the accumulator in range. */
+/* The paraboloid's g_i = x1^2 + x2^2 - mu x3. The squares sum to less than 2^63; from 2^62 on g
+ * saturates whatever mu x3 (|mu| <= 2^30, F <= 29), so that case is clipped at once and the sum
+ * with -mu x3 and the offset cannot overflow. */
 GFO_INLINE gfo_q gfo_paraboloid_g(const gfo_q *x, gfo_q mu, uint32_t *clips)
 {
-    const uint64_t cap = (uint64_t)1 << 62;
-    uint64_t squares = (uint64_t)((int64_t)x[0] * x[0]) + (uint64_t)((int64_t)x[1] * x[1]);
-    if (squares > cap) {
-        squares = cap;
+    const int64_t squares = (int64_t)x[0] * x[0] + (int64_t)x[1] * x[1];
+    if (squares >= (int64_t)1 << 62) {
+        return gfo_clip(1, clips);
     }
-    return gfo_narrow((int64_t)squares - (int64_t)mu * x[2], clips);
+    return gfo_narrow(squares + (int64_t)-mu * x[2], clips); /* safe: |mu| <= 2^30 */
 }
 
-/* The part of x row i's increment that every model shares, hx_i (q_i + (Q x)_i - (G' z)_i), exact
- * with 2F fraction bits, plus the offset c(F); neg_z holds -z. Out of line under -Os: on Cortex-M4
- * its three inlined copies per contact cost some 370 B of text, the calls about 9 instructions per
- * step (m = 3; docs/footprint.md). */
-GFO_ROW_HELPER int64_t gfo_x_common(const gfo_solver *s, const gfo_q neg_z[6], int32_t i, int32_t n)
+/* Where each x row's accumulator starts this step: x_bias minus hx grad_g(x) y, exact with 2F
+ * fraction bits (the tangential parts rounded to Q.F before hx multiplies them). Formed first, so
+ * that the rows themselves are one loop for every model. */
+GFO_INLINE void gfo_x_starts(gfo_solver *s, uint32_t *clips)
 {
     const gfo_problem *p = s->problem;
-    const gfo_q *column = &p->step_Gt[(size_t)i * 6], *x = s->x;
-    int64_t acc = s->x_bias[i];
-    if (p->q_diagonal) {
-        acc += (int64_t)p->step_Q[i] * x[i];
-    } else {
-        const gfo_q *row = &p->step_Q[(size_t)i * (size_t)n];
-        int32_t j;
-        for (j = 0; j < n; ++j) {
-            acc += (int64_t)row[j] * x[j];
-        }
-    }
-    return acc + (int64_t)column[0] * neg_z[0] + (int64_t)column[1] * neg_z[1] + (int64_t)column[2] * neg_z[2] +
-           (int64_t)column[3] * neg_z[3] + (int64_t)column[4] * neg_z[4] + (int64_t)column[5] * neg_z[5];
-}
-
-/* Narrow x row i's accumulator to its increment, fold it into the largest, and apply it: with a
- * diagonal Q a row reads no other x, so x_i is updated at once; otherwise the increment waits in
- * work until every row has read the old x. */
-GFO_INLINE int32_t gfo_x_update(gfo_solver *s, int32_t i, int64_t acc, int32_t largest, uint32_t *clips)
-{
-    const gfo_q change = gfo_narrow_offset((uint64_t)acc, GFO_FRAC_BITS, clips);
-    if (s->problem->q_diagonal) {
-        s->x[i] = gfo_sub(s->x[i], change, clips);
-    } else {
-        s->work[i] = change;
-    }
-    return gfo_larger(largest, change);
-}
-
-/* y row update from its constraint value g: y + hy (max(y + g, 0) - y) lies between y and
- * max(y + g, 0) >= 0. With y >= 0, y + g >= -GFO_Q_MAX always, and it exceeds GFO_Q_MAX exactly
- * when g > GFO_Q_MAX - y. The step's product hy r (hy <= 1, |r| <= GFO_Q_MAX) never clips. */
-GFO_INLINE int32_t gfo_y_update(gfo_q *y, gfo_q g, gfo_q step, int32_t largest, uint32_t *clips)
-{
-    gfo_q target, change;
-    if (g > GFO_Q_MAX - *y) {
-        target = gfo_clip(1, clips);
-    } else {
-        target = *y + g > 0 ? *y + g : 0;
-    }
-    change = gfo_mul(step, target - *y, clips);
-    *y += change;
-    return gfo_larger(largest, change);
-}
-
-/* One step of the map; returns the largest |increment| (the integrators' inputs times their
- * steps: stationarity, projection and equilibrium), in LSBs. */
-static int32_t gfo_step(gfo_solver *s, uint32_t *clips)
-{
-    const gfo_problem *p = s->problem;
-    const int32_t m = p->contacts, k = p->facets, n = 3 * m;
-    int32_t i, j, r, contact, largest = 0;
-    gfo_q neg_z[6];
-
-    for (r = 0; r < 6; ++r) {
-        neg_z[r] = -s->z[r]; /* safe: signals are never -2^31 */
-    }
-
-    /* x: every residual from the old state (rows 3c, 3c+1, 3c+2 are contact c's t1, t2, n) */
+    const int32_t m = p->contacts, k = p->facets;
+    int32_t contact, i, j;
     for (contact = 0, i = 0; contact < m; ++contact, i += 3) {
-        int64_t acc0 = gfo_x_common(s, neg_z, i, n);
-        int64_t acc1 = gfo_x_common(s, neg_z, i + 1, n);
-        int64_t acc2 = gfo_x_common(s, neg_z, i + 2, n);
-        const gfo_q step_mu = p->step_mu[contact];
+        const gfo_q *x = &s->x[i];
+        gfo_q tangential[2];
+        int64_t normal = 0; /* hx mu times the sum of the contact's multipliers */
         if (p->model == GFO_PARABOLOID) {
-            /* d g / d x_t = 2 x_t: 2 x_t y, rounded to Q.F, times hx */
+            /* d g / d x_t = 2 x_t */
             const gfo_q y = s->y[contact];
-            acc0 += (int64_t)gfo_round_narrow((int64_t)s->x[i] * y, GFO_FRAC_BITS - 1, clips) * p->step_x[i];
-            acc1 += (int64_t)gfo_round_narrow((int64_t)s->x[i + 1] * y, GFO_FRAC_BITS - 1, clips) * p->step_x[i + 1];
-            acc2 -= (int64_t)step_mu * y;
+            tangential[0] = gfo_round_narrow((int64_t)x[0] * y, GFO_FRAC_BITS - 1, clips);
+            tangential[1] = gfo_round_narrow((int64_t)x[1] * y, GFO_FRAC_BITS - 1, clips);
+            normal = (int64_t)p->step_mu[contact] * y;
         } else {
-            /* the facet sums, rounded to Q.F, times hx */
             const gfo_q *y = &s->y[contact * k];
             int64_t sum_cos = 0, sum_sin = 0;
             for (j = 0; j < k; ++j) {
                 sum_cos += (int64_t)p->facet_cos[j] * y[j];
                 sum_sin += (int64_t)p->facet_sin[j] * y[j];
-                acc2 -= (int64_t)step_mu * y[j];
+                normal += (int64_t)p->step_mu[contact] * y[j];
             }
-            acc0 += (int64_t)gfo_narrow(sum_cos, clips) * p->step_x[i];
-            acc1 += (int64_t)gfo_narrow(sum_sin, clips) * p->step_x[i + 1];
+            tangential[0] = gfo_narrow(sum_cos, clips);
+            tangential[1] = gfo_narrow(sum_sin, clips);
         }
-        largest = gfo_x_update(s, i, acc0, largest, clips);
-        largest = gfo_x_update(s, i + 1, acc1, largest, clips);
-        largest = gfo_x_update(s, i + 2, acc2, largest, clips);
+        /* safe negations: narrowed values are never -2^31 */
+        s->x_start[i] = s->x_bias[i] + (int64_t)-tangential[0] * p->step_x[i];
+        s->x_start[i + 1] = s->x_bias[i + 1] + (int64_t)-tangential[1] * p->step_x[i + 1];
+        s->x_start[i + 2] = s->x_bias[i + 2] + normal;
+    }
+}
+
+/* y row update from its constraint value g: y + hy (max(y + g, 0) - y) lies between y and
+ * max(y + g, 0) >= 0. With y >= 0, y + g >= -GFO_Q_MAX always, and it exceeds GFO_Q_MAX exactly
+ * when g > GFO_Q_MAX - y. The step's product hy r (hy <= 1, |r| <= GFO_Q_MAX) never clips. */
+GFO_INLINE uint32_t gfo_y_update(gfo_q *y, gfo_q g, gfo_q step, uint32_t largest, uint32_t *clips)
+{
+    const gfo_q before = *y;
+    gfo_q target;
+    if (g > GFO_Q_MAX - before) {
+        target = gfo_clip(1, clips);
+    } else {
+        target = before + g > 0 ? before + g : 0;
+    }
+    *y = before + gfo_mul(step, target - before, clips);
+    return gfo_larger_change(largest, before, *y);
+}
+
+/* One step of the map; returns the largest |change| of a signal, in LSBs. */
+static uint32_t gfo_step(gfo_solver *s, uint32_t *clips)
+{
+    const gfo_problem *p = s->problem;
+    const int32_t m = p->contacts, k = p->facets, n = 3 * m;
+    const gfo_q *const z = s->z;
+    /* a diagonal Q: row i reads x_i alone, and x_i can be replaced at once */
+    gfo_q *const x_out = p->q_diagonal ? s->x : s->work;
+    const gfo_q *weights, *z_weights = p->weight_xz;
+    int32_t i, j, r, contact;
+    uint32_t largest = 0;
+
+    /* x: every row from the old state (rows 3c, 3c+1, 3c+2 are contact c's t1, t2, n) */
+    gfo_x_starts(s, clips);
+    for (i = 0; i < n; ++i, z_weights += 6) {
+        const gfo_q before = s->x[i];
+        int64_t acc = s->x_start[i] + (int64_t)z_weights[0] * z[0] + (int64_t)z_weights[1] * z[1] +
+                      (int64_t)z_weights[2] * z[2] + (int64_t)z_weights[3] * z[3] + (int64_t)z_weights[4] * z[4] +
+                      (int64_t)z_weights[5] * z[5];
+        gfo_q after;
+        if (p->q_diagonal) {
+            acc += (int64_t)p->weight_xx[i] * before;
+        } else {
+            weights = &p->weight_xx[(size_t)i * (size_t)n];
+            for (j = 0; j < n; ++j) {
+                acc += (int64_t)weights[j] * s->x[j];
+            }
+        }
+        after = gfo_narrow_offset((uint64_t)acc, GFO_FRAC_BITS, clips);
+        largest = gfo_larger_change(largest, before, after);
+        x_out[i] = after;
     }
     if (!p->q_diagonal) {
         for (i = 0; i < n; ++i) {
-            s->x[i] = gfo_sub(s->x[i], s->work[i], clips);
+            s->x[i] = s->work[i];
         }
     }
 
@@ -362,18 +323,20 @@ static int32_t gfo_step(gfo_solver *s, uint32_t *clips)
     }
 
     /* z from the new x: three columns (one contact) per pass */
-    for (r = 0; r < 6; ++r) {
-        const gfo_q *row = &p->step_G[(size_t)r * (size_t)n], *x = s->x, *end = s->x + n;
-        int64_t acc = s->z_bias[r];
-        gfo_q change;
+    for (r = 0, weights = p->weight_zx; r < 6; ++r) {
+        const gfo_q before = z[r], *x = s->x, *end = s->x + n;
+        int64_t acc = s->z_bias[r] + (int64_t)before * GFO_Q_ONE;
+        gfo_q after;
         while (x != end) {
-            acc += (int64_t)row[0] * x[0] + (int64_t)row[1] * x[1] + (int64_t)row[2] * x[2];
-            row += 3;
+            acc += (int64_t)weights[0] * x[0];
+            acc += (int64_t)weights[1] * x[1];
+            acc += (int64_t)weights[2] * x[2];
+            weights += 3;
             x += 3;
         }
-        change = gfo_narrow_offset((uint64_t)acc, GFO_FRAC_BITS, clips);
-        largest = gfo_larger(largest, change);
-        s->z[r] = gfo_sub(s->z[r], change, clips);
+        after = gfo_narrow_offset((uint64_t)acc, GFO_FRAC_BITS, clips);
+        largest = gfo_larger_change(largest, before, after);
+        s->z[r] = after;
     }
     return largest;
 }
@@ -395,11 +358,11 @@ static void gfo_zero_state(gfo_solver *solver)
     }
 }
 
-/* Where an accumulation of the step starts: step * value (exact, 2F fraction bits) plus the
- * rounding offset c(F). */
+/* The rounding offset c(F) minus step * value (exact, 2F fraction bits): the constant part of a
+ * row of the map. */
 static int64_t gfo_bias(gfo_q step, gfo_q value)
 {
-    return (int64_t)step * value + (int64_t)GFO_OFFSET(GFO_FRAC_BITS);
+    return (int64_t)GFO_OFFSET(GFO_FRAC_BITS) - (int64_t)step * value;
 }
 
 static void gfo_store_wrench(gfo_solver *solver, const gfo_q wrench[6])
@@ -459,8 +422,7 @@ gfo_error gfo_set_wrench(gfo_solver *solver, const gfo_q wrench[6])
 gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo_info *info)
 {
     gfo_error e = gfo_check_solver(solver);
-    uint32_t steps = 0, clips = 0;
-    int32_t residual = 0;
+    uint32_t steps = 0, clips = 0, residual = 0;
     gfo_status status = GFO_MAX_STEPS;
     if (e != GFO_OK) {
         return e;
@@ -474,7 +436,7 @@ gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo
     while (steps < max_steps) {
         residual = gfo_step(solver, &clips);
         ++steps;
-        if (residual <= tolerance) {
+        if (residual <= (uint32_t)tolerance) {
             status = GFO_CONVERGED;
             break;
         }
@@ -594,7 +556,7 @@ const char *gfo_error_message(gfo_error error)
 const char *gfo_status_message(gfo_status status)
 {
     switch (status) {
-    case GFO_CONVERGED: return "converged: the largest increment of a step is within the tolerance";
+    case GFO_CONVERGED: return "converged: no signal changed by more than the tolerance in the last step";
     case GFO_MAX_STEPS: return "not converged: max_steps ran out";
     case GFO_SATURATED: return "saturated: a signal was clipped during the run (scale the problem down)";
     }

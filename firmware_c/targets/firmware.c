@@ -57,7 +57,7 @@ static uint32_t fw_fold_step(uint32_t digest, size_t size, const gfo_info *info)
     digest = fw_fold(digest, (uint32_t)info->status);
     digest = fw_fold(digest, info->steps);
     digest = fw_fold(digest, info->saturations);
-    return fw_fold(digest, (uint32_t)info->last_residual);
+    return fw_fold(digest, info->last_residual);
 }
 
 static void fw_run_case(const fw_case *c)
@@ -98,7 +98,7 @@ static void fw_run_case(const fw_case *c)
     fw_write(" ");
     fw_put_unsigned(info.saturations);
     fw_write(" ");
-    fw_put_signed(info.last_residual);
+    fw_put_unsigned(info.last_residual);
     fw_write("\nstate");
     for (i = 0; i < size; ++i) {
         fw_write(" ");

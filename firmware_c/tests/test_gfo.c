@@ -54,18 +54,14 @@ static void test_round_narrow(void)
     CHECK(clips == UINT32_MAX);
 }
 
-static void test_sub_and_mul(void)
+static void test_change_and_mul(void)
 {
     uint32_t clips = 0;
-    CHECK(gfo_sub(GFO_Q_MAX, 0, &clips) == GFO_Q_MAX && clips == 0);
-    CHECK(gfo_sub(0, GFO_Q_MAX, &clips) == -GFO_Q_MAX && clips == 0);
-    CHECK(gfo_sub(-1, GFO_Q_MAX - 1, &clips) == -GFO_Q_MAX && clips == 0);
-    CHECK(gfo_sub(GFO_Q_MAX - 5, -5, &clips) == GFO_Q_MAX && clips == 0);
-    CHECK(gfo_sub(-2, GFO_Q_MAX - 1, &clips) == -GFO_Q_MAX && clips == 1); /* -2^31: clipped */
-    CHECK(gfo_sub(GFO_Q_MAX, -1, &clips) == GFO_Q_MAX && clips == 2);
-    CHECK(gfo_sub(-GFO_Q_MAX, GFO_Q_MAX, &clips) == -GFO_Q_MAX && clips == 3);
-    CHECK(gfo_sub(GFO_Q_MAX, -GFO_Q_MAX, &clips) == GFO_Q_MAX && clips == 4);
-    CHECK(gfo_sub(7, 3, &clips) == 4 && gfo_sub(-7, -3, &clips) == -4 && clips == 4);
+    /* |after - before| needs all 32 bits unsigned: from one end of the range to the other */
+    CHECK(gfo_larger_change(0, GFO_Q_MAX, -GFO_Q_MAX) == 2u * (uint32_t)GFO_Q_MAX);
+    CHECK(gfo_larger_change(0, -GFO_Q_MAX, GFO_Q_MAX) == 2u * (uint32_t)GFO_Q_MAX);
+    CHECK(gfo_larger_change(0, -7, -3) == 4 && gfo_larger_change(0, 3, -2) == 5);
+    CHECK(gfo_larger_change(9, 3, -2) == 9 && gfo_larger_change(5, 4, 4) == 5);
 
     clips = 0;
     CHECK(gfo_mul((gfo_q)(3 * ONE / 2), (gfo_q)(2 * ONE), &clips) == 3 * ONE); /* 1.5 * 2 = 3 */
@@ -81,11 +77,11 @@ static void test_sub_and_mul(void)
 
 /* One contact at the origin with inward normal +z and frame R = I: G = [I; 0] (the torque rows
  * are zero), Q = I, q = 0, mu = 1/2, with the steps hx = hz = 1/2, hy = 1 folded in by hand:
- * hx Q = I/2, hx G' = [I/2, 0], hz G = [I/2; 0], hx mu = 1/4. Its constants fit every format up
+ * Wxx = I - hx Q = I/2, Wxz = hx G' = [I/2, 0], Wzx = -hz G = -[I/2; 0], hx mu = 1/4. Its constants fit every format up
  * to GFO_FRAC_BITS = 28. Under f_ext = (0, 0, -w, 0, 0, 0) the only balancing force is
  * x = (0, 0, w), and it is the optimum for any mu > 0 (no tangential force is needed). */
 typedef struct {
-    gfo_q step_Q[3], q[3], step_Gt[18], step_G[18], mu[1], step_mu[1], cos4[4], sin4[4], hx[3], hy[4], hz[6];
+    gfo_q weight_xx[3], q[3], weight_xz[18], weight_zx[18], mu[1], step_mu[1], cos4[4], sin4[4], hx[3], hy[4], hz[6];
     gfo_problem problem;
 } single_contact;
 
@@ -95,14 +91,14 @@ static void single_contact_setup(single_contact *c, gfo_model model)
     static const gfo_q cos4[4] = {(gfo_q)ONE, 0, (gfo_q)-ONE, 0};
     static const gfo_q sin4[4] = {0, (gfo_q)ONE, 0, (gfo_q)-ONE};
     for (i = 0; i < 18; ++i) {
-        c->step_Gt[i] = 0;
-        c->step_G[i] = 0;
+        c->weight_xz[i] = 0;
+        c->weight_zx[i] = 0;
     }
     for (i = 0; i < 3; ++i) {
-        c->step_Q[i] = (gfo_q)(ONE / 2);
+        c->weight_xx[i] = (gfo_q)(ONE / 2);
         c->q[i] = 0;
-        c->step_Gt[i * 6 + i] = (gfo_q)(ONE / 2); /* hx G': row i, column i */
-        c->step_G[i * 3 + i] = (gfo_q)(ONE / 2);  /* hz G: row i, column i */
+        c->weight_xz[i * 6 + i] = (gfo_q)(ONE / 2);   /* hx G': row i, column i */
+        c->weight_zx[i * 3 + i] = (gfo_q)(-ONE / 2);  /* -hz G: row i, column i */
         c->hx[i] = (gfo_q)(ONE / 2);
     }
     for (i = 0; i < 4; ++i) {
@@ -119,10 +115,10 @@ static void single_contact_setup(single_contact *c, gfo_model model)
     c->problem.contacts = 1;
     c->problem.facets = model == GFO_PYRAMID ? 4 : 1;
     c->problem.q_diagonal = 1;
-    c->problem.step_Q = c->step_Q;
+    c->problem.weight_xx = c->weight_xx;
     c->problem.q = c->q;
-    c->problem.step_Gt = c->step_Gt;
-    c->problem.step_G = c->step_G;
+    c->problem.weight_xz = c->weight_xz;
+    c->problem.weight_zx = c->weight_zx;
     c->problem.mu = c->mu;
     c->problem.step_mu = c->step_mu;
     c->problem.facet_cos = c->cos4;
@@ -130,6 +126,21 @@ static void single_contact_setup(single_contact *c, gfo_model model)
     c->problem.step_x = c->hx;
     c->problem.step_y = c->hy;
     c->problem.step_z = c->hz;
+}
+
+/* With the other coefficients of its accumulation summing to `others`, a weight that brings the
+ * magnitude sum to exactly 2^31 passes gfo_init, and one LSB more (of either sign) is refused. */
+static void check_range_boundary(single_contact *c, gfo_q *weight, int64_t others)
+{
+    gfo_solver solver;
+    const gfo_q saved = *weight;
+    *weight = (gfo_q)(((int64_t)1 << 31) - others);
+    CHECK(gfo_init(&solver, &c->problem) == GFO_OK);
+    *weight = (gfo_q)-(((int64_t)1 << 31) - others);
+    CHECK(gfo_init(&solver, &c->problem) == GFO_OK);
+    *weight = (gfo_q)-(((int64_t)1 << 31) - others + 1);
+    CHECK(gfo_init(&solver, &c->problem) == GFO_ERR_RANGE);
+    *weight = saved;
 }
 
 static void test_argument_checks(void)
@@ -165,9 +176,9 @@ static void test_argument_checks(void)
     CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_NULL);
     single_contact_setup(&c, GFO_PARABOLOID);
 
-    c.problem.step_G = NULL;
+    c.problem.weight_zx = NULL;
     CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_NULL);
-    c.problem.step_G = c.step_G;
+    c.problem.weight_zx = c.weight_zx;
     c.problem.step_mu = NULL;
     CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_NULL);
     c.problem.step_mu = c.step_mu;
@@ -182,12 +193,17 @@ static void test_argument_checks(void)
     c.hz[5] = 0;
     CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_STEP);
     c.hz[5] = (gfo_q)(ONE / 2);
-    c.step_Gt[0] = GFO_Q_MAX; /* the x row's coefficients sum past 2^31 */
+    c.weight_xz[0] = GFO_Q_MAX; /* the x row's coefficients sum past 2^31 */
     CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_RANGE);
-    c.step_Gt[0] = (gfo_q)(ONE / 2);
-    c.step_G[0] = GFO_Q_MAX; /* the z row's coefficients sum past 2^31 */
-    CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_RANGE);
-    c.step_G[0] = (gfo_q)(ONE / 2);
+    c.weight_xz[0] = (gfo_q)(ONE / 2);
+    /* each accumulation's sum at exactly 2^31, by a weight that is zero otherwise (a torque
+     * column or row): the other terms, hx = hz = 1/2, hx mu = 1/4, |Wxx_ii| = |Wxz_ii| = 1/2 */
+    check_range_boundary(&c, &c.weight_xz[0 * 6 + 3], 2 * ONE);     /* t1: hx q, hx 2 t1 y, Wxx, Wxz */
+    check_range_boundary(&c, &c.weight_xz[2 * 6 + 3], 7 * ONE / 4); /* n: hx q, hx mu y, Wxx, Wxz */
+    check_range_boundary(&c, &c.weight_zx[3 * 3 + 0], 3 * ONE / 2); /* z_4: z itself, hz f_4 */
+    single_contact_setup(&c, GFO_PYRAMID);
+    check_range_boundary(&c, &c.weight_xz[2 * 6 + 3], 5 * ONE / 2); /* n: hx mu y_j for 4 facets */
+    single_contact_setup(&c, GFO_PARABOLOID);
     c.mu[0] = (gfo_q)(((int64_t)1 << 30) + 1);
     CHECK(gfo_init(&solver, &c.problem) == GFO_ERR_RANGE); /* paraboloid mu above 2^30 (raw) */
     c.mu[0] = (gfo_q)(ONE / 2);
@@ -235,9 +251,9 @@ static void test_messages(void)
 
 static void test_first_step_by_hand(void)
 {
-    /* From the cold start the x and y increments are zero (Q 0 + q - G' 0 = 0, g(0) = 0) and the
-     * z increment is hz (G 0 + f) = hz f, so one step gives x = 0, y = 0, z = -hz f: with hz = 1/2
-     * and f = (0, 0, -2, 0, 0, 0), z = (0, 0, 1, 0, 0, 0). */
+    /* From the cold start x and y do not move (Q 0 + q - G' 0 = 0, g(0) = 0) and z moves by
+     * -hz (G 0 + f) = -hz f, so one step gives x = 0, y = 0, z = -hz f: with hz = 1/2 and
+     * f = (0, 0, -2, 0, 0, 0), z = (0, 0, 1, 0, 0, 0). */
     single_contact c;
     gfo_solver solver;
     gfo_info info;
@@ -254,7 +270,7 @@ static void test_first_step_by_hand(void)
     for (i = 0; i < 10; ++i) {
         CHECK(state[i] == (i == 6 ? ONE : 0));
     }
-    /* second step: x increment = hx (x - G'z) = -(0, 0, 1/2), so x = (0, 0, 1/2) */
+    /* second step: x moves by -hx (Q x - G'z) = (0, 0, 1/2), so x = (0, 0, 1/2) */
     CHECK(gfo_run(&solver, 1, 0, &info) == GFO_OK);
     CHECK(gfo_get_state(&solver, state, 10) == GFO_OK);
     CHECK(state[0] == 0 && state[1] == 0 && state[2] == ONE / 2);
@@ -316,7 +332,7 @@ static void test_saturation_is_counted(void)
 int main(void)
 {
     test_round_narrow();
-    test_sub_and_mul();
+    test_change_and_mul();
     test_argument_checks();
     test_messages();
     test_first_step_by_hand();
