@@ -252,7 +252,8 @@ def render(results) -> str:
         out.append(f"| {n} | " + " | ".join(cells) + " |")
 
     out += ["", "## Static RAM of one solver instance (sizeof(gfo_solver), bytes)", "",
-            "The state, the wrench and a work vector; the problem's constants stay in flash (const),",
+            "The state, the wrench, a work vector and the rows' 64-bit starting values (x_bias, x_start,",
+            "z_bias); the problem's constants stay in flash (const),",
             "the gfo_problem struct that points to them is 52 bytes on these 32-bit targets. The multiplier",
             "array is GFO_MAX_CONTACTS x GFO_MAX_FACETS words, so the facet limit dominates for pyramids.", "",
             "| target | " + " | ".join(f"m = {m}, K = {k}" for m in SOLVER_CONTACTS for k in SOLVER_FACETS) + " |",
