@@ -77,12 +77,16 @@ def run_discrete(problem: GraspProblem, scheme: DiscreteScheme, max_steps: int =
     u = initial_state(problem) if u0 is None else np.array(u0, dtype=float)
     steps = 0
     while steps < max_steps:
-        for _ in range(min(check_every, max_steps - steps)):
-            u = discrete_step(problem, u, scheme)
-        steps = min(steps + check_every, max_steps)
+        checked = u
+        with np.errstate(over="ignore", invalid="ignore"):  # a run-away is caught below
+            for _ in range(min(check_every, max_steps - steps)):
+                u = discrete_step(problem, u, scheme)
         if not np.all(np.isfinite(u)):
-            return SettleResult("not_settled", f"the map diverged by step {steps}: the step is too large",
-                                u, steps, float("inf"), kkt_residuals(problem, np.nan_to_num(u)))
+            # report the last state that was checked finite, never inf or NaN
+            return SettleResult("not_settled", f"the map diverged within steps {steps + 1} to "
+                                f"{min(steps + check_every, max_steps)}: the step is too large", checked, steps,
+                                float("inf"), kkt_residuals(problem, checked))
+        steps = min(steps + check_every, max_steps)
         res = float(natural_residual(problem, u))
         if res <= tol:
             return SettleResult("converged", f"settled to residual {res:.2e} in {steps} steps", u, steps, res,

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from circuit.discrete import DiscreteScheme, discrete_step
+from circuit.discrete import DiscreteScheme, discrete_step, run_discrete
 from circuit.friction import Cone, Pyramid
 from circuit.network import energy, kkt_residuals, network_rhs
 from circuit.problem import Contact, GraspProblem, paper_example
@@ -76,6 +76,15 @@ def test_discrete_map_keeps_y_nonnegative_and_fixes_equilibria():
         assert np.all(u[:, 9:12] >= 0)
     star = settle(p).u
     np.testing.assert_allclose(discrete_step(p, star, scheme), star, atol=1e-9)
+
+
+def test_a_diverging_map_is_reported_with_a_finite_state():
+    # steps far beyond the stable range: the map runs away within a few steps
+    p = paper_example()
+    result = run_discrete(p, DiscreteScheme(50.0, 1.0, 50.0), max_steps=1000)
+    assert result.status == "not_settled" and not result.success
+    assert "diverged" in result.message
+    assert np.all(np.isfinite(result.u)) and result.time < 1000
 
 
 def test_unresistible_load_is_reported_not_converged():
