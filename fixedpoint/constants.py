@@ -93,17 +93,7 @@ class FixedPointProblem:
     def from_scaled(cls, problem: GraspProblem, scheme: DiscreteScheme, frac_bits: int) -> "FixedPointProblem":
         """Quantise a scaled problem and its steps (round half up); refuse what does not fit."""
         fmt = QFormat(frac_bits)
-        friction = problem.friction
-        if isinstance(friction, Paraboloid):
-            model, facets, mu = PARABOLOID, 1, problem.mu
-            angles = np.zeros(0)
-        elif isinstance(friction, Pyramid):
-            model, facets = PYRAMID, friction.facets
-            mu = problem.mu * np.cos(np.pi / facets)
-            angles = 2 * np.pi * np.arange(facets) / facets
-        else:
-            raise FormatError(f"friction: the fixed-point core runs 'paraboloid' and 'pyramid:K', not "
-                              f"{friction.name!r} (see firmware_c/README.md for why not the cone)")
+        model, facets, mu, angles = core_friction(problem)
         hx, hy, hz = scheme.per_integrator(problem)
         fixed = cls(fmt.frac_bits, model, facets,
                     fmt.quantise(problem.Q, "Q"), fmt.quantise(problem.q, "q"), fmt.quantise(problem.G, "G"),
@@ -114,6 +104,19 @@ class FixedPointProblem:
             raise FormatError(f"steps: a step rounds to zero in {fmt.name}; use more fraction bits")
         check_range(fixed)
         return fixed
+
+
+def core_friction(problem: GraspProblem):
+    """The core's friction model for a problem: (gfo_model, facets K, the mu the core's g uses,
+    the facet angles); refuses a model the core does not run."""
+    friction = problem.friction
+    if isinstance(friction, Paraboloid):
+        return PARABOLOID, 1, problem.mu, np.zeros(0)
+    if isinstance(friction, Pyramid):
+        k = friction.facets
+        return PYRAMID, k, problem.mu * np.cos(np.pi / k), 2 * np.pi * np.arange(k) / k
+    raise FormatError(f"friction: the fixed-point core runs 'paraboloid' and 'pyramid:K', not "
+                      f"{friction.name!r} (see firmware_c/README.md for why not the cone)")
 
 
 def problem_arrays(p: FixedPointProblem) -> dict[str, np.ndarray]:
@@ -168,6 +171,7 @@ def prepare(physical: GraspProblem, frac_bits: int, u_star=None) -> tuple[Scaled
     """Scale a physical problem for the format and quantise its constants. If it does not fit,
     the FormatError says which smaller number of fraction bits the whole problem does fit (found
     by preparing it again with fewer bits)."""
+    core_friction(physical)  # no format helps a friction model the core does not run
     try:
         setup = scale_for_format(physical, frac_bits, u_star)
         return setup, FixedPointProblem.from_scaled(setup.problem, setup.scheme, frac_bits)

@@ -77,3 +77,6 @@ def test_cone_is_refused_with_the_reason():
     problem = Scaling(1.0, 1.0, 1.0).problem(paper_example("cone"))
     with pytest.raises(FormatError, match="not 'cone'.*firmware_c/README.md"):
         FixedPointProblem.from_scaled(problem, DiscreteScheme(0.1, 1.0, 0.1), 24)
+    # prepare refuses it before scaling: no format is searched, none is suggested
+    with pytest.raises(FormatError, match=r"not 'cone' \(see firmware_c/README.md for why not the cone\)$"):
+        prepare(paper_example("cone"), 24)
