@@ -120,7 +120,8 @@ class BitTrueModel:
         return clips, np.max(np.abs(changes), axis=1)
 
     def run(self, max_steps: int, tolerance: int = 0) -> BatchInfo:
-        """As gfo_run, per problem: stop after the first step whose largest increment is <= tolerance."""
+        """As gfo_run, per problem: stop after the first step in which no signal changed by more than
+        tolerance LSBs."""
         if max_steps < 1:
             raise ValueError(f"max_steps: must be at least 1, got {max_steps}")
         if tolerance < 0:

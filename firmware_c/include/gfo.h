@@ -82,7 +82,7 @@ typedef enum {
 
 /* Outcomes: how a run that did run ended. */
 typedef enum {
-    GFO_CONVERGED = 0, /* the largest increment of a step was <= tolerance */
+    GFO_CONVERGED = 0, /* no signal changed by more than the tolerance in the last step */
     GFO_MAX_STEPS = 1, /* max_steps ran without passing the convergence test */
     GFO_SATURATED = 2  /* a signal saturated during the run: the forces are not to be trusted */
 } gfo_status;
