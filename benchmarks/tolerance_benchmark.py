@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 
 from circuit.components import design
 from circuit.problem import paper_example
@@ -27,10 +26,9 @@ def main(argv=None):
     parser.add_argument("--json", help="write the summary here")
     args = parser.parse_args(argv)
     d = design(paper_example())
-    start = time.perf_counter()
     result = monte_carlo(d, Tolerances(), args.samples, seed=args.seed,
                          progress=lambda m: print(m, file=sys.stderr, flush=True))
-    seconds = time.perf_counter() - start
+    seconds = result.seconds
     print(result.text())
     verdict = "within" if seconds < TARGET_SECONDS else "OVER"
     print(f"time: {seconds:.1f} s for {args.samples} circuits ({verdict} the {TARGET_SECONDS:g} s target for 10,000)")
@@ -39,7 +37,7 @@ def main(argv=None):
         print(f"wrote {args.png}")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({**result.summary(), "wall_seconds": seconds}, f, indent=2)
+            json.dump(result.summary(), f, indent=2)
     if args.sensitivity:
         print(sensitivity(d, Tolerances(), samples=args.sensitivity, seed=args.seed).text())
     return 0 if seconds < TARGET_SECONDS else 1

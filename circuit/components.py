@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from circuit.blocks import NonIdeal
-from circuit.diagram import ZERO_WEIGHT, fig1_diagram
+from circuit.diagram import fig1_diagram, inventory, nonzero_weights
 from circuit.problem import GraspProblem, ProblemError
 
 # --- E-series ----------------------------------------------------------------------------------
@@ -162,24 +162,23 @@ def state_nodes(problem: GraspProblem) -> list[str]:
 def integrator_inputs(problem: GraspProblem):
     """For each state node, the terms (weight c, source node) of its rate equation in volts,
     before the choice of polarity: 'x<j>', 'z<r>', 'p<i>' (a grad_g y), 'l<k>' (max(Y + b g, 0)),
-    'y<k>', 'q<i>' (a q) and 'f<r>' (a f_ext). Zero weights (below ZERO_WEIGHT of the matrix's
-    largest) are left out: they are no component."""
+    'y<k>', 'q<i>' (a q) and 'f<r>' (a f_ext). Zero weights (circuit.diagram.nonzero_weights)
+    are left out: they are no component."""
     m, n_g = problem.m, problem.n_g
     Q, G = problem.Q, problem.G
-    q_small = ZERO_WEIGHT * np.abs(Q).max()
-    g_small = ZERO_WEIGHT * np.abs(G).max()
+    q_used, g_used = nonzero_weights(Q), nonzero_weights(G)
     terms = {}
     for i in range(3 * m):
-        row = [(-Q[i, j], f"x{j + 1}") for j in range(3 * m) if abs(Q[i, j]) > q_small]
+        row = [(-Q[i, j], f"x{j + 1}") for j in range(3 * m) if q_used[i, j]]
         row.append((-1.0, f"p{i + 1}"))
         if problem.q[i] != 0:
             row.append((-1.0, f"q{i + 1}"))
-        row += [(G[r, i], f"z{r + 1}") for r in range(6) if abs(G[r, i]) > g_small]
+        row += [(G[r, i], f"z{r + 1}") for r in range(6) if g_used[r, i]]
         terms[f"x{i + 1}"] = row
     for k in range(n_g):
         terms[f"y{k + 1}"] = [(1.0, f"l{k + 1}"), (-1.0, f"y{k + 1}")]
     for r in range(6):
-        row = [(-G[r, j], f"x{j + 1}") for j in range(3 * m) if abs(G[r, j]) > g_small]
+        row = [(-G[r, j], f"x{j + 1}") for j in range(3 * m) if g_used[r, j]]
         row.append((-1.0, f"f{r + 1}"))
         terms[f"z{r + 1}"] = row
     return terms
@@ -520,13 +519,9 @@ def rail_check(d: Design, wrench=None, t_end: float | None = None, samples: int 
     u = sol.y.T
     wrench_of_t = (lambda s: p.wrench) if wrench is None else wrench
     loads = np.array([wrench_of_t(s) for s in t])
-    circuit = fig1_diagram(p, lam).compile()
     x, y, z = u[:, :3 * p.m], u[:, 3 * p.m:3 * p.m + p.n_g], u[:, 3 * p.m + p.n_g:]
-    g = np.empty((len(t), p.n_g))
-    grad_y = np.empty((len(t), 3 * p.m))
-    for i in range(len(t)):
-        signals = circuit.signals(u[i], t[i])
-        g[i], grad_y[i] = signals["g.out"], signals["grad_g.out"]
+    signals = fig1_diagram(p, lam).compile().signals(u)  # the processors read x and y only, not the load
+    g, grad_y = signals["g.out"], signals["grad_g.out"]
     a, b, vm = d.a, d.b, d.scaling.multiplier_scale
     linear = {
         "x integrators": a * np.abs(x).max(),
@@ -597,13 +592,13 @@ def bill_of_materials(d: Design) -> list[BomLine]:
 
 def count_comparison(d: Design) -> list[tuple[str, str, int]]:
     """(item, the paper's count, ours as built)."""
-    p = d.problem
-    m = p.m
-    weights = sum(1 for r in d.resistors if r.amp.startswith("int:") and r.signal[0] in "xz")
+    counts = inventory(d.problem)
+    m, paper = counts.m, counts.paper
     return [
-        ("integrators", f"4m+6 = {4 * m + 6}", p.state_size),
-        ("processors (g and grad_g)", f"2m = {2 * m}", 2 * m),
-        ("connection weights (resistors for Q, G, G')", f"9m^2+12m = {9 * m * m + 12 * m}", weights),
+        ("integrators", f"4m+6 = {paper['integrators']}", d.problem.state_size),
+        ("processors (g and grad_g)", f"2m = {paper['g_processors'] + paper['grad_g_processors']}", 2 * m),
+        ("connection weights (resistors for Q, G, G')", f"9m^2+12m = {paper['weights']}",
+         counts.total_weights_nonzero),
         ("all resistors (weights, inverters, summers, sources)", "-", len(d.resistors)),
     ]
 

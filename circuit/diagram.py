@@ -194,9 +194,10 @@ class Inventory:
         return "\n".join(lines) + "\n\n" + INVENTORY_NOTE
 
 
-def _nonzero(matrix) -> int:
-    largest = np.abs(matrix).max()
-    return int(np.count_nonzero(np.abs(matrix) > ZERO_WEIGHT * largest)) if largest > 0 else 0
+def nonzero_weights(matrix) -> np.ndarray:
+    """Which entries of a weight matrix are components: above ZERO_WEIGHT times its largest."""
+    magnitude = np.abs(matrix)
+    return magnitude > ZERO_WEIGHT * magnitude.max()
 
 
 def inventory(problem: GraspProblem) -> Inventory:
@@ -215,7 +216,7 @@ def inventory(problem: GraspProblem) -> Inventory:
         summers={b.name: b.size for b in blocks.values() if isinstance(b, Summer)},
         limiters=sum(b.size for b in blocks.values() if isinstance(b, Limiter)),
         weights_dense={name: int(w.size) for name, w in weights.items()},
-        weights_nonzero={name: _nonzero(w) for name, w in weights.items()},
+        weights_nonzero={name: int(np.count_nonzero(nonzero_weights(w))) for name, w in weights.items()},
         paper={"integrators": 4 * m + 6, "g_processors": m, "grad_g_processors": m,
                "weights": 9 * m * m + 12 * m},
     )

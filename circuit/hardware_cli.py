@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from circuit.problem import PAPER_DURATION, load_problem, paper_theta, paper_wrench
+from circuit.problem import PAPER_DURATION, load_problem, paper_wrench_at
 
 EXIT_OK, EXIT_FAILED = 0, 1
 
@@ -45,7 +45,7 @@ def cmd_bom(args):
     d = _design(args)
     print(bom_table(d))
     if args.load == "paper":
-        report = rail_check(d, wrench=lambda t: paper_wrench(paper_theta(t)), t_end=PAPER_DURATION)
+        report = rail_check(d, wrench=paper_wrench_at, t_end=PAPER_DURATION)
         what = "the paper's moving load over one circle"
     else:
         report = rail_check(d)

@@ -185,13 +185,15 @@ class GraspProblem:
     def coulomb_ratio(self, x, unloaded: float = 1e-9) -> np.ndarray:
         """Per contact |tangential| / (mu * normal force): <= 1 holds under Coulomb friction,
         > 1 slips (inf for a tangential force with no normal force to carry it). A contact whose
-        force is below ``unloaded * force_scale`` carries nothing and gets 0."""
-        xc = np.asarray(x, dtype=float).reshape(self.m, 3)
-        tangential = np.hypot(xc[:, 0], xc[:, 1])
-        capacity = self.mu * xc[:, 2]
+        force is below ``unloaded * force_scale`` carries nothing and gets 0. x: (..., 3m), the
+        result (..., m)."""
+        x = np.asarray(x, dtype=float)
+        xc = x.reshape(x.shape[:-1] + (self.m, 3))
+        tangential = np.hypot(xc[..., 0], xc[..., 1])
+        capacity = self.mu * xc[..., 2]
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(capacity > 0, tangential / np.where(capacity > 0, capacity, 1.0), np.inf)
-        idle = (tangential == 0) & (capacity >= 0) | (np.linalg.norm(xc, axis=1) <= unloaded * self.force_scale)
+        idle = (tangential == 0) & (capacity >= 0) | (np.linalg.norm(xc, axis=-1) <= unloaded * self.force_scale)
         return np.where(idle, 0.0, ratio)
 
     # --- JSON -------------------------------------------------------------------------------
@@ -272,17 +274,24 @@ PAPER_GRAVITY = 9.8  # m/s^2
 PAPER_RADIUS = 0.5  # m, radius of the hand's circular path
 PAPER_SPEED = 0.2  # m/s
 PAPER_MU = 0.6
+PAPER_CENTRIPETAL_FORCE = PAPER_MASS * PAPER_SPEED**2 / PAPER_RADIUS  # N, f_c = M v^2 / r
+PAPER_ANGULAR_RATE = PAPER_SPEED / PAPER_RADIUS  # 1/s, v / r
 
 
 def paper_wrench(theta: float) -> np.ndarray:
     """f_ext(theta) = (0, f_c sin theta, M g + f_c cos theta, 0, 0, 0), f_c = M v^2 / r."""
-    fc = PAPER_MASS * PAPER_SPEED**2 / PAPER_RADIUS
+    fc = PAPER_CENTRIPETAL_FORCE
     return np.array([0.0, fc * np.sin(theta), PAPER_MASS * PAPER_GRAVITY + fc * np.cos(theta), 0, 0, 0])
 
 
 def paper_theta(t):
     """theta(t) = v t / r."""
-    return PAPER_SPEED * np.asarray(t) / PAPER_RADIUS
+    return PAPER_ANGULAR_RATE * np.asarray(t)
+
+
+def paper_wrench_at(t: float) -> np.ndarray:
+    """f_ext at time t (s) while the hand moves on the circle."""
+    return paper_wrench(paper_theta(t))
 
 
 PAPER_DURATION = 2 * np.pi * PAPER_RADIUS / PAPER_SPEED  # s, one full circle

@@ -43,7 +43,7 @@ except ImportError as err:  # pragma: no cover - depends on the installation
     raise ImportError("gfonet reproduce needs matplotlib: pip install 'gfonet[plots]'") from err
 
 from circuit.network import energy, split_state
-from circuit.problem import PAPER_DURATION, PAPER_MASS, PAPER_MU, paper_example, paper_theta, paper_wrench
+from circuit.problem import PAPER_DURATION, PAPER_MASS, PAPER_MU, paper_example, paper_theta, paper_wrench_at
 from circuit.reference import general_solve, reference_solve
 from circuit.simulate import settle, simulate, tracking
 
@@ -82,13 +82,8 @@ class ReproduceError(RuntimeError):
 
 
 # --- the paper's load along the path -----------------------------------------------------------
-def wrench_at(t):
-    """f_ext at time t (s) while the hand moves on the circle."""
-    return paper_wrench(paper_theta(t))
-
-
 def _problem_at(model, t):
-    return paper_example(model).with_wrench(wrench_at(t))
+    return paper_example(model).with_wrench(paper_wrench_at(t))
 
 
 @cache
@@ -116,12 +111,6 @@ def _settle_time(t, error, threshold):
     return float(t[above[-1] + 1])
 
 
-def _coulomb_ratios(problem, xs):
-    """Coulomb ratios (samples, contacts); inf when a loaded contact has tangential force and no
-    normal force."""
-    return np.array([problem.coulomb_ratio(x, unloaded=UNLOADED) for x in xs])
-
-
 def _friction_violation(problem, xs):
     """Largest g_i(x) > 0 of the problem's own model over the samples, per force scale."""
     g = problem.constraints.g(xs.reshape(len(xs), problem.m, 3))
@@ -130,7 +119,7 @@ def _friction_violation(problem, xs):
 
 def _equilibrium_residual(problem, times, xs):
     """Largest |G x + f_ext(t)| / force scale over the samples."""
-    residual = xs @ problem.G.T + np.array([wrench_at(t) for t in times])
+    residual = xs @ problem.G.T + np.array([paper_wrench_at(t) for t in times])
     return float(np.max(np.linalg.norm(residual, axis=1))) / problem.force_scale
 
 
@@ -144,7 +133,7 @@ def _number(value):
 
 def _path_stats(problem, times, xs):
     norms = np.linalg.norm(xs, axis=1)
-    ratios = _coulomb_ratios(problem, xs)
+    ratios = problem.coulomb_ratio(xs, unloaded=UNLOADED)  # (samples, contacts)
     worst_sample = np.unravel_index(np.argmax(ratios), ratios.shape)[0]
     return {
         "norm_min_N": float(norms.min()),
@@ -216,7 +205,7 @@ def _track(problem, start, lam, times):
     optima and the relative error between them."""
     u0 = start.u
     model = problem.friction.name
-    t, x, x_star, error = tracking(problem, wrench_at, float(times[-1]), lam,
+    t, x, x_star, error = tracking(problem, paper_wrench_at, float(times[-1]), lam,
                                    lambda ti: _reference_at(model, float(ti)).x, len(times), u0)
     if not np.allclose(t, times, rtol=0, atol=1e-12):
         raise ReproduceError("tracking: sampled at different times than asked")
@@ -545,13 +534,14 @@ def _report(summary):
 # --- the whole run ---------------------------------------------------------------------------------
 def _theta0_entry(problem, x, solver, kkt_worst, reference_x=None):
     """The summary of one answer at theta = 0: forces (N, contact frames), norm, Coulomb ratios."""
-    ratio = float(np.max(problem.coulomb_ratio(x, unloaded=UNLOADED)))
+    ratios = problem.coulomb_ratio(x, unloaded=UNLOADED)
+    ratio = float(np.max(ratios))
     entry = {
         "solver": solver,
         "forces_N": [float(v) for v in x],
         "norm_N": float(np.linalg.norm(x)),
         "normal_force_contact1_N": float(x[2]),
-        "coulomb_ratios": [_number(r) for r in problem.coulomb_ratio(x, unloaded=UNLOADED)],
+        "coulomb_ratios": [_number(r) for r in ratios],
         "max_coulomb_ratio": _number(ratio),
         "slips": bool(ratio > 1 + SLIP_MARGIN),
         "kkt_worst": float(kkt_worst),

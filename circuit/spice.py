@@ -32,7 +32,7 @@ import numpy as np
 
 from circuit.components import Design, integrator_inputs, state_nodes
 from circuit.friction import Cone, Paraboloid, Pyramid
-from circuit.problem import (PAPER_GRAVITY, PAPER_MASS, PAPER_RADIUS, PAPER_SPEED, ProblemError)
+from circuit.problem import PAPER_ANGULAR_RATE, PAPER_CENTRIPETAL_FORCE, PAPER_GRAVITY, PAPER_MASS, ProblemError
 
 FORMS = ("behavioural", "opamp")
 DEFAULT_SETTLE = 600.0  # time constants: the paper's example is within 1e-9 of its optimum by then
@@ -98,9 +98,8 @@ def _load_lines(d: Design, load) -> list[str]:
     if load == "constant":
         lines += [f"Vf{r + 1} f{r + 1} 0 DC {_num(a * p.wrench[r])}" for r in range(6)]
     elif load == "paper":
-        fc = PAPER_MASS * PAPER_SPEED**2 / PAPER_RADIUS
-        rate = PAPER_SPEED / PAPER_RADIUS
-        lines += [f"Vf1 f1 0 DC 0", f"Bf2 f2 0 V={_num(a * fc)}*sin({_num(rate)}*time)",
+        fc, rate = PAPER_CENTRIPETAL_FORCE, PAPER_ANGULAR_RATE
+        lines += ["Vf1 f1 0 DC 0", f"Bf2 f2 0 V={_num(a * fc)}*sin({_num(rate)}*time)",
                   f"Bf3 f3 0 V={_num(a * PAPER_MASS * PAPER_GRAVITY)}+{_num(a * fc)}*cos({_num(rate)}*time)"]
         lines += [f"Vf{r} f{r} 0 DC 0" for r in (4, 5, 6)]
     else:
@@ -141,7 +140,7 @@ def netlist(d: Design, form: str = "behavioural", t_end: float | None = None, lo
     lines += _load_lines(d, load)
     lines += _processor_lines(d)
     if form == "behavioural":
-        lines += _behavioural_core(d, nodes)
+        lines += _behavioural_core(d)
     else:
         values = d.resistor_values(rounded) if resistors is None else np.asarray(resistors, dtype=float)
         if values.shape != (len(d.resistors),) or not np.all(np.isfinite(values) & (values > 0)):
@@ -156,7 +155,7 @@ def netlist(d: Design, form: str = "behavioural", t_end: float | None = None, lo
     return "\n".join(lines) + "\n"
 
 
-def _behavioural_core(d: Design, nodes) -> list[str]:
+def _behavioural_core(d: Design) -> list[str]:
     lines = ["* y path: s = Y + b g, l = max(s, 0)"]
     for k in range(d.problem.n_g):
         lines.append(f"Bl{k + 1} l{k + 1} 0 V=max(V(y{k + 1})+V(gp{k + 1}),0)")

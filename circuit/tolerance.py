@@ -229,13 +229,7 @@ def _slip_margin(problem, x):
     """1 - the largest Coulomb ratio over the loaded contacts; -inf if a loaded contact pulls.
     A contact whose force is below UNLOADED * force_scale carries nothing that matters (a real
     finger commanded to pull that little just lets go)."""
-    xc = x.reshape(x.shape[:-1] + (problem.m, 3))
-    tangential = np.hypot(xc[..., 0], xc[..., 1])
-    capacity = problem.mu * xc[..., 2]
-    idle = np.linalg.norm(xc, axis=-1) <= UNLOADED * problem.force_scale
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(capacity > 0, tangential / np.where(capacity > 0, capacity, 1.0), np.inf)
-    return 1.0 - np.where(idle, 0.0, ratio).max(axis=-1)
+    return 1.0 - problem.coulomb_ratio(x, unloaded=UNLOADED).max(axis=-1)
 
 
 def run_batch(d: Design, parts: Parts, tol: float = DEFAULT_TOL, max_time: float = DEFAULT_MAX_TIME,
