@@ -48,6 +48,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import ArrayLike
 
+from circuit.network import constraint_values, multiplier_pull
+
 
 class DiagramError(ValueError):
     """A wiring or parameter error: the message starts with the block or port at fault."""
@@ -73,10 +75,6 @@ class NonIdeal:
         """The fields that differ from an ideal component, {name: value}."""
         return {f.name: getattr(self, f.name) for f in fields(self)
                 if np.any(np.asarray(getattr(self, f.name)) != f.default)}
-
-    @property
-    def is_ideal(self) -> bool:
-        return not self.departures()
 
 
 IDEAL = NonIdeal()
@@ -276,7 +274,6 @@ class Weights(Block):
         ge = self._gain_error((rows, cols))
         self.matrix = matrix  # the designed weights
         effective = matrix if np.all(ge == 0) else matrix * (1.0 + ge)
-        self.effective = effective
 
         def compute(v):
             if effective.ndim == 2:
@@ -317,14 +314,8 @@ class GProcessor(Block):
     def __init__(self, name, constraints, m, nonideal=None):
         k = constraints.per_contact
         super().__init__(name, {"x": 3 * m}, m * k, nonideal)
-        self.constraints, self.m, self.per_contact = constraints, m, k
-        self.units = m
-
-        def compute(x):
-            xc = x.reshape(x.shape[:-1] + (m, 3))
-            return constraints.g(xc).reshape(x.shape[:-1] + (m * k,))
-
-        self.compute = self._finish(compute, self._output_stage((m * k,)))
+        self.m, self.per_contact = m, k
+        self.compute = self._finish(lambda x: constraint_values(constraints, x), self._output_stage((m * k,)))
         self.description = f"{m} processors g_i(x), {k} output(s) each"
 
 
@@ -334,15 +325,8 @@ class GradGProcessor(Block):
     def __init__(self, name, constraints, m, nonideal=None):
         k = constraints.per_contact
         super().__init__(name, {"x": 3 * m, "y": m * k}, 3 * m, nonideal)
-        self.constraints, self.m, self.per_contact = constraints, m, k
-        self.units = m
-
-        def compute(x, y):
-            grad = constraints.grad(x.reshape(x.shape[:-1] + (m, 3)))  # (..., m, k, 3)
-            grad_y = np.einsum("...mkc,...mk->...mc", grad, y.reshape(y.shape[:-1] + (m, k)))
-            return grad_y.reshape(x.shape)
-
-        self.compute = self._finish(compute, self._output_stage((3 * m,)))
+        self.m, self.per_contact = m, k
+        self.compute = self._finish(lambda x, y: multiplier_pull(constraints, x, y), self._output_stage((3 * m,)))
         self.description = f"{m} processors grad g_i(x) y_i"
 
 

@@ -58,7 +58,8 @@ def _solve(problem, method, lam, max_steps=None):
         return "solved", x, details
     from circuit.reference import reference_solve
 
-    if reference_solve(problem).status == "infeasible":
+    # the discrete method only runs once the reference found an optimum: no infeasibility to confirm
+    if method == "network" and reference_solve(problem).status == "infeasible":
         details["message"] += "; the reference solver confirms the grasp cannot resist this wrench"
         return "infeasible", x, details
     return "not_settled", x, details

@@ -211,7 +211,7 @@ def inventory(problem: GraspProblem) -> Inventory:
         n_g=problem.n_g,
         friction=problem.friction.name,
         integrators={b.name: b.size for b in diagram.integrators},
-        processors={name: blocks[name].units for name in ("g", "grad_g")},
+        processors={name: blocks[name].m for name in ("g", "grad_g")},
         outputs_per_processor=blocks["g"].per_contact,
         summers={b.name: b.size for b in blocks.values() if isinstance(b, Summer)},
         limiters=sum(b.size for b in blocks.values() if isinstance(b, Limiter)),

@@ -24,7 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from circuit.network import _parts, initial_state, join_state, kkt_residuals, natural_residual, split_state
+from circuit.friction import dense_gradient
+from circuit.network import initial_state, kkt_residuals, natural_residual, split_state, sweep
 from circuit.problem import GraspProblem
 from circuit.simulate import DEFAULT_TOL, SettleResult
 
@@ -63,11 +64,7 @@ class DiscreteScheme:
 def discrete_step(problem: GraspProblem, u, scheme: DiscreteScheme, wrench=None):
     """One step of the map; vectorised over leading batch axes of u."""
     wrench = problem.wrench if wrench is None else wrench
-    x, y, z = split_state(problem, u)
-    stationarity, _, _, _ = _parts(problem, u, wrench)
-    x_new = x - scheme.step_x * stationarity
-    _, projection, equilibrium, _ = _parts(problem, join_state(x_new, y, z), wrench)
-    return join_state(x_new, y + scheme.step_y * projection, z - scheme.step_z * equilibrium)
+    return sweep(problem, u, scheme.step_x, scheme.step_y, scheme.step_z, wrench)[0]
 
 
 def run_discrete(problem: GraspProblem, scheme: DiscreteScheme, max_steps: int = 100_000, u0=None,
@@ -100,17 +97,14 @@ def run_discrete(problem: GraspProblem, scheme: DiscreteScheme, max_steps: int =
 def _linearisation(problem: GraspProblem, u_star):
     """At an equilibrium u*: the x-curvature H = Q + sum y*_i Hess g_i (3m x 3m), the constraint
     Jacobian J (n_g x 3m) and the active set (y*_i > 0 or g_i = 0, the conservative choice)."""
-    n_x = 3 * problem.m
     x, y, _ = split_state(problem, u_star)
     cons = problem.constraints
     xc = x.reshape(problem.m, 3)
     k = cons.per_contact
-    blocks = cons.grad(xc)
-    J = np.zeros((problem.n_g, n_x))
+    J = dense_gradient(cons.grad(xc)).T
     H = problem.Q.copy()
     curv = cons.hessian_weighted(xc, y.reshape(problem.m, k))
     for i in range(problem.m):
-        J[i * k : (i + 1) * k, 3 * i : 3 * i + 3] = blocks[i]
         H[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] += curv[i]
     g = cons.g(xc).reshape(problem.n_g)
     active = (y > 0) | (g >= -1e-9 * problem.force_scale)
@@ -223,11 +217,8 @@ def choose_scheme(problem: GraspProblem, u_star, safety: float = SAFETY, tol: fl
         alive = np.ones(len(candidates), bool)
         with np.errstate(all="ignore"):
             for step in range(1, max_steps + 1):
-                stationarity, _, _, _ = _parts(problem, u, problem.wrench)
-                x_new = u[:, :n_x] - hx * stationarity
-                y, z = u[:, n_x : n_x + n_g], u[:, n_x + n_g :]
-                _, projection, equilibrium, g = _parts(problem, join_state(x_new, y, z), problem.wrench)
-                u = join_state(x_new, y + hy * projection, z - hz * equilibrium)
+                y = u[:, n_x : n_x + n_g]
+                u, stationarity, equilibrium, g = sweep(problem, u, hx, hy, hz, problem.wrench)
                 signals = np.concatenate([u, stationarity, equilibrium, g, y + g], axis=1)
                 peak = np.maximum(peak, np.max(np.abs(signals), axis=1))
                 passed = alive & np.isfinite(peak) & (peak > peak_limit)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -134,8 +135,9 @@ class BoundPyramid:
     def per_contact(self):
         return self.facets
 
+    @cached_property
     def _normals(self):
-        """Facet normals per contact: (m, k, 3), constant in x."""
+        """Facet normals per contact: (m, k, 3), constant in x (formed once per bound model)."""
         a = 2 * np.pi * np.arange(self.facets) / self.facets
         c = np.cos(np.pi / self.facets)
         rows = np.empty(self.mu.shape + (self.facets, 3))
@@ -145,10 +147,10 @@ class BoundPyramid:
         return rows
 
     def g(self, x):
-        return np.einsum("...mkc,...mc->...mk", self._normals(), x)
+        return np.einsum("...mkc,...mc->...mk", self._normals, x)
 
     def grad(self, x):
-        return np.broadcast_to(self._normals(), x.shape[:-1] + (self.facets, 3))
+        return np.broadcast_to(self._normals, x.shape[:-1] + (self.facets, 3))
 
     def hessian_weighted(self, x, y):
         return np.zeros(x.shape + (3,))

@@ -38,19 +38,48 @@ def initial_state(problem: GraspProblem, x0=None):
     return u
 
 
+def constraint_values(constraints, x):
+    """g(x) for forces x (..., 3m) and a bound friction model: (..., n_g), what the g processors
+    compute."""
+    g = constraints.g(x.reshape(x.shape[:-1] + (-1, 3)))  # (..., m, k)
+    return g.reshape(g.shape[:-2] + (-1,))
+
+
+def multiplier_pull(constraints, x, y):
+    """grad_g(x) y for forces x (..., 3m) and multipliers y (..., n_g): (..., 3m), what the grad_g
+    processors compute."""
+    grad = constraints.grad(x.reshape(x.shape[:-1] + (-1, 3)))  # (..., m, k, 3)
+    grad_y = np.einsum("...mkc,...mk->...mc", grad, y.reshape(y.shape[:-1] + (-1, constraints.per_contact)))
+    return grad_y.reshape(x.shape)
+
+
+def _stationarity(problem: GraspProblem, x, y, z):
+    """The x residual group of Theorem 2: Q x + q + grad_g(x) y - G' z."""
+    return x @ problem.Q.T + problem.q + multiplier_pull(problem.constraints, x, y) - z @ problem.G
+
+
+def _dual_parts(problem: GraspProblem, x, y, wrench):
+    """The y and z residual groups of Theorem 2 (projection, equilibrium) and the constraint values."""
+    g = constraint_values(problem.constraints, x)
+    return np.maximum(y + g, 0.0) - y, x @ problem.G.T + wrench, g
+
+
 def _parts(problem: GraspProblem, u, wrench):
     """The three residual groups F(u) of Theorem 2 and the constraint values."""
     x, y, z = split_state(problem, u)
-    cons = problem.constraints
-    xc = x.reshape(x.shape[:-1] + (problem.m, 3))
-    g = cons.g(xc).reshape(x.shape[:-1] + (problem.n_g,))
-    k = cons.per_contact
-    grad = cons.grad(xc)  # (..., m, k, 3)
-    grad_y = np.einsum("...mkc,...mk->...mc", grad, y.reshape(y.shape[:-1] + (problem.m, k)))
-    stationarity = x @ problem.Q.T + problem.q + grad_y.reshape(x.shape) - z @ problem.G
-    equilibrium = x @ problem.G.T + wrench
-    projection = np.maximum(y + g, 0.0) - y
-    return stationarity, projection, equilibrium, g
+    projection, equilibrium, g = _dual_parts(problem, x, y, wrench)
+    return _stationarity(problem, x, y, z), projection, equilibrium, g
+
+
+def sweep(problem: GraspProblem, u, step_x, step_y, step_z, wrench):
+    """One x-first sweep of the discrete map with the given steps (broadcast against u's rows):
+    x from the old state, then y and z from the new x. Returns the new state and the signals on
+    the way (stationarity, equilibrium, g)."""
+    x, y, z = split_state(problem, u)
+    stationarity = _stationarity(problem, x, y, z)
+    x_new = x - step_x * stationarity
+    projection, equilibrium, g = _dual_parts(problem, x_new, y, wrench)
+    return join_state(x_new, y + step_y * projection, z - step_z * equilibrium), stationarity, equilibrium, g
 
 
 def network_rhs(problem: GraspProblem, u, wrench=None, lam: float = 1.0):

@@ -23,7 +23,7 @@ import numpy as np
 
 from circuit.friction import Cone, Paraboloid, Pyramid, parse_friction
 
-UNIT_TOLERANCE = 1e-9  # how far a given normal or tangent may be from unit length / orthogonality
+UNIT_TOLERANCE = 1e-6  # how far a given tangent may be from unit length / orthogonality to the normal
 
 
 class ProblemError(ValueError):
@@ -80,9 +80,9 @@ class Contact:
             raise ProblemError(f"{name}.mu: must be a finite number > 0, got {mu!r}")
         if tangent is not None:
             tangent = _vector(tangent, 3, f"{name}.tangent")
-            if abs(np.linalg.norm(tangent) - 1) > 1e-6:
+            if abs(np.linalg.norm(tangent) - 1) > UNIT_TOLERANCE:
                 raise ProblemError(f"{name}.tangent: must be a unit vector, has length {np.linalg.norm(tangent):.6g}")
-            if abs(tangent @ normal) > 1e-6:
+            if abs(tangent @ normal) > UNIT_TOLERANCE:
                 raise ProblemError(f"{name}.tangent: must be orthogonal to the normal, dot product is {tangent @ normal:.6g}")
             tangent = tangent - (tangent @ normal) * normal
             tangent = tangent / np.linalg.norm(tangent)
@@ -124,7 +124,8 @@ class GraspProblem:
         object.__setattr__(self, "Q", Q)
         q = np.zeros(n) if self.q is None else _vector(self.q, n, "q")
         object.__setattr__(self, "q", q)
-        G = np.hstack([np.vstack([c.frame, skew(c.position) @ c.frame]) for c in self.contacts])
+        frames = [c.frame for c in self.contacts]
+        G = np.hstack([np.vstack([R, skew(c.position) @ R]) for c, R in zip(self.contacts, frames)])
         object.__setattr__(self, "_G", G)
         # bound once: the hot paths (network rhs, discrete map) evaluate g and grad g every step
         object.__setattr__(self, "_constraints", self.friction.bind(self.mu, self.force_scale))
@@ -176,7 +177,7 @@ class GraspProblem:
         return GraspProblem(self.contacts, wrench, self.friction, self.Q, self.q)
 
     def with_friction(self, friction) -> "GraspProblem":
-        return GraspProblem(self.contacts, self.wrench, parse_friction(friction), self.Q, self.q)
+        return GraspProblem(self.contacts, self.wrench, friction, self.Q, self.q)
 
     def object_forces(self, x) -> np.ndarray:
         """Contact-frame forces (3m,) -> object-frame forces, one row per contact (m, 3)."""
@@ -304,4 +305,4 @@ def paper_example(friction="paraboloid", theta: float = 0.0) -> GraspProblem:
         Contact.make([1, 0.5, 0], [-1, 0, 0], PAPER_MU),
         Contact.make([0, -1, 0], [0, 1, 0], PAPER_MU),
     )
-    return GraspProblem(contacts, paper_wrench(theta), parse_friction(friction))
+    return GraspProblem(contacts, paper_wrench(theta), friction)

@@ -201,14 +201,11 @@ def _settled_at_start(model):
 
 
 def _track(problem, start, lam, times):
-    """Follow the moving load from a settled start: the forces at ``times``, the instantaneous
-    optima and the relative error between them."""
-    u0 = start.u
+    """Follow the moving load from a settled start: the forces at ``times`` (evenly spaced from 0,
+    the samples ``tracking`` takes), the instantaneous optima and the relative error between them."""
     model = problem.friction.name
-    t, x, x_star, error = tracking(problem, paper_wrench_at, float(times[-1]), lam,
-                                   lambda ti: _reference_at(model, float(ti)).x, len(times), u0)
-    if not np.allclose(t, times, rtol=0, atol=1e-12):
-        raise ReproduceError("tracking: sampled at different times than asked")
+    _, x, x_star, error = tracking(problem, paper_wrench_at, float(times[-1]), lam,
+                                   lambda ti: _reference_at(model, float(ti)).x, len(times), start.u)
     return x, x_star, error
 
 

@@ -28,7 +28,7 @@ try:
 except ImportError as err:  # pragma: no cover - depends on the installation
     raise ImportError("circuit.testing needs hypothesis: pip install 'gfonet[test]'") from err
 
-from circuit.friction import Pyramid, parse_friction
+from circuit.friction import Pyramid, dense_gradient, parse_friction
 from circuit.problem import Contact, GraspProblem, default_tangent
 
 SHAPES = ("sphere", "box", "cylinder")
@@ -110,6 +110,21 @@ def _tilted(draw, axis, max_angle):
     return math.cos(angle) * axis + math.sin(angle) * (math.cos(phi) * e1 + math.sin(phi) * e2)
 
 
+def _box_face_point(draw, box, axis, side):
+    """A point on the face of ``box`` at coordinate side * half extent (side = +-1) along ``axis``."""
+    h = np.asarray(box.half_extents)
+    p = np.array([draw(st.floats(-h[a], h[a], allow_nan=False, allow_subnormal=False)) for a in range(3)])
+    p[axis] = side * h[axis]
+    return p
+
+
+def _cap_point(draw, cylinder, phi, side):
+    """A point on the cap of ``cylinder`` at z = side * half height (side = +-1), at azimuth phi,
+    uniform on the disc: radius r sqrt(w)."""
+    rho = cylinder.radius * math.sqrt(draw(st.floats(0.0, 1.0, allow_nan=False, allow_subnormal=False)))
+    return np.array([rho * math.cos(phi), rho * math.sin(phi), side * cylinder.half_height])
+
+
 @st.composite
 def _surface_point(draw, obj):
     """(position, inward unit normal) of a point on the surface of ``obj``."""
@@ -119,12 +134,9 @@ def _surface_point(draw, obj):
     if isinstance(obj, Box):
         axis = draw(st.integers(0, 2))
         sign = draw(st.sampled_from((-1.0, 1.0)))
-        h = np.asarray(obj.half_extents)
-        p = np.array([draw(st.floats(-h[a], h[a], allow_nan=False, allow_subnormal=False)) for a in range(3)])
-        p[axis] = sign * h[axis]
         n = np.zeros(3)
         n[axis] = -sign
-        return p, n
+        return _box_face_point(draw, obj, axis, sign), n
     # a cylinder
     part = draw(st.sampled_from(("side", "top", "bottom")))
     phi = draw(_angle())
@@ -132,10 +144,8 @@ def _surface_point(draw, obj):
         z = draw(st.floats(-obj.half_height, obj.half_height, allow_nan=False, allow_subnormal=False))
         radial = np.array([math.cos(phi), math.sin(phi), 0.0])
         return obj.radius * radial + np.array([0.0, 0.0, z]), -radial
-    # uniform on the disc: radius r sqrt(w)
-    rho = obj.radius * math.sqrt(draw(st.floats(0.0, 1.0, allow_nan=False, allow_subnormal=False)))
     sign = 1.0 if part == "top" else -1.0
-    return np.array([rho * math.cos(phi), rho * math.sin(phi), sign * obj.half_height]), np.array([0, 0, -sign])
+    return _cap_point(draw, obj, phi, sign), np.array([0, 0, -sign])
 
 
 @st.composite
@@ -151,14 +161,9 @@ def _surface_point_facing(draw, obj, d, max_angle):
         return -obj.radius * n, n
     if isinstance(obj, Box):
         axis = int(np.argmax(np.abs(d)))
-        h = np.asarray(obj.half_extents)
-        p = np.array([draw(st.floats(-h[a], h[a], allow_nan=False, allow_subnormal=False)) for a in range(3)])
-        p[axis] = -d[axis] * h[axis]
-        return p, d.copy()
+        return _box_face_point(draw, obj, axis, -d[axis]), d.copy()
     if abs(d[2]) == 1.0:  # a cap: its inward normal is d
-        phi = draw(_angle())
-        rho = obj.radius * math.sqrt(draw(st.floats(0.0, 1.0, allow_nan=False, allow_subnormal=False)))
-        return np.array([rho * math.cos(phi), rho * math.sin(phi), -d[2] * obj.half_height]), d.copy()
+        return _cap_point(draw, obj, draw(_angle()), -d[2]), d.copy()
     centre = math.atan2(d[1], d[0])
     phi = centre + draw(st.floats(-max_angle, max_angle, allow_nan=False, allow_subnormal=False))
     z = draw(st.floats(-obj.half_height, obj.half_height, allow_nan=False, allow_subnormal=False))
@@ -171,8 +176,8 @@ def _with_tangent(draw, normal, random_tangent):
     if not random_tangent:
         return None
     a = draw(_angle())
-    t1 = default_tangent(normal)
-    return math.cos(a) * t1 + math.sin(a) * np.cross(normal, t1)
+    e1, e2 = _orthonormal_pair(normal)
+    return math.cos(a) * e1 + math.sin(a) * e2
 
 
 def friction_coefficients(low=MU_RANGE[0], high=MU_RANGE[1]):
@@ -241,7 +246,7 @@ def _problem(draw, contacts, wrench, friction, random_objective):
     Q = q = None
     if random_objective:
         Q, q = draw(objectives(3 * len(contacts)))
-    return GraspProblem(tuple(contacts), wrench, parse_friction(friction), Q, q)
+    return GraspProblem(tuple(contacts), wrench, friction, Q, q)
 
 
 def grasps(min_contacts=2, max_contacts=4, shape=None, frictions=None, loads=None, random_objective=False,
@@ -315,7 +320,7 @@ def _resistible(draw, min_contacts, max_contacts, shape, frictions, margin, rand
         t = rho * min(c * contact.mu * n, math.sqrt(contact.mu * n))
         contacts.append(contact)
         forces += [t * math.cos(direction), t * math.sin(direction), n]
-    unloaded = GraspProblem(tuple(contacts), np.zeros(6), parse_friction(friction))
+    unloaded = GraspProblem(tuple(contacts), np.zeros(6), friction)
     return _problem(draw, contacts, -unloaded.G @ np.array(forces), friction, random_objective)
 
 
@@ -366,7 +371,7 @@ def _unresistible(draw, min_contacts, max_contacts, shape, frictions, margin, ra
     pull = draw(st.floats(0.2, 2.0, allow_nan=False, allow_subnormal=False))
     across = draw(wrenches())
     across[:3] -= (across[:3] @ d) * d
-    probe = GraspProblem(tuple(contacts), across, parse_friction(friction))
+    probe = GraspProblem(tuple(contacts), across, friction)
     wrench = across + np.concatenate([(paraboloid_pull_bound(probe, d) + pull) * d, np.zeros(3)])
     return _problem(draw, contacts, wrench, friction, random_objective)
 
@@ -486,7 +491,7 @@ def check_optimality(problem: GraspProblem, x, tol: float = DEFAULT_CHECK_TOL) -
     if not np.all(np.isfinite(x)):
         raise ValueError("x: contains NaN or infinite values")
 
-    m, n_g, k = problem.m, problem.n_g, problem.friction.per_contact
+    m, n_g = problem.m, problem.n_g
     F = problem.force_scale
     S = float(np.linalg.norm(problem.Q, 2)) * F + float(np.linalg.norm(problem.q))
     cons = problem.constraints
@@ -494,9 +499,7 @@ def check_optimality(problem: GraspProblem, x, tol: float = DEFAULT_CHECK_TOL) -
     g = cons.g(xc).reshape(n_g)
     blocks = cons.grad(xc)  # (m, k, 3)
     grad_norm = np.linalg.norm(blocks, axis=-1).reshape(n_g)
-    J = np.zeros((n_g, 3 * m))  # row j: d g_j / d x
-    for i in range(m):
-        J[i * k : (i + 1) * k, 3 * i : 3 * i + 3] = blocks[i]
+    J = dense_gradient(blocks).T  # row j: d g_j / d x
 
     equilibrium_error = problem.G @ x + problem.wrench
     objective_gradient = problem.Q @ x + problem.q
