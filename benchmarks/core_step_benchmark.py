@@ -174,11 +174,14 @@ def main() -> int:
     print(f"C core: cc -O2, Q{31 - FRAC_BITS}.{FRAC_BITS}, best of {REPEATS} runs of {STEPS_PER_RUN} steps\n")
     print("| model | m | C core, ns/step | float map (numpy), us/step (x C) | bit-true model, us/step (x C) |")
     print("|---|---|---|---|---|")
+    paper = {}  # friction -> (generated code, optimum) of the paper's example, for the second table
     with tempfile.TemporaryDirectory() as tmp:
         for friction in FRICTIONS:
             for contacts in CONTACT_COUNTS:
                 problem, optimum = problem_for(contacts, friction)
                 code = generate(problem, FRAC_BITS, "bench", optimum)
+                if contacts == 3:
+                    paper[friction] = code, optimum
                 c_ns = c_nanoseconds_per_step(code, Path(tmp))
                 float_ns = python_nanoseconds_per_step(float_stepper(code.setup))
                 model_ns = python_nanoseconds_per_step(model_stepper(code))
@@ -189,8 +192,7 @@ def main() -> int:
     print("| model | " + " | ".join(f"core, to {t:g} | float map, to {t:g}" for t in THRESHOLDS) + " |")
     print("|---|" + "---|---|" * len(THRESHOLDS))
     for friction in FRICTIONS:
-        problem, optimum = problem_for(3, friction)
-        code = generate(problem, FRAC_BITS, "bench", optimum)
+        code, optimum = paper[friction]
         fixed, floating = trajectory_errors(code, optimum[:9])
         cells = [f"{steps_until_below(fixed, t)} | {steps_until_below(floating, t)}" for t in THRESHOLDS]
         print(f"| {friction} | " + " | ".join(cells) + " |")

@@ -69,7 +69,7 @@ def _solve_fixed(problem, max_steps=None):
     """The C core in its compiled format (through the binding); returns (status, x, details)."""
     from circuit.reference import reference_solve
     from fixedpoint.binding import COMPILED_FRAC_BITS
-    from fixedpoint.codegen import check_supported
+    from fixedpoint.constants import check_supported
     from fixedpoint.core import DEFAULT_MAX_STEPS, FixedPointSolver
     from fixedpoint.qformat import FormatError
 

@@ -16,7 +16,6 @@ from fixedpoint.qformat import FormatError
 
 COMPILED_FRAC_BITS = int(lib.GFO_FRAC_BITS)
 MAX_CONTACTS = int(lib.GFO_MAX_CONTACTS)
-MAX_FACETS = int(lib.GFO_MAX_FACETS)
 STATUS_NAMES = {int(lib.GFO_CONVERGED): "converged", int(lib.GFO_MAX_STEPS): "max_steps",
                 int(lib.GFO_SATURATED): "saturated"}
 

@@ -20,11 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from circuit.friction import Paraboloid, Pyramid
 from circuit.problem import GraspProblem
 from fixedpoint.constants import PARABOLOID, FixedPointProblem, prepare, problem_arrays
 from fixedpoint.core import DEFAULT_MAX_STEPS, deadband
-from fixedpoint.qformat import DEFAULT_FRAC_BITS, FormatError, QFormat
+from fixedpoint.qformat import DEFAULT_FRAC_BITS, FormatError
 from fixedpoint.scaling import ScaledSetup
 
 LINE_WIDTH = 100
@@ -39,15 +38,6 @@ class GeneratedCode:
     setup: ScaledSetup
     fixed: FixedPointProblem
     tolerance: int  # LSBs of the increment
-
-
-def check_supported(physical: GraspProblem, frac_bits: int) -> None:
-    """Refuse at once what no scaling can fix (a model the core does not run, a format outside
-    8..29), before ``prepare`` searches the formats for one that fits."""
-    QFormat(frac_bits)
-    if not isinstance(physical.friction, (Paraboloid, Pyramid)):
-        raise FormatError(f"friction: the fixed-point core runs 'paraboloid' and 'pyramid:K', not "
-                          f"{physical.friction.name!r} (see firmware_c/README.md for why not the cone)")
 
 
 def c_array(name: str, values) -> str:
@@ -113,23 +103,22 @@ def _header(physical: GraspProblem, setup: ScaledSetup, fixed: FixedPointProblem
                           ("LENGTH_UNIT", repr(scaling.length), "m per unit of scaled length")]),
         "",
     ]
-    arrays = problem_arrays(fixed)
-    for field, values in arrays.items():
-        out.append(c_array(f"{name}_{field}", values))
     out.append("/* the problem file's wrench, scaled */")
     out.append(c_array(f"{name}_wrench", wrench))
-    model = "GFO_PARABOLOID" if fixed.model == PARABOLOID else "GFO_PYRAMID"
-    out.append(f"static const gfo_problem {name}_problem = {{")
-    out.append(f"    .model = {model},")
-    out.append(f"    .contacts = {fixed.m},")
-    out.append(f"    .facets = {fixed.facets},")
-    out.append(f"    .q_diagonal = {int(fixed.q_diagonal)},")
-    for field in arrays:
-        out.append(f"    .{field} = {name}_{field},")
-    out.append("};")
-    out.append("")
+    out += c_problem(name, fixed)
     out.append(f"#endif /* {guard} */")
     return "\n".join(out) + "\n"
+
+
+def c_problem(prefix: str, fixed: FixedPointProblem) -> list[str]:
+    """C definitions of the constant arrays ``{prefix}_<field>`` and the ``gfo_problem``
+    ``{prefix}_problem`` that points to them, one string each."""
+    arrays = problem_arrays(fixed)
+    model = "GFO_PARABOLOID" if fixed.model == PARABOLOID else "GFO_PYRAMID"
+    fields = "".join(f"    .{field} = {prefix}_{field},\n" for field in arrays)
+    return [c_array(f"{prefix}_{field}", values) for field, values in arrays.items()] + [
+        f"static const gfo_problem {prefix}_problem = {{\n    .model = {model},\n    .contacts = {fixed.m},\n"
+        f"    .facets = {fixed.facets},\n    .q_diagonal = {int(fixed.q_diagonal)},\n{fields}}};\n"]
 
 
 def _main_c(fixed: FixedPointProblem, name: str) -> str:
@@ -197,7 +186,6 @@ def generate(physical: GraspProblem, frac_bits: int = DEFAULT_FRAC_BITS, name: s
     format that fits) or ``name`` is not a usable identifier."""
     if not isinstance(name, str) or not _IDENTIFIER.fullmatch(name) or name.startswith("gfo"):
         raise FormatError(f"name: expected a lower-case C identifier not starting with 'gfo', got {name!r}")
-    check_supported(physical, frac_bits)
     setup, fixed = prepare(physical, frac_bits, u_star)
     tolerance = deadband(fixed)
     files = {f"{name}_problem.h": _header(physical, setup, fixed, tolerance, name),

@@ -21,7 +21,7 @@ from circuit.discrete import DiscreteScheme
 from circuit.friction import Paraboloid, Pyramid
 from circuit.problem import GraspProblem
 from fixedpoint.qformat import MIN_FRAC_BITS, Q_MAX, FormatError, QFormat, round_shift
-from fixedpoint.scaling import ScaledSetup, scale_for_format
+from fixedpoint.scaling import ScaledSetup, optimum_state, scale_for_format
 
 ACC_LIMIT = 2**31
 PARABOLOID, PYRAMID = 1, 2  # gfo_model
@@ -150,7 +150,7 @@ def check_range(p: FixedPointProblem) -> None:
     for name in ("weight_xx", "weight_xz", "weight_zx", "step_mu"):
         if np.any(np.abs(getattr(p, name)) > Q_MAX):
             raise FormatError(f"constants: {name} (built from a step times a constant) exceeds the 32-bit range of "
-                              f"Q{31 - p.frac_bits}.{p.frac_bits}; use fewer fraction bits or smaller steps")
+                              f"{p.format.name}; use fewer fraction bits or smaller steps")
     sums = coefficient_sums(p)
     worst = float(sums.max())
     if worst <= ACC_LIMIT:
@@ -160,36 +160,38 @@ def check_range(p: FixedPointProblem) -> None:
     while bits >= MIN_FRAC_BITS and worst * 2.0 ** (bits - p.frac_bits) > ACC_LIMIT:
         bits -= 1
     real = worst * 2.0**-p.frac_bits
-    hint = (f"; Q{31 - bits}.{bits} (frac_bits <= {bits}) would fit" if bits >= MIN_FRAC_BITS
+    hint = (f"; {QFormat(bits).name} (frac_bits <= {bits}) would fit" if bits >= MIN_FRAC_BITS
             else "; no 32-bit format fits it")
     raise FormatError(f"constants: an accumulation's coefficients sum to {real:.4g}, beyond the "
-                      f"{2.0 ** (31 - p.frac_bits):.4g} that Q{31 - p.frac_bits}.{p.frac_bits} can "
+                      f"{2.0 ** (31 - p.frac_bits):.4g} that {p.format.name} can "
                       f"accumulate without overflow{hint}")
+
+
+def check_supported(physical: GraspProblem, frac_bits: int) -> None:
+    """Refuse at once what no scaling can fix: a format outside 8..29, a friction model the core
+    does not run."""
+    QFormat(frac_bits)
+    core_friction(physical)
 
 
 def prepare(physical: GraspProblem, frac_bits: int, u_star=None) -> tuple[ScaledSetup, FixedPointProblem]:
     """Scale a physical problem for the format and quantise its constants. If it does not fit,
     the FormatError says which smaller number of fraction bits the whole problem does fit (found
     by preparing it again with fewer bits)."""
-    core_friction(physical)  # no format helps a friction model the core does not run
+    check_supported(physical, frac_bits)
+    if u_star is None:
+        u_star = optimum_state(physical)
     try:
         setup = scale_for_format(physical, frac_bits, u_star)
         return setup, FixedPointProblem.from_scaled(setup.problem, setup.scheme, frac_bits)
     except FormatError as err:
-        if u_star is None:
-            u_star = _optimum_state(physical)
         for bits in range(frac_bits - 1, MIN_FRAC_BITS - 1, -1):
             try:
                 setup = scale_for_format(physical, bits, u_star)
                 FixedPointProblem.from_scaled(setup.problem, setup.scheme, bits)
             except FormatError:
                 continue
-            raise FormatError(f"{err}; the whole problem fits Q{31 - bits}.{bits} (frac_bits={bits})") from None
+            raise FormatError(f"{err}; the whole problem fits {QFormat(bits).name} (frac_bits={bits})") from None
         raise FormatError(f"{err}; the whole problem fits no 32-bit format with at least {MIN_FRAC_BITS} "
                           "fraction bits") from None
 
-
-def _optimum_state(physical: GraspProblem):
-    from circuit.reference import reference_solve
-
-    return reference_solve(physical).state

@@ -97,6 +97,17 @@ class ScaledSetup:
     peak: float
 
 
+def optimum_state(physical: GraspProblem) -> np.ndarray:
+    """The physical optimum as a state (x, y, z), from ``circuit.reference.reference_solve``
+    (needs the ``reference`` extra, Clarabel); FormatError when there is none to scale by."""
+    from circuit.reference import reference_solve
+
+    solution = reference_solve(physical)
+    if not solution.success:
+        raise FormatError(f"problem: no optimum to scale by ({solution.status}: the grasp may not resist the wrench)")
+    return solution.state
+
+
 def scale_for_format(physical: GraspProblem, frac_bits: int, u_star=None, transient_steps: int = 5000) -> ScaledSetup:
     """Scale ``physical`` into the 32-bit format with ``frac_bits`` fraction bits and choose its
     steps (``circuit.discrete.choose_scheme`` on the scaled problem, whose cold-start run also
@@ -108,14 +119,7 @@ def scale_for_format(physical: GraspProblem, frac_bits: int, u_star=None, transi
     circuit.discrete.NoStableScheme when no step settles the map at any scale.
     """
     fmt = QFormat(frac_bits)
-    if u_star is None:
-        from circuit.reference import reference_solve
-
-        solution = reference_solve(physical)
-        if not solution.success:
-            raise FormatError(f"problem: no optimum to scale by ({solution.status}: the grasp may not resist the wrench)")
-        u_star = solution.state
-    u_star = np.asarray(u_star, dtype=float)
+    u_star = np.asarray(optimum_state(physical) if u_star is None else u_star, dtype=float)
     largest_force = float(np.abs(split_state(physical, u_star)[0]).max())
     largest_force = largest_force if largest_force > 0 else physical.force_scale
     objective = float(np.linalg.eigvalsh(physical.Q).max())

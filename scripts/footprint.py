@@ -84,14 +84,12 @@ def solver_bytes(target, arch, contacts: int, facets: int, work: Path) -> int:
     raise RuntimeError(f"no solver symbol in {obj}")
 
 
-def stack_bytes(target, arch, opt: str, work: Path) -> dict[str, int]:
-    """Stack frame per public function of the core (GCC -fstack-usage; gfo_step is inlined)."""
-    obj = work / f"gfo_stack{opt}.o"
-    subprocess.run([target.compiler, *WARNINGS, opt, *arch, "-fstack-usage", "-DGFO_MAX_CONTACTS=10",
-                    "-DGFO_MAX_FACETS=8", f"-I{ROOT / 'firmware_c' / 'include'}", "-c",
-                    str(ROOT / "firmware_c" / "src" / "gfo.c"), "-o", str(obj)], check=True)
+def stack_bytes(name: str, opt: str, work: Path) -> dict[str, int]:
+    """Stack frame per public function of the core (GCC -fstack-usage, in a build of its own with
+    the Makefile's flags otherwise; gfo_step is inlined)."""
+    build = targets.build(name, work / f"{name}{opt}-stack", opt=f"{opt} -fstack-usage")
     usage = {}
-    for line in obj.with_suffix(".su").read_text().splitlines():
+    for line in (build / "gfo.su").read_text().splitlines():
         where, size, _kind = line.split("\t")
         usage[where.rsplit(":", 1)[-1]] = int(size)
     return usage
@@ -198,7 +196,7 @@ def measure(names) -> dict:
                 entry["opts"][opt] = {
                     "core": berkeley_size(target, build / "gfo.o"),
                     "firmware": berkeley_size(target, build / "firmware.elf"),
-                    "stack": stack_bytes(target, arch, opt, work),
+                    "stack": stack_bytes(name, opt, work),
                     "helpers": helpers(target, build),
                     "counts": instruction_counts(name, build),
                     "traced": traced_costs(name, opt, work),

@@ -92,10 +92,6 @@ GFO_INLINE uint32_t gfo_larger_change(uint32_t largest, gfo_q before, gfo_q afte
 
 /* ---- sizes and checks ----------------------------------------------------------------------- */
 
-static int32_t gfo_state_size(const gfo_problem *p)
-{
-    return 3 * p->contacts + p->contacts * p->facets + 6;
-}
 
 static gfo_error gfo_check_steps(const gfo_q *steps, int32_t count, gfo_q largest)
 {
@@ -348,7 +344,6 @@ static void gfo_zero_state(gfo_solver *solver)
     size_t i;
     for (i = 0; i < sizeof solver->x / sizeof solver->x[0]; ++i) {
         solver->x[i] = 0;
-        solver->work[i] = 0;
     }
     for (i = 0; i < sizeof solver->y / sizeof solver->y[0]; ++i) {
         solver->y[i] = 0;
@@ -453,40 +448,44 @@ gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo
     return GFO_OK;
 }
 
-gfo_error gfo_get_forces(const gfo_solver *solver, gfo_q *forces, size_t length)
+/* The checks of a call that copies `length` values between a buffer and an initialised solver: the
+ * forces x (3m values) or the whole state (x, y, z: 3m + m K + 6). */
+static gfo_error gfo_check_copy(const gfo_solver *solver, const gfo_q *buffer, size_t length, int whole_state)
 {
     gfo_error e = gfo_check_solver(solver);
-    size_t i;
+    size_t expected;
     if (e != GFO_OK) {
         return e;
     }
-    if (forces == NULL) {
+    if (buffer == NULL) {
         return GFO_ERR_NULL;
     }
-    if (length != (size_t)(3 * solver->problem->contacts)) {
-        return GFO_ERR_SIZE;
+    expected = (size_t)(3 * solver->problem->contacts);
+    if (whole_state) {
+        expected += (size_t)(solver->problem->contacts * solver->problem->facets) + 6;
     }
-    for (i = 0; i < length; ++i) {
+    return length == expected ? GFO_OK : GFO_ERR_SIZE;
+}
+
+gfo_error gfo_get_forces(const gfo_solver *solver, gfo_q *forces, size_t length)
+{
+    gfo_error e = gfo_check_copy(solver, forces, length, 0);
+    size_t i;
+    for (i = 0; e == GFO_OK && i < length; ++i) {
         forces[i] = solver->x[i];
     }
-    return GFO_OK;
+    return e;
 }
 
 gfo_error gfo_get_state(const gfo_solver *solver, gfo_q *state, size_t length)
 {
-    gfo_error e = gfo_check_solver(solver);
+    gfo_error e = gfo_check_copy(solver, state, length, 1);
     size_t i, n, n_g;
     if (e != GFO_OK) {
         return e;
     }
-    if (state == NULL) {
-        return GFO_ERR_NULL;
-    }
-    if (length != (size_t)gfo_state_size(solver->problem)) {
-        return GFO_ERR_SIZE;
-    }
     n = (size_t)(3 * solver->problem->contacts);
-    n_g = (size_t)(solver->problem->contacts * solver->problem->facets);
+    n_g = length - n - 6;
     for (i = 0; i < n; ++i) {
         state[i] = solver->x[i];
     }
@@ -501,19 +500,13 @@ gfo_error gfo_get_state(const gfo_solver *solver, gfo_q *state, size_t length)
 
 gfo_error gfo_set_state(gfo_solver *solver, const gfo_q *state, size_t length)
 {
-    gfo_error e = gfo_check_solver(solver);
+    gfo_error e = gfo_check_copy(solver, state, length, 1);
     size_t i, n, n_g;
     if (e != GFO_OK) {
         return e;
     }
-    if (state == NULL) {
-        return GFO_ERR_NULL;
-    }
-    if (length != (size_t)gfo_state_size(solver->problem)) {
-        return GFO_ERR_SIZE;
-    }
     n = (size_t)(3 * solver->problem->contacts);
-    n_g = (size_t)(solver->problem->contacts * solver->problem->facets);
+    n_g = length - n - 6;
     for (i = 0; i < length; ++i) {
         if (i >= n && i < n + n_g && state[i] < 0) {
             return GFO_ERR_MULTIPLIER;

@@ -40,12 +40,14 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+for path in (ROOT, ROOT / "scripts"):
+    if str(path) not in sys.path:
+        sys.path.insert(0, str(path))
 
-from circuit.friction import parse_friction  # noqa: E402
-from circuit.problem import Contact, GraspProblem, paper_example, paper_wrench  # noqa: E402
-from fixedpoint.constants import PARABOLOID, FixedPointProblem, problem_arrays  # noqa: E402
+from circuit.problem import GraspProblem, paper_example, paper_wrench  # noqa: E402
+from error_study import sphere_grasp  # noqa: E402
+from fixedpoint.codegen import c_array, c_problem  # noqa: E402
+from fixedpoint.constants import FixedPointProblem, prepare  # noqa: E402
 from fixedpoint.model import BitTrueModel  # noqa: E402
 
 JSON_PATH = HERE / "vectors.json"
@@ -73,25 +75,16 @@ class Case:
 
 # ---- the problems ------------------------------------------------------------------------------
 
-def sphere_grasp(rng, contacts: int, friction: str, dense_objective: bool) -> GraspProblem:
-    """Fingertips spread over a sphere of radius 4 cm, pressing inwards; a 0.1 - 0.5 kg object
-    under gravity with a small disturbance torque (N, N m). Dense objectives are SPD with a
-    linear term (they exercise the core's dense-Q path)."""
-    radius = 0.04
-    directions = rng.normal(size=(contacts, 3))
-    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    mu = rng.uniform(0.5, 0.9, size=contacts)
-    cs = tuple(Contact.make(radius * d, -d, float(k)) for d, k in zip(directions, mu))
-    mass = rng.uniform(0.1, 0.5)
-    wrench = np.concatenate([[0.0, 0.0, 9.8 * mass], rng.uniform(-0.01, 0.01, size=3)])
+def sphere_grasp_with_objective(rng, contacts: int, friction: str, dense_objective: bool) -> GraspProblem:
+    """The error study's seeded sphere grasp (``error_study.sphere_grasp``: fingertips on a 4 cm
+    sphere, a 0.1 - 0.5 kg object); with ``dense_objective``, then an SPD Q with a linear term q
+    drawn after it (they exercise the core's dense-Q path)."""
+    problem = sphere_grasp(rng, contacts, friction)
+    if not dense_objective:
+        return problem
     n = 3 * contacts
-    if dense_objective:
-        a = rng.normal(size=(n, n))
-        Q = np.eye(n) + 0.3 * a @ a.T / n
-        q = rng.uniform(-0.2, 0.2, size=n)
-    else:
-        Q, q = np.eye(n), np.zeros(n)
-    return GraspProblem(cs, wrench, parse_friction(friction), Q, q)
+    a = rng.normal(size=(n, n))
+    return dataclasses.replace(problem, Q=np.eye(n) + 0.3 * a @ a.T / n, q=rng.uniform(-0.2, 0.2, size=n))
 
 
 def resistible_sphere_grasp(rng, contacts, friction, dense_objective):
@@ -100,7 +93,7 @@ def resistible_sphere_grasp(rng, contacts, friction, dense_objective):
     from circuit.reference import reference_solve  # the `reference` extra (Clarabel)
 
     while True:
-        problem = sphere_grasp(rng, contacts, friction, dense_objective)
+        problem = sphere_grasp_with_objective(rng, contacts, friction, dense_objective)
         solution = reference_solve(problem)
         if solution.success:
             return problem, solution.state
@@ -108,10 +101,7 @@ def resistible_sphere_grasp(rng, contacts, friction, dense_objective):
 
 def _case(name, description, physical, physical_rows, u_star=None, *, first_steps, steps_per_row=0,
           final_steps, final_tolerance, row_factor=1.0):
-    from fixedpoint.scaling import scale_for_format
-
-    setup = scale_for_format(physical, FRAC_BITS, u_star)
-    fixed = FixedPointProblem.from_scaled(setup.problem, setup.scheme, FRAC_BITS)
+    setup, fixed = prepare(physical, FRAC_BITS, u_star)
     rows = fixed.format.quantise(row_factor * setup.scaling.wrench(np.atleast_2d(physical_rows)), "wrench")
     return Case(name, description, fixed, rows, first_steps, steps_per_row, final_steps, final_tolerance,
                 setup.scaling.force, setup.scaling.length)
@@ -164,7 +154,7 @@ def save_cases(cases, path=JSON_PATH) -> None:
 def load_cases(path=JSON_PATH) -> list[Case]:
     cases = []
     for d in json.loads(Path(path).read_text()):
-        arrays = {k: np.asarray(d[k], dtype=np.int64).reshape(np.shape(d[k])) for k in _ARRAYS}
+        arrays = {k: np.asarray(d[k], dtype=np.int64) for k in _ARRAYS}
         fixed = FixedPointProblem(d["frac_bits"], d["model"], d["facets"], **arrays)
         cases.append(Case(d["name"], d["description"], fixed, np.asarray(d["rows"], dtype=np.int64).reshape(-1, 6),
                           d["first_steps"], d["steps_per_row"], d["final_steps"], d["final_tolerance"],
@@ -173,19 +163,6 @@ def load_cases(path=JSON_PATH) -> list[Case]:
 
 
 # ---- the C header ------------------------------------------------------------------------------
-
-def _c_array(name: str, values) -> str:
-    values = [int(v) for v in np.ravel(values)] or [0]  # C has no empty arrays
-    lines, line = [], "   "
-    for v in values:
-        item = f" {v}," if v != -2**31 else " INT32_MIN,"
-        if len(line) + len(item) > 100:
-            lines.append(line)
-            line = "   "
-        line += item
-    lines.append(line)
-    return f"static const gfo_q {name}[{len(values)}] = {{\n" + "\n".join(lines) + "\n};\n"
-
 
 def render_header(cases) -> str:
     """vectors.h from the cases (a pure function of them: same cases, same text)."""
@@ -197,18 +174,9 @@ def render_header(cases) -> str:
            f"GFO_MAX_FACETS < {max(c.fixed.facets for c in cases)}",
            '#error "GFO_MAX_CONTACTS or GFO_MAX_FACETS too small for the vectors"', "#endif", ""]
     for i, c in enumerate(cases):
-        f = c.fixed
-        diagonal = f.q_diagonal
         out.append(f"/* {c.name}: {c.description} */")
-        arrays = problem_arrays(f)
-        for name, values in arrays.items():
-            out.append(_c_array(f"fw_case{i}_{name}", values))
-        out.append(_c_array(f"fw_case{i}_rows", c.rows))
-        model = "GFO_PARABOLOID" if f.model == PARABOLOID else "GFO_PYRAMID"
-        fields = "".join(f"    .{name} = fw_case{i}_{name},\n" for name in arrays)
-        out.append(f"static const gfo_problem fw_case{i}_problem = {{\n    .model = {model},\n"
-                   f"    .contacts = {f.m},\n    .facets = {f.facets},\n    .q_diagonal = {int(diagonal)},\n"
-                   f"{fields}}};\n")
+        out.append(c_array(f"fw_case{i}_rows", c.rows))
+        out += c_problem(f"fw_case{i}", c.fixed)
     out.append(f"#define FW_CASE_COUNT {len(cases)}")
     out.append("static const fw_case fw_cases[FW_CASE_COUNT] = {")
     for i, c in enumerate(cases):

@@ -54,9 +54,6 @@ TARGETS = {t.name: t for t in (
     Target("rv32", "RISC-V rv32imac, QEMU virt, -bios none", "riscv64-unknown-elf-gcc", "qemu-system-riscv32",
            ("-M", "virt", "-bios", "none", *_VIRT_IO), ("gcc-riscv64-unknown-elf", "qemu-system-misc")),
 )}
-# every Debian package the emulated tests need (no C library is linked, so libnewlib-arm-none-eabi
-# is not among them; libgcc comes with each compiler package)
-APT_PACKAGES = ("make", "gcc", "gcc-arm-none-eabi", "qemu-system-arm", "qemu-system-misc", "gcc-riscv64-unknown-elf")
 
 
 class TargetError(RuntimeError):

@@ -246,7 +246,6 @@ static void test_messages(void)
     CHECK(gfo_status_message(GFO_MAX_STEPS)[0] == 'n');
     CHECK(gfo_status_message(GFO_SATURATED)[0] == 's');
     CHECK(gfo_status_message((gfo_status)9)[0] == 'u');
-    CHECK(gfo_frac_bits() == GFO_FRAC_BITS);
 }
 
 static void test_first_step_by_hand(void)
