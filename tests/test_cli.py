@@ -4,7 +4,6 @@ import json
 import re
 import shutil
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,12 +11,8 @@ import pytest
 from circuit.cli import fixed_outcome, main
 from circuit.problem import paper_example
 from circuit.reference import reference_solve
+from support import PAPER_NORM, PAPER_T, ROOT
 
-# The paper's example at theta = 0, solved by hand: by symmetry contacts 1 and 3 each carry half the
-# load 0.988 N as tangential force t = 0.494 N along z, contact 2 carries nothing, and the smallest
-# normal force that friction allows is n = t^2 / mu (paraboloid) or n = t / mu (Coulomb cone).
-T, MU = 0.494, 0.6
-HAND_NORM = {"paraboloid": np.sqrt(2 * (T**2 + (T**2 / MU) ** 2)), "cone": np.sqrt(2 * (T**2 + (T / MU) ** 2))}
 
 
 @pytest.fixture(scope="module")
@@ -41,12 +36,12 @@ def test_solve_matches_the_hand_solution(capsys, paper_file, method, friction):
     assert report["status"] == "solved"
     assert report["method"] == method and report["friction"] == friction
     tolerance = 1e-6 if friction == "paraboloid" else 1e-4
-    assert report["force_norm"] == pytest.approx(HAND_NORM[friction], rel=tolerance)
+    assert report["force_norm"] == pytest.approx(PAPER_NORM[friction], rel=tolerance)
     assert report["residuals"]["equilibrium"] < 1e-8
     assert report["residuals"]["friction"] < 1e-8
     f1, f2, f3 = (np.array(f["local"]) for f in report["forces"])
-    assert abs(f1[1]) == pytest.approx(T, rel=tolerance) and abs(f3[1]) == pytest.approx(T, rel=tolerance)
-    assert np.linalg.norm(f2) < 1e-4 * HAND_NORM[friction]
+    assert abs(f1[1]) == pytest.approx(PAPER_T, rel=tolerance) and abs(f3[1]) == pytest.approx(PAPER_T, rel=tolerance)
+    assert np.linalg.norm(f2) < 1e-4 * PAPER_NORM[friction]
     # contact 1 presses along -y in the object frame (its inward normal)
     assert report["forces"][0]["object"][1] == pytest.approx(-f1[2], abs=1e-12)
 
@@ -92,7 +87,7 @@ def test_example_prints_a_loadable_problem(capsys, tmp_path):
     path = tmp_path / "example.json"
     path.write_text(capsys.readouterr().out)
     code, report = run_json(capsys, path, "--method", "reference")
-    assert code == 0 and report["force_norm"] == pytest.approx(HAND_NORM["paraboloid"], rel=1e-6)
+    assert code == 0 and report["force_norm"] == pytest.approx(PAPER_NORM["paraboloid"], rel=1e-6)
 
 
 def test_circuit_prints_the_paper_counts(capsys):
@@ -111,7 +106,7 @@ def test_hardware_commands_are_registered(capsys, paper_file):
 # --- the fixed-point core: solve --method fixed and codegen --------------------------------------
 
 FIXED_FRICTIONS = ["paraboloid", "pyramid:20"]
-FIRMWARE = Path(__file__).resolve().parent.parent / "firmware_c"
+FIRMWARE = ROOT / "firmware_c"
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 
 
@@ -124,7 +119,7 @@ def test_solve_fixed_matches_the_reference(capsys, paper_file, friction):
     x = np.concatenate([f["local"] for f in report["forces"]])
     assert np.linalg.norm(x - x_ref) <= 1e-6 * np.linalg.norm(x_ref)  # issue 3's target for Q7.24
     if friction == "paraboloid":
-        assert report["force_norm"] == pytest.approx(HAND_NORM["paraboloid"], rel=1e-6)
+        assert report["force_norm"] == pytest.approx(PAPER_NORM["paraboloid"], rel=1e-6)
 
 
 def test_solve_fixed_out_of_steps_exits_nonzero(capsys, paper_file):

@@ -57,8 +57,15 @@ def test_resistors_counted_by_hand_from_the_grasp_matrix():
     assert d.inverted == inverted
     assert len(d.resistors) == integrator_inputs + 2 * len(inverted) + 3 * p.n_g
     assert len(d.resistors) == 95 and len(inverted) == 11  # the paper's example, from the numbers above
+    # R0 / |gain|: the connection weights' gains are Q's and G's entries, every other input is unity
+    # (a = b = 1 V per unit here)
     for r in d.resistors:
-        assert r.ohms == pytest.approx(d.r0 / abs(r.weight), rel=1e-12)
+        gain = 1.0
+        if r.amp.startswith("int:") and r.signal[0] in "xz":
+            row, column = int(r.amp[5:]) - 1, int(r.signal[1:]) - 1  # 'int:x3' from 'z6': row 2, column 5
+            kinds = r.amp[4] + r.signal[0]
+            gain = p.Q[row, column] if kinds == "xx" else G[column, row] if kinds == "xz" else G[row, column]
+        assert r.ohms == pytest.approx(d.r0 / abs(gain), rel=1e-12), r
 
 
 def test_ideal_parts_are_the_ideal_circuit():

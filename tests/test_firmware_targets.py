@@ -4,35 +4,24 @@ the bit-true Python model (fixedpoint.model) computes: a digest of the state aft
 the outcome of a final run and the final state, for every built-in test problem.
 
 A missing tool (compiler, QEMU, make) skips the target with the reason, except under CI=true,
-where it fails: CI must run the emulated targets. Debian packages: see targets.APT_PACKAGES.
+where it fails: CI must run the emulated targets. Debian packages: scripts/test.sh installs them.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from support import ROOT, load_script
+
 TARGETS_DIR = ROOT / "firmware_c" / "targets"
-
-
-def _load(name):
-    spec = importlib.util.spec_from_file_location(f"gfo_fw_{name}", TARGETS_DIR / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
-vectors = _load("make_vectors")
-targets = _load("targets")
+vectors = load_script(TARGETS_DIR / "make_vectors.py", "gfo_fw_make_vectors")
+targets = load_script(TARGETS_DIR / "targets.py", "gfo_fw_targets")
 CROSS = sorted(targets.TARGETS)
 
 

@@ -20,14 +20,11 @@ from fixedpoint.binding import COMPILED_FRAC_BITS, MAX_CONTACTS, CCore, CoreErro
 from fixedpoint.core import FixedPointSolver
 from fixedpoint.model import BitTrueModel
 from fixedpoint.qformat import FormatError
+from support import examples, relative_error
 
 PAPER_TARGET = 1e-6
 GENERATED_TARGET = 1e-5
 MODELS = ["paraboloid", "pyramid:20"]
-
-
-def relative_error(x, x_ref):
-    return float(np.linalg.norm(np.ravel(x) - x_ref) / np.linalg.norm(x_ref))
 
 
 @functools.cache
@@ -57,7 +54,7 @@ def test_paper_example_against_float_map(friction):
     assert relative_error(result.forces, x_float) <= PAPER_TARGET
 
 
-@settings(max_examples=6)
+@settings(max_examples=examples(6))
 @given(resistible_grasps(3, 10, frictions=st.sampled_from(MODELS)))
 def test_generated_grasps_against_reference(problem):
     reference = reference_solve(problem)

@@ -11,22 +11,21 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from circuit.problem import paper_example, paper_wrench
-from circuit.reference import reference_solve
 from circuit.testing import resistible_grasps
 from fixedpoint.binding import COMPILED_FRAC_BITS, CCore
-from fixedpoint.constants import FixedPointProblem
+from fixedpoint.constants import prepare
 from fixedpoint.core import deadband
 from fixedpoint.model import BitTrueModel
 from fixedpoint.qformat import Q_MAX
-from fixedpoint.scaling import scale_for_format
+from support import examples
 
 F = COMPILED_FRAC_BITS
 
 
 def fixed_problem(problem):
-    setup = scale_for_format(problem, F, reference_solve(problem).state)
-    fixed = FixedPointProblem.from_scaled(setup.problem, setup.scheme, F)
-    return fixed, fixed.format.quantise(setup.problem.wrench)
+    """The core's constants, the scaled wrench and the scaling of a physical problem."""
+    setup, fixed = prepare(problem, F)
+    return fixed, fixed.format.quantise(setup.problem.wrench), setup
 
 
 @functools.cache
@@ -59,21 +58,21 @@ def assert_lockstep(fixed, wrench, steps, state=None):
 
 
 def test_paper_example_every_step(paper_fixed):
-    fixed, wrench = paper_fixed
+    fixed, wrench, _ = paper_fixed
     core, saturations = assert_lockstep(fixed, wrench, 400)
     assert saturations == 0
     assert np.any(core.state != 0)
 
 
 def test_zero_wrench_stays_at_zero(paper_fixed):
-    fixed, _ = paper_fixed
+    fixed, _, _ = paper_fixed
     core, saturations = assert_lockstep(fixed, np.zeros(6, np.int64), 20)
     assert saturations == 0
     assert np.all(core.state == 0)  # zero is the exact optimum and an exact fixed point
 
 
 def test_saturating_wrench(paper_fixed):
-    fixed, wrench = paper_fixed
+    fixed, wrench, _ = paper_fixed
     huge = np.clip(wrench * 40, -Q_MAX, Q_MAX)
     _, saturations = assert_lockstep(fixed, huge, 60)
     assert saturations > 0
@@ -82,14 +81,14 @@ def test_saturating_wrench(paper_fixed):
 @pytest.mark.parametrize("mu_raw", [1, 2**30])
 def test_tiny_and_huge_mu_paraboloid(mu_raw):
     """mu of one LSB, and the largest paraboloid mu the overflow check admits (2^30 raw)."""
-    fixed, wrench = paper_fixed_problem("paraboloid")
+    fixed, wrench, _ = paper_fixed_problem("paraboloid")
     fixed = replace(fixed, mu=np.full(fixed.m, mu_raw, np.int64))
     assert_lockstep(fixed, wrench, 150)
 
 
 @pytest.mark.parametrize("scale", [1e-6, 3.0])
 def test_tiny_and_huge_mu_pyramid(scale):
-    fixed, wrench = paper_fixed_problem("pyramid:20")
+    fixed, wrench, _ = paper_fixed_problem("pyramid:20")
     fixed = replace(fixed, mu=np.maximum(1, np.floor(fixed.mu * scale)).astype(np.int64))
     assert_lockstep(fixed, wrench, 150)
 
@@ -97,7 +96,7 @@ def test_tiny_and_huge_mu_pyramid(scale):
 def test_random_states_over_the_whole_range(paper_fixed):
     """One step from random states and wrenches anywhere in the 32-bit range: every narrowing
     saturates somewhere, and the core and the model still agree, counts included."""
-    fixed, _ = paper_fixed
+    fixed, _, _ = paper_fixed
     rng = np.random.default_rng(20261214)
     n, n_g = 3 * fixed.m, fixed.n_g
     for trial in range(40):
@@ -108,17 +107,16 @@ def test_random_states_over_the_whole_range(paper_fixed):
         assert_lockstep(fixed, wrench, 2, state)
 
 
-@settings(max_examples=6)
+@settings(max_examples=examples(6))
 @given(resistible_grasps(3, 10, frictions=st.sampled_from(["paraboloid", "pyramid:20"])))
 def test_generated_grasps_every_step(problem):
-    fixed, wrench = fixed_problem(problem)
+    fixed, wrench, _ = fixed_problem(problem)
     assert_lockstep(fixed, wrench, 150)
 
 
 def test_batch_model_equals_separate_cores():
     """A batch of loads (the paper's moving load at six angles) in one model run equals six cores."""
-    fixed, _ = paper_fixed_problem("paraboloid")
-    setup = scale_for_format(paper_example("paraboloid"), F, reference_solve(paper_example("paraboloid")).state)
+    fixed, _, setup = paper_fixed_problem("paraboloid")
     thetas = np.linspace(0, 2 * np.pi, 6, endpoint=False)
     wrenches = np.stack([fixed.format.quantise(setup.scaling.wrench(paper_wrench(t))) for t in thetas])
     model = BitTrueModel([fixed] * len(thetas))

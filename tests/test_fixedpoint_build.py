@@ -6,11 +6,12 @@ reproduces the paper's forces. Needs the system packages gcc, clang and make."""
 import re
 import shutil
 import subprocess
-from pathlib import Path
 
 import pytest
 
-FIRMWARE = Path(__file__).resolve().parent.parent / "firmware_c"
+from support import PAPER_NORMAL, PAPER_T, ROOT
+
+FIRMWARE = ROOT / "firmware_c"
 COMPILERS = ["gcc", "clang"]
 
 
@@ -31,9 +32,10 @@ def test_unit_tests_and_example(target, compiler, tmp_path):
     summaries = re.findall(r"GFO_FRAC_BITS=(\d+)\): (\d+) checks, (\d+) failures", output)
     assert [bits for bits, _, _ in summaries] == ["8", "16", "24", "28"]
     assert all(int(checks) > 100 and failures == "0" for _, checks, failures in summaries)
-    # the host example: the paper's optimum (0, -0.494, 0.406727), (0, 0, 0), (0, 0.494, 0.406727) N
+    # the host example: the paper's optimum (0, -T, n), (0, 0, 0), (0, T, n) N
     fingers = re.findall(r"finger \d: t1 ([-+.\d]+)  t2 ([-+.\d]+)  n ([-+.\d]+) N", output)
-    expected = [(0, -0.494, 0.406727), (0, 0, 0), (0, 0.494, 0.406727)]
+    n = PAPER_NORMAL["paraboloid"]
+    expected = [(0, -PAPER_T, n), (0, 0, 0), (0, PAPER_T, n)]
     assert len(fingers) == 3
     for printed, optimum in zip(fingers, expected):
         assert all(abs(float(p) - o) <= 2e-6 for p, o in zip(printed, optimum))

@@ -3,21 +3,14 @@ with m = 3, at F = 20 and F = 24. Its errors hold the bound docs/fixedpoint.md s
 the ones the docs print (so the docs' numbers come from the script, not from a hand), and its
 batched bit-true runs agree with the C core itself on a case the compiled format can run."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from fixedpoint.binding import COMPILED_FRAC_BITS
 from fixedpoint.core import FixedPointSolver
+from support import ROOT, load_script, relative_error
 
-ROOT = Path(__file__).resolve().parent.parent
-spec = importlib.util.spec_from_file_location("error_study", ROOT / "scripts" / "error_study.py")
-error_study = importlib.util.module_from_spec(spec)
-sys.modules["error_study"] = error_study  # its dataclasses look their module up while being defined
-spec.loader.exec_module(error_study)
+error_study = load_script(ROOT / "scripts" / "error_study.py", "error_study")
 
 
 @pytest.fixture(scope="module")
@@ -67,5 +60,4 @@ def test_batched_model_agrees_with_the_c_core():
     result = solver.solve(error_study.MAX_STEPS)
     x_star = group.optima[0][:9]
     assert result.status == outcome.status and result.steps == outcome.steps
-    assert np.linalg.norm(np.ravel(result.forces) - x_star) / np.linalg.norm(x_star) == pytest.approx(
-        outcome.total, rel=1e-12)
+    assert relative_error(result.forces, x_star) == pytest.approx(outcome.total, rel=1e-12)

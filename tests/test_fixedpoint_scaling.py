@@ -17,12 +17,13 @@ from circuit.testing import resistible_grasps
 from fixedpoint.constants import FixedPointProblem, check_range, prepare
 from fixedpoint.qformat import FormatError, QFormat
 from fixedpoint.scaling import PEAK_SHARE, Scaling, scale_for_format
+from support import examples
 
 MODELS = ["paraboloid", "pyramid:20"]
 scales = st.floats(0.01, 100.0)
 
 
-@settings(max_examples=10)
+@settings(max_examples=examples(10))
 @given(resistible_grasps(2, 8, frictions=st.sampled_from(MODELS), random_objective=True), scales, scales, scales)
 def test_scaled_problem_has_the_same_physical_optimum(problem, force, length, objective):
     scaling = Scaling(force, length, objective)
@@ -32,7 +33,7 @@ def test_scaled_problem_has_the_same_physical_optimum(problem, force, length, ob
     assert np.linalg.norm(scaling.forces(scaled.x) - x) <= 1e-7 * np.linalg.norm(x)
 
 
-@settings(max_examples=10)
+@settings(max_examples=examples(10))
 @given(resistible_grasps(2, 8, frictions=st.sampled_from(MODELS), random_objective=True), scales, scales, scales)
 def test_state_mapping_gives_a_kkt_point_of_the_scaled_problem(problem, force, length, objective):
     """y~ = y / c (paraboloid) or y / (c s) (pyramid), z~ = D z / (c s): the physical optimum's

@@ -17,6 +17,7 @@ from circuit.problem import Contact, GraspProblem
 from circuit.reference import reference_solve
 from circuit.simulate import settle, simulate
 from circuit.testing import check_optimality, resistible_grasps, unresistible_grasps
+from support import examples, relative_error
 
 PYRAMIDS = st.integers(3, 20).map(lambda k: f"pyramid:{k}")
 # the model strategies and the relative force error allowed against the reference: the network's
@@ -32,17 +33,13 @@ DISCRETE_MAX_STEPS = 20_000
 UNRESISTIBLE_MAX_TIME = 100.0  # time constants: enough to show the drift, short enough to stay fast
 
 
-def relative_error(x, reference):
-    return float(np.linalg.norm(x - reference) / np.linalg.norm(reference))
-
-
 def forces(problem, u):
     return split_state(problem, u)[0]
 
 
 @pytest.mark.parametrize("model", sorted(MODELS))
 @given(data=st.data())
-@settings(max_examples=6)
+@settings(max_examples=examples(6))
 def test_network_equilibrium_matches_the_reference(model, data):
     frictions, tolerance = MODELS[model]
     problem = data.draw(resistible_grasps(frictions=frictions), label="problem")
@@ -64,7 +61,7 @@ def test_network_equilibrium_matches_the_reference(model, data):
 
 @pytest.mark.parametrize("model", sorted(MODELS))
 @given(data=st.data())
-@settings(max_examples=2)
+@settings(max_examples=examples(2))
 def test_trajectories_keep_y_nonnegative_and_decrease_V_to_zero_and_E_never_increases(model, data):
     frictions, _ = MODELS[model]
     problem = data.draw(resistible_grasps(frictions=frictions), label="problem")
@@ -99,7 +96,7 @@ def test_trajectories_keep_y_nonnegative_and_decrease_V_to_zero_and_E_never_incr
 
 
 @given(resistible_grasps(frictions=st.one_of(st.just("paraboloid"), PYRAMIDS)))
-@settings(max_examples=2)
+@settings(max_examples=examples(2))
 def test_lam_changes_the_speed_not_the_answer(problem):
     runs = {lam: settle(problem, lam=lam, max_time=SETTLE_MAX_TIME) for lam in (1.0, 100.0, 1000.0)}
     assert all(run.status == "converged" for run in runs.values())
@@ -115,7 +112,7 @@ def test_lam_changes_the_speed_not_the_answer(problem):
 
 
 @given(unresistible_grasps())
-@settings(max_examples=4)
+@settings(max_examples=examples(4))
 def test_unresistible_loads_are_reported_not_settled(problem):
     result = settle(problem, max_time=UNRESISTIBLE_MAX_TIME)
     assert result.status == "not_settled" and not result.success

@@ -1,8 +1,6 @@
 """The reference solvers (circuit/reference.py) against hand-derived optima, first-principles KKT
 checks, SLSQP, ECOS, and grasps that cannot resist their load."""
 
-import os
-
 import ecos
 import numpy as np
 import pytest
@@ -11,12 +9,11 @@ import scipy.sparse as sp
 from circuit.network import kkt_residuals, network_rhs
 from circuit.problem import Contact, GraspProblem, paper_example
 from circuit.reference import can_resist, general_solve, reference_solve
+from support import LONG, PAPER_NORMAL, PAPER_T
 
 MODELS = ("paraboloid", "cone", "pyramid:20")
 THETAS = (0.0, 0.7, 2.0, 3.5, 5.5)
-RANDOM_COUNT = 100 if os.environ.get("GFONET_LONG") == "1" else 12  # random grasps per test
-T_PAPER = 0.494  # N: half of M g + M v^2 / r = 0.988 N, carried by each of contacts 1 and 3
-MU_PAPER = 0.6
+RANDOM_COUNT = 100 if LONG else 12  # random grasps per test
 
 
 # --- first principles: equilibrium and KKT written out here, from SPEC.md section 1 ----------
@@ -83,18 +80,14 @@ def check_kkt(problem, solution, tol):
 # contact 3) and contact 2 nothing. The least normal force N then makes the contact friction
 # constraint active: paraboloid T^2 = mu N, cone T = mu N, pyramid:20 T = mu cos(pi/20) N
 # (t2 is the facet normal a_5 = 90 deg at contact 1 and a_15 = 270 deg at contact 3).
-@pytest.mark.parametrize("model, normal_force", [
-    ("paraboloid", T_PAPER**2 / MU_PAPER),
-    ("cone", T_PAPER / MU_PAPER),
-    ("pyramid:20", T_PAPER / (MU_PAPER * np.cos(np.pi / 20))),
-])
+@pytest.mark.parametrize("model, normal_force", sorted(PAPER_NORMAL.items()))
 def test_paper_example_theta_zero_by_hand(model, normal_force):
     solution = reference_solve(paper_example(model, 0.0))
     assert solution.status == "optimal" and solution.refined
-    expected = np.array([0, -T_PAPER, normal_force, 0, 0, 0, 0, T_PAPER, normal_force])
+    expected = np.array([0, -PAPER_T, normal_force, 0, 0, 0, 0, PAPER_T, normal_force])
     np.testing.assert_allclose(solution.x, expected, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(np.linalg.norm(solution.x), np.sqrt(2 * (T_PAPER**2 + normal_force**2)), rtol=1e-12)
-    assert solution.objective == pytest.approx(T_PAPER**2 + normal_force**2, rel=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(solution.x), np.sqrt(2 * (PAPER_T**2 + normal_force**2)), rtol=1e-12)
+    assert solution.objective == pytest.approx(PAPER_T**2 + normal_force**2, rel=1e-12)
     k = solution.y.size // 3
     assert np.all(solution.y.reshape(3, k)[[0, 2]].max(axis=1) > 0)  # contacts 1, 3 press on their limit
 
@@ -224,7 +217,7 @@ def test_reference_agrees_with_slsqp(model):
 def ecos_coulomb(problem):
     """minimise tau + q'x  s.t.  |(L'x, tau - 1/2)| <= tau + 1/2 (i.e. x'Qx/2 <= tau, Q = L L'),
     |t_i| <= mu_i x_i3, G x = -f_ext; variables (x, tau). Returns x."""
-    n, m = 3 * problem.m, problem.m
+    n = 3 * problem.m
     L = np.linalg.cholesky(problem.Q)
     objective_cone = np.zeros((n + 2, n + 1))
     objective_cone[0, n] = -1

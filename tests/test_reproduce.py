@@ -20,11 +20,8 @@ from matplotlib.image import imread
 from circuit.problem import paper_example
 from circuit.reproduce import FIGURES, ReproduceError, reproduce
 from circuit.testing import check_optimality
+from support import PAPER_MU, PAPER_NORM, PAPER_NORMAL, PAPER_T
 
-MASS, GRAVITY, SPEED, RADIUS, MU = 0.1, 9.8, 0.2, 0.5, 0.6
-T = (MASS * GRAVITY + MASS * SPEED**2 / RADIUS) / 2  # tangential force of contacts 1 and 3, N
-NORMAL = {"paraboloid": T**2 / MU, "cone": T / MU, "pyramid:20": T / (MU * math.cos(math.pi / 20))}
-HAND_NORM = {model: math.sqrt(2 * (T**2 + n**2)) for model, n in NORMAL.items()}
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +54,7 @@ def test_figures_are_real_pictures(run, figure):
 def test_theta0_optima_match_the_hand_solution(run):
     _, summary, _ = run
     theta0 = summary["theta0"]
-    for model, norm in HAND_NORM.items():
+    for model, norm in PAPER_NORM.items():
         assert theta0[model]["reference"]["norm_N"] == pytest.approx(norm, rel=1e-9)
         # the cone network solves the smoothed cone, within 1e-4 of Coulomb (issue 2)
         assert theta0[model]["network"]["norm_N"] == pytest.approx(norm, rel=1e-4 if model == "cone" else 1e-6)
@@ -65,7 +62,7 @@ def test_theta0_optima_match_the_hand_solution(run):
         # contact 2 carries nothing (the smoothed cone keeps a normal force of about 2 eps / mu there,
         # eps = 1e-6 of the force scale, to stay strictly inside Coulomb's cone)
         assert np.linalg.norm(x[1]) < (1e-5 if model == "cone" else 1e-6)
-        assert abs(x[0, 2]) == pytest.approx(NORMAL[model], rel=1e-4)
+        assert abs(x[0, 2]) == pytest.approx(PAPER_NORMAL[model], rel=1e-4)
     norms = [theta0[m]["reference"]["norm_N"] for m in ("paraboloid", "cone", "pyramid:20")]
     assert norms == sorted(norms) and norms[0] < norms[1] < norms[2]
 
@@ -82,7 +79,7 @@ def _coulomb_ratio_by_hand(forces):
     x = np.array(forces).reshape(3, 3)
     tangential, normal = np.hypot(x[:, 0], x[:, 1]), x[:, 2]
     loaded = np.linalg.norm(x, axis=1) > 1e-6
-    return tangential[loaded] / (MU * normal[loaded])
+    return tangential[loaded] / (PAPER_MU * normal[loaded])
 
 
 def test_slip_verdicts_at_theta0(run):
@@ -90,9 +87,9 @@ def test_slip_verdicts_at_theta0(run):
     theta0 = summary["theta0"]
     paraboloid = _coulomb_ratio_by_hand(theta0["paraboloid"]["reference"]["forces_N"])
     # on the paraboloid's boundary mu n = t^2, so the ratio is 1 / t (t in N)
-    assert paraboloid == pytest.approx([1 / T, 1 / T], rel=1e-9)
+    assert paraboloid == pytest.approx([1 / PAPER_T, 1 / PAPER_T], rel=1e-9)
     assert theta0["paraboloid"]["reference"]["slips"] and theta0["paraboloid"]["network"]["slips"]
-    assert theta0["paraboloid"]["reference"]["max_coulomb_ratio"] == pytest.approx(1 / T, rel=1e-9)
+    assert theta0["paraboloid"]["reference"]["max_coulomb_ratio"] == pytest.approx(1 / PAPER_T, rel=1e-9)
     assert np.all(_coulomb_ratio_by_hand(theta0["cone"]["reference"]["forces_N"]) <= 1 + 1e-9)
     pyramid = _coulomb_ratio_by_hand(theta0["pyramid:20"]["reference"]["forces_N"])
     assert pyramid == pytest.approx([math.cos(math.pi / 20)] * 2, rel=1e-9)
@@ -106,8 +103,8 @@ def test_along_the_path(run):
     # the load |f_ext| stays within M g +- f_c, so every norm stays near the theta = 0 values
     for key, model in (("network_paraboloid", "paraboloid"), ("network_pyramid", "pyramid:20"),
                        ("coulomb_optimum", "cone")):
-        assert 0.9 * HAND_NORM[model] < path[key]["norm_min_N"] <= path[key]["norm_max_N"]
-        assert path[key]["norm_max_N"] == pytest.approx(HAND_NORM[model], rel=1e-4)
+        assert 0.9 * PAPER_NORM[model] < path[key]["norm_min_N"] <= path[key]["norm_max_N"]
+        assert path[key]["norm_max_N"] == pytest.approx(PAPER_NORM[model], rel=1e-4)
     # models nested as pyramid inside cone; the paraboloid is looser than both at these forces
     assert path["network_paraboloid"]["norm_max_N"] < path["coulomb_optimum"]["norm_min_N"]
     assert path["coulomb_optimum"]["norm_min_N"] <= path["pyramid_optimum"]["norm_min_N"]

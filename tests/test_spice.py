@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
 from circuit.components import Scaling, design, nominal_parts, opamp_nonideal
 from circuit.diagram import fig1_diagram
@@ -19,12 +18,9 @@ from circuit.simulate import settle, simulate
 from circuit.spice import SpiceError, netlist, run, simulate_spice
 from circuit.testing import resistible_grasps
 from circuit.tolerance import IDEAL_PARTS, sample_parts
+from support import examples, integrate_to_rest, relative_error
 
 TARGET = 1e-6  # relative force error of the behavioural netlist (issue 5)
-
-
-def relative_error(x, x_star):
-    return np.linalg.norm(x - x_star) / np.linalg.norm(x_star)
 
 
 def generated_grasp(seed, m, friction):
@@ -65,7 +61,7 @@ def test_behavioural_generated_grasps_settle_to_the_optimum(seed, m, friction):
     settles_in_ngspice_to_the_optimum(generated_grasp(seed, m, friction))
 
 
-@settings(max_examples=2)  # each example is an ngspice run of up to a few seconds
+@settings(max_examples=examples(2))  # each example is an ngspice run of up to a few seconds
 @given(resistible_grasps(min_contacts=2, max_contacts=10, frictions=st.sampled_from(["paraboloid", "pyramid:6"])))
 def test_behavioural_grasps_of_the_testing_kit_settle_to_the_optimum(p):
     settles_in_ngspice_to_the_optimum(p)
@@ -102,9 +98,7 @@ def test_moving_load_transient_agrees_with_the_continuous_simulation():
 def predicted_equilibrium(d, parts):
     """Our non-ideal Fig. 1 model of the op-amp circuit, integrated to rest with LSODA."""
     circuit = fig1_diagram(d.problem, lam=1.0, nonideal=opamp_nonideal(d, parts)).compile()
-    sol = solve_ivp(lambda t, u: circuit.rhs(u), (0, 3000), np.zeros(d.problem.state_size), method="LSODA",
-                    rtol=1e-12, atol=1e-14)
-    return sol.y[:, -1]
+    return integrate_to_rest(circuit, np.zeros(d.problem.state_size), 3000, rtol=1e-12, atol=1e-14)
 
 
 @pytest.mark.parametrize("gain, rounded", [(1e4, False), (1e5, True)])

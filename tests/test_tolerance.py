@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from circuit.components import Scaling, design, nominal_parts, opamp_nonideal
 from circuit.diagram import fig1_diagram
@@ -14,6 +13,7 @@ from circuit.reference import reference_solve
 from circuit import tolerance
 from circuit.tolerance import (IDEAL_PARTS, Tolerances, histogram_png, monte_carlo, run_batch, sample_parts,
                                saturated, sensitivity)
+from support import PAPER_MU, PAPER_NORMAL, PAPER_T, integrate_to_rest
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +27,7 @@ def test_ideal_parts_settle_at_the_reference_optimum(paper_design):
     assert result.force_error.max() <= 1e-7
     assert result.equilibrium_residual.max() <= 1e-8
     # the paraboloid's optimum slips under Coulomb: 0.494 N tangential on 0.6 * 0.4067 N normal
-    assert result.ideal_slip_margin == pytest.approx(1 - 0.494 / (0.6 * 0.40672667), rel=1e-6)
+    assert result.ideal_slip_margin == pytest.approx(1 - PAPER_T / (PAPER_MU * PAPER_NORMAL["paraboloid"]), rel=1e-6)
 
 
 def test_batch_equals_each_circuit_alone(paper_design):
@@ -43,9 +43,8 @@ def test_batch_equals_each_circuit_alone(paper_design):
             value = np.asarray(getattr(parts, name))
             setattr(one, name, value[i] if value.ndim else value)
         circuit = fig1_diagram(p, lam=1.0, nonideal=opamp_nonideal(d, one)).compile()
-        sol = solve_ivp(lambda t, v: circuit.rhs(v), (0, 3000), np.zeros(p.state_size), method="LSODA",
-                        rtol=1e-11, atol=1e-13)
-        np.testing.assert_allclose(u[i], sol.y[:, -1], rtol=0, atol=1e-7)
+        rest = integrate_to_rest(circuit, np.zeros(p.state_size), 3000, rtol=1e-11, atol=1e-13)
+        np.testing.assert_allclose(u[i], rest, rtol=0, atol=1e-7)
 
 
 def test_monte_carlo_is_seeded_and_reports_progress(paper_design):
