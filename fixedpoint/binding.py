@@ -10,11 +10,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from circuit.errors import InputError
 from fixedpoint._gfo import ffi, lib
 from fixedpoint.constants import FixedPointProblem, problem_arrays
 from fixedpoint.core_facts import STATUS_NAMES
-from fixedpoint.envelope_units import NO_LIMITS, CoreLimits
-from fixedpoint.qformat import FormatError
+from fixedpoint.envelope_units import NO_LIMITS, CoreLimits, check_raw_state
+from fixedpoint.qformat import Q_MAX, FormatError
 
 COMPILED_FRAC_BITS = int(lib.GFO_FRAC_BITS)
 MAX_CONTACTS = int(lib.GFO_MAX_CONTACTS)
@@ -63,7 +64,7 @@ class CCore:
         check_compiled_format(fixed.frac_bits)
         if limits.rail_y is not None and limits.rail_y.size != fixed.n_g:
             # the core reads n_g rails: a shorter buffer would be read past its end
-            raise ValueError(f"limits.rail_y: expected {fixed.n_g} values (m K), got {limits.rail_y.size}")
+            raise InputError(f"limits.rail_y: expected {fixed.n_g} values (m K), got {limits.rail_y.size}")
         self.fixed, self.limits = fixed, limits
         diagonal = fixed.q_diagonal
         # the C struct points into these buffers: keep them alive with the solver
@@ -91,9 +92,9 @@ class CCore:
 
     def run(self, max_steps: int, tolerance: int = 0) -> CoreInfo:
         if max_steps < 0 or max_steps > 2**32 - 1:
-            raise ValueError(f"max_steps: must be between 1 and 2^32 - 1, got {max_steps}")
+            raise InputError(f"max_steps: must be between 1 and 2^32 - 1, got {max_steps}")
         if not -(2**31) <= tolerance < 2**31:
-            raise ValueError(f"tolerance: must fit 32 bits, got {tolerance}")
+            raise InputError(f"tolerance: must fit 32 bits, got {tolerance}")
         _check(lib.gfo_run(self._solver, max_steps, tolerance, self._info), "gfo_run")
         info = self._info
         return CoreInfo(
@@ -120,9 +121,12 @@ class CCore:
 
     @state.setter
     def state(self, raw) -> None:
-        values = np.asarray(raw, dtype=np.int64).ravel()
-        if np.any((values < -(2**31)) | (values > 2**31 - 1)):
-            raise ValueError("state: values must fit 32 bits")
+        rails = self.limits.rail_y, self.limits.rail_z
+        rail_y = np.full(self.fixed.n_g, Q_MAX) if rails[0] is None else rails[0]
+        rail_z = np.full(6, Q_MAX) if rails[1] is None else rails[1]
+        values = check_raw_state(raw, 3 * self.fixed.m, rail_y, rail_z)
+        if values.ndim != 1:
+            raise InputError(f"state: expected one state of {self.fixed.state_size} values, got shape {values.shape}")
         _check(
             lib.gfo_set_state(self._solver, ffi.new("gfo_q[]", [int(v) for v in values]), values.size), "gfo_set_state"
         )

@@ -88,7 +88,7 @@ class FixedPointSolver:
         if tolerance is not None and (
             isinstance(tolerance, bool) or not isinstance(tolerance, (int, np.integer)) or tolerance < 0
         ):
-            raise ValueError(f"tolerance: expected an integer number of LSBs >= 0, got {tolerance!r}")
+            raise InputError(f"tolerance: expected an integer number of LSBs >= 0, got {tolerance!r}")
         check_compiled_format(frac_bits)
         self.setup: ScaledSetup
         if network is None:

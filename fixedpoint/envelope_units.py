@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from circuit.envelope import LoadEnvelope
+from circuit.errors import InputError, InputTypeError
 from fixedpoint.qformat import Q_MAX, FormatError, QFormat
 
 
@@ -32,7 +33,7 @@ class CoreLimits:
 
     def __post_init__(self):
         if (self.rail_y is None) != (self.rail_z is None):
-            raise ValueError("rails: rail_y and rail_z are given together or not at all")
+            raise InputError("rails: rail_y and rail_z are given together or not at all")
         for name in ("rail_y", "rail_z", "envelope"):
             value = getattr(self, name)
             if value is None:
@@ -40,12 +41,12 @@ class CoreLimits:
             raw = np.asarray(value, dtype=np.int64).ravel()
             low = 0 if name == "envelope" else 1
             if raw.size and (raw.min() < low or raw.max() > Q_MAX):
-                raise ValueError(f"{name}: raw values must be in {low} .. {Q_MAX}")
+                raise InputError(f"{name}: raw values must be in {low} .. {Q_MAX}")
             object.__setattr__(self, name, raw)
         if self.rail_z is not None and self.rail_z.size != 6:
-            raise ValueError(f"rail_z: expected 6 values, got {self.rail_z.size}")
+            raise InputError(f"rail_z: expected 6 values, got {self.rail_z.size}")
         if self.envelope is not None and self.envelope.size != 2:
-            raise ValueError(f"envelope: expected 2 values (force, torque), got {self.envelope.size}")
+            raise InputError(f"envelope: expected 2 values (force, torque), got {self.envelope.size}")
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The given fields by gfo_problem field name (NULL ones left out)."""
@@ -76,7 +77,33 @@ def rails_from_bounds(y_bound, z_bound, fmt: QFormat, n_g: int) -> tuple[np.ndar
     def raw(bound, size: int) -> np.ndarray:
         values = np.broadcast_to(np.asarray(bound, dtype=float), (size,))
         if np.any(~np.isfinite(values)) or np.any(values <= 0):
-            raise ValueError("rails: bounds must be finite and > 0")
+            raise InputError("rails: bounds must be finite and > 0")
         return np.minimum(np.ceil(values * fmt.one), Q_MAX).astype(np.int64)
 
     return raw(y_bound, n_g), raw(z_bound, 6)
+
+
+def check_raw_state(u, n_x: int, rail_y: np.ndarray, rail_z: np.ndarray) -> np.ndarray:
+    """A raw state u = (x, y, z) (..., n_x + n_g + 6) checked as gfo_set_state checks it, with the
+    field named: integers only (no silent rounding of fractions, complex or text), every value
+    within +-Q_MAX (-2^31 has no positive twin), multipliers y >= 0 and y, z within their rails."""
+    try:
+        values = np.asarray(u)
+    except ValueError:  # a ragged nesting of lists
+        raise InputError("state: expected an array of raw values of one shape") from None
+    if values.dtype.kind not in "iu" and not (values.dtype.kind == "f" and np.all(np.isfinite(values))):
+        raise InputTypeError(f"state: expected raw integer values, got {values.dtype} values")
+    if values.dtype.kind == "f" and np.any(values != np.round(values)):
+        raise InputTypeError("state: raw values are integers (a fraction would be dropped)")
+    n_g = rail_y.shape[-1]
+    if values.shape[-1:] != (n_x + n_g + 6,):
+        raise InputError(f"state: expected {n_x + n_g + 6} values (x, y, z), got shape {values.shape}")
+    if np.any(np.abs(values) > Q_MAX):
+        raise InputError(f"state: raw values must be within +-{Q_MAX} (the format's range)")
+    raw = values.astype(np.int64)
+    y, z = raw[..., n_x : n_x + n_g], raw[..., n_x + n_g :]
+    if np.any(y < 0):
+        raise InputError("state: the multipliers y must be >= 0")
+    if np.any(y > rail_y) or np.any(np.abs(z) > rail_z):
+        raise InputError("state: y and z must be within their rails")
+    return raw

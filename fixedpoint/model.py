@@ -13,9 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from circuit.errors import InputError
 from fixedpoint.constants import FixedPointProblem
 from fixedpoint.core_facts import CONVERGED, CYCLE_FACTOR, MAX_STEPS, OUTSIDE_ENVELOPE, PARABOLOID, SATURATED
-from fixedpoint.envelope_units import NO_LIMITS, CoreLimits
+from fixedpoint.envelope_units import NO_LIMITS, CoreLimits, check_raw_state
 from fixedpoint.qformat import Q_MAX, round_shift, saturate
 
 
@@ -42,11 +43,11 @@ class BitTrueModel:
     def __init__(self, problems, limits: CoreLimits | list[CoreLimits] = NO_LIMITS):
         problems = [problems] if isinstance(problems, FixedPointProblem) else list(problems)
         if not problems:
-            raise ValueError("problems: at least one problem is needed")
+            raise InputError("problems: at least one problem is needed")
         first = problems[0]
         for i, p in enumerate(problems):
             if (p.m, p.model, p.facets, p.frac_bits) != (first.m, first.model, first.facets, first.frac_bits):
-                raise ValueError(f"problems[{i}]: a batch needs one shape (m, model, K) and one format")
+                raise InputError(f"problems[{i}]: a batch needs one shape (m, model, K) and one format")
         self.problems = problems
         self.frac_bits, self.model, self.m, self.facets = first.frac_bits, first.model, first.m, first.facets
 
@@ -60,12 +61,12 @@ class BitTrueModel:
         batch = len(problems)
         self.limits = [limits] * batch if isinstance(limits, CoreLimits) else list(limits)
         if len(self.limits) != batch:
-            raise ValueError(f"limits: one per problem ({batch}), got {len(self.limits)}")
+            raise InputError(f"limits: one per problem ({batch}), got {len(self.limits)}")
         n_g = self.m * self.facets
         self.rail_y = np.stack([np.full(n_g, Q_MAX) if lim.rail_y is None else lim.rail_y for lim in self.limits])
         self.rail_z = np.stack([np.full(6, Q_MAX) if lim.rail_z is None else lim.rail_z for lim in self.limits])
         if self.rail_y.shape != (batch, n_g):
-            raise ValueError(f"limits: rail_y needs {n_g} values per problem")
+            raise InputError(f"limits: rail_y needs {n_g} values per problem")
         self.outside = np.zeros(batch, bool)
         self.x = np.zeros((batch, 3 * self.m), np.int64)
         self.y = np.zeros((batch, self.m * self.facets), np.int64)
@@ -83,13 +84,13 @@ class BitTrueModel:
 
     @state.setter
     def state(self, u):
-        u = np.asarray(u, dtype=np.int64).reshape(self.batch, -1)
+        """Raw states, (B, size) or (size,) for a batch of one, checked as gfo_set_state checks."""
         n, n_g = 3 * self.m, self.m * self.facets
-        if np.any(u[:, n : n + n_g] < 0):
-            raise ValueError("state: the multipliers y must be >= 0")
-        if np.any(u[:, n : n + n_g] > self.rail_y) or np.any(np.abs(u[:, n + n_g :]) > self.rail_z):
-            raise ValueError("state: y and z must be within their rails")
-        self.x, self.y, self.z = u[:, :n].copy(), u[:, n : n + n_g].copy(), u[:, n + n_g :].copy()
+        raw = check_raw_state(u, n, self.rail_y, self.rail_z)
+        if raw.ndim > 2 or raw.size != self.batch * (n + n_g + 6):
+            raise InputError(f"state: expected {self.batch} state(s) of {n + n_g + 6} values, got shape {raw.shape}")
+        raw = raw.reshape(self.batch, -1)
+        self.x, self.y, self.z = raw[:, :n].copy(), raw[:, n : n + n_g].copy(), raw[:, n + n_g :].copy()
 
     def set_wrench(self, raw) -> None:
         """As gfo_set_wrench: the scaled wrench, and whether it is outside each problem's envelope."""
@@ -167,9 +168,9 @@ class BitTrueModel:
         largest change is at most CYCLE_FACTOR * tolerance, after two such steps in a row, with
         every signal within tolerance of its value two steps back (checked every other step)."""
         if max_steps < 1:
-            raise ValueError(f"max_steps: must be at least 1, got {max_steps}")
+            raise InputError(f"max_steps: must be at least 1, got {max_steps}")
         if tolerance < 0:
-            raise ValueError(f"tolerance: must be >= 0, got {tolerance}")
+            raise InputError(f"tolerance: must be >= 0, got {tolerance}")
         cycle_limit = CYCLE_FACTOR * tolerance
         running = np.ones(self.batch, bool)
         steps, saturations, clamp_count, last, age = (np.zeros(self.batch, np.int64) for _ in range(5))

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from circuit.discrete import DiscreteScheme, NoStableScheme, choose_scheme
+from circuit.errors import InputError
 from circuit.friction import Paraboloid
 from circuit.network import join_state, split_state
 from circuit.preconditioning import Preconditioner
@@ -56,7 +57,7 @@ class Scaling:
         for name in ("force", "length", "objective"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: the scale must be a finite number > 0, got {value!r}")
+                raise InputError(f"{name}: the scale must be a finite number > 0, got {value!r}")
 
     def _torque_rows(self):
         return np.array([1.0, 1.0, 1.0, self.length, self.length, self.length])

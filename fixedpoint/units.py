@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from circuit.errors import InputError
 from fixedpoint.qformat import Q_MAX, FormatError
 
 INT32_MAX = 2**31 - 1
@@ -62,7 +63,7 @@ class Multiplier:
         """The integer conversion of int32 ``values``, saturated to [-limit, limit]."""
         v = np.asarray(values, dtype=np.int64)
         if np.any(np.abs(v) > 2**31):
-            raise ValueError("values: inputs must be 32-bit integers")
+            raise InputError("values: inputs must be 32-bit integers")
         half = (1 << self.shift) >> 1
         magnitude = (np.abs(v) * self.mult + half) >> self.shift
         return np.sign(v) * np.minimum(magnitude, limit)

@@ -443,11 +443,14 @@ def api_calls() -> list[tuple[str, Callable[[], object]]]:
     from circuit.simulate import settle
     from circuit.testing import check_optimality
     from fixedpoint.core import FixedPointSolver
+    from fixedpoint.model import BitTrueModel
     from gfonet import solve
 
     p = paper_example()
     contact = p.contacts[0]
     scheme = DiscreteScheme(0.1, 0.5, 0.5)
+    core = FixedPointSolver(p).core
+    model = BitTrueModel(core.fixed)
     ring = [Contact.make([math.cos(a), math.sin(a), 0], [-math.cos(a), -math.sin(a), 0], 0.5) for a in range(33)]
     bad_numbers = [None, "1", "0.5", 1 + 2j, True, float("nan"), float("inf"), -1.0, 0, 1.5, 10**400, [1], {}]
     calls: list[tuple[str, Callable[[], object]]] = [
@@ -475,6 +478,11 @@ def api_calls() -> list[tuple[str, Callable[[], object]]]:
         ("run_discrete(max_steps=1.5)", lambda: run_discrete(p, scheme, max_steps=1.5)),
         ("run_discrete(tol=0)", lambda: run_discrete(p, scheme, tol=0)),
         ("run_discrete(scheme=None)", lambda: run_discrete(p, None)),
+        ("core.state = -2^31", lambda: setattr(core, "state", np.full(core.fixed.state_size, -(2**31)))),
+        ("core.state = 0.5", lambda: setattr(core, "state", np.full(core.fixed.state_size, 0.5))),
+        ("core.state = 'x'", lambda: setattr(core, "state", "x")),
+        ("BitTrueModel.state = -2^31", lambda: setattr(model, "state", np.full(core.fixed.state_size, -(2**31)))),
+        ("BitTrueModel.state = ragged", lambda: setattr(model, "state", [[1, 2], [3]])),
         ("check_optimality(complex x)", lambda: check_optimality(p, np.zeros(9) + 1j)),
         ("check_optimality(tol=True)", lambda: check_optimality(p, np.zeros(9), tol=True)),
         ("check_optimality(None)", lambda: check_optimality(None, np.zeros(9))),

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from support import examples, relative_error
 
 from circuit.discrete import run_discrete
+from circuit.errors import InputError, InputTypeError
 from circuit.problem import paper_example, paper_wrench
 from circuit.reference import reference_solve
 from circuit.testing import resistible_grasps
@@ -135,12 +136,28 @@ def test_core_errors_become_exceptions():
         core.run(0)
     with pytest.raises(CoreError, match="tolerance must be >= 0"):
         core.run(1, -1)
-    state = core.state
-    state[3 * fixed.m] = -1
-    with pytest.raises(CoreError, match="multipliers y must be >= 0"):
-        core.state = state
-    with pytest.raises(CoreError, match="buffer length"):
-        core.state = state[:-1]
+
+
+def test_a_bad_raw_state_is_refused_by_name_by_the_core_and_the_bit_true_model():
+    fixed = FixedPointSolver(paper_example(friction="pyramid:8")).fixed
+    good = np.zeros(fixed.state_size, np.int64)
+    negative_y, lowest = good.copy(), good.copy()
+    negative_y[3 * fixed.m] = -1
+    lowest[0] = -(2**31)  # no positive twin: the core's saturation keeps to +-Q_MAX
+    refusals = [
+        (negative_y, InputError, "multipliers y must be >= 0"),
+        (good[:-1], InputError, "expected 39 values"),
+        (lowest, InputError, "within"),
+        (good + 0.5, InputTypeError, "a fraction would be dropped"),
+        (good + 1j, InputTypeError, "complex"),
+        ("state", InputTypeError, "raw integer values"),
+    ]
+    for target in (CCore(fixed), BitTrueModel(fixed)):
+        for value, error, message in refusals:
+            with pytest.raises(error, match=message) as refused:
+                target.state = value
+            assert refused.value.field == "state"
+        target.state = good.astype(float)  # integral floats are raw values
 
 
 def test_other_formats_are_refused_by_the_compiled_core():
