@@ -97,7 +97,8 @@ def run_discrete(
         with np.errstate(over="ignore", invalid="ignore"):  # a run-away is caught below
             for _ in range(min(check_every, max_steps - steps)):
                 u = discrete_step(problem, u, scheme)
-        if not np.all(np.isfinite(u)):
+            res = float(natural_residual(problem, u))
+        if not (np.all(np.isfinite(u)) and np.isfinite(res)):  # a state past 1e154 has no finite residual
             # report the last state that was checked finite, never inf or NaN
             return SettleResult(
                 "not_settled",
@@ -109,7 +110,6 @@ def run_discrete(
                 kkt_residuals(problem, checked),
             )
         steps = min(steps + check_every, max_steps)
-        res = float(natural_residual(problem, u))
         if res <= tol:
             return SettleResult(
                 "converged", f"settled to residual {res:.2e} in {steps} steps", u, steps, res, kkt_residuals(problem, u)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from circuit.friction import dense_gradient
 from circuit.problem import GraspProblem
 
 
@@ -87,6 +88,31 @@ def network_rhs(problem: GraspProblem, u, wrench=None, lam: float = 1.0):
     wrench = problem.wrench if wrench is None else wrench
     stationarity, projection, equilibrium, _ = _parts(problem, u, wrench)
     return lam * join_state(-stationarity, projection, -equilibrium)
+
+
+def network_jacobian(problem: GraspProblem, u):
+    """d(du/dt)/du of equation (4) at one state u, lam = 1 (dense, (N, N)): what the implicit
+    integrators would otherwise estimate with N right-hand-side calls, at every kink of max(., 0)
+    again. Where y_j + g_j(x) > 0 the y row follows g_j (d/dx = its gradient row, d/dy = 0); where
+    the limiter is off it is -y_j's own decay. The wrench does not enter (it is a constant input)."""
+    x, y, _ = split_state(problem, u)
+    m, k, n_x = problem.m, problem.friction.per_contact, 3 * problem.m
+    cons = problem.constraints
+    contacts = x.reshape(m, 3)
+    J = dense_gradient(cons.grad(contacts)).T  # (n_g, 3m)
+    curvature = cons.hessian_weighted(contacts, y.reshape(m, k))  # (m, 3, 3)
+    on = (y + constraint_values(cons, x)) > 0
+    n_g = problem.n_g
+    jac = np.zeros((problem.state_size,) * 2)
+    jac[:n_x, :n_x] = -problem.Q
+    for i in range(m):
+        jac[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] -= curvature[i]
+    jac[:n_x, n_x : n_x + n_g] = -J.T
+    jac[:n_x, n_x + n_g :] = problem.G.T
+    jac[n_x : n_x + n_g, :n_x] = np.where(on[:, None], J, 0.0)
+    jac[n_x : n_x + n_g, n_x : n_x + n_g] = np.diag(np.where(on, 0.0, -1.0))
+    jac[n_x + n_g :, :n_x] = -problem.G
+    return jac
 
 
 def energy(problem: GraspProblem, u, wrench=None):

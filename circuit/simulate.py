@@ -26,6 +26,7 @@ from circuit.network import (
     initial_state,
     kkt_residuals,
     natural_residual,
+    network_jacobian,
     network_rhs,
     split_state,
 )
@@ -36,6 +37,7 @@ DEFAULT_MAX_TIME = 2e4  # in time constants 1/lam
 STALL_CALLS = 50_000  # right-hand-side calls one chunk of settle may take before it counts as stalled
 STALL_FALLBACK = "BDF"
 INTEGRATORS = ("LSODA", "BDF", "Radau", "RK45", "RK23", "DOP853")  # scipy.integrate's step-by-step solvers
+IMPLICIT = ("LSODA", "BDF", "Radau")  # given the network's exact Jacobian
 
 
 @dataclass
@@ -132,8 +134,15 @@ def _settle_chunk(problem, u0, tau_span, method, max_calls, rtol=1e-10):
     has used ``max_calls`` right-hand-side calls (raises _Stalled): never from inside a step, since
     LSODA is not re-entrant and one left mid-step spoils the next run in the process."""
     atol = 1e-13 * problem.force_scale
+    implicit = {"jac": lambda tau, u: network_jacobian(problem, u)} if method in IMPLICIT else {}
     solver = getattr(scipy.integrate, method)(
-        lambda tau, u: network_rhs(problem, u, problem.wrench, 1.0), tau_span[0], u0, tau_span[1], rtol=rtol, atol=atol
+        lambda tau, u: network_rhs(problem, u, problem.wrench, 1.0),
+        tau_span[0],
+        u0,
+        tau_span[1],
+        rtol=rtol,
+        atol=atol,
+        **implicit,
     )
     while solver.status == "running":
         if solver.nfev > max_calls:

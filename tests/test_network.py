@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from circuit.discrete import DiscreteScheme, discrete_step, run_discrete
 from circuit.friction import Cone, Pyramid
-from circuit.network import energy, kkt_residuals, network_rhs
+from circuit.network import energy, kkt_residuals, network_jacobian, network_rhs
 from circuit.problem import Contact, GraspProblem, paper_example
 from circuit.simulate import settle, simulate
 
@@ -135,3 +135,30 @@ def test_settle_survives_an_lsoda_stall_on_the_cone_vertex():
     # by hand (exact cone): each squeezing finger lifts 1.5 N and presses 1.5 / mu = 3 N
     x = result.u[:9].reshape(3, 3)
     np.testing.assert_allclose(np.abs(x[:2, 1:]), [[1.5, 3.0], [1.5, 3.0]], rtol=1e-4)
+
+
+@pytest.mark.parametrize("friction", ["paraboloid", "cone", "pyramid:5"])
+def test_the_exact_jacobian_matches_central_differences_of_the_rhs(friction):
+    # away from the limiter's kinks, where the rhs is smooth: random states with y >= 0
+    rng = np.random.default_rng(7)
+    problem = paper_example(friction=friction)
+    n_x, n_g = 3 * problem.m, problem.n_g
+    for _ in range(5):
+        u = rng.normal(size=problem.state_size)
+        u[n_x : n_x + n_g] = np.abs(u[n_x : n_x + n_g])
+        h = 1e-6
+        columns = [
+            (network_rhs(problem, u + h * e) - network_rhs(problem, u - h * e)) / (2 * h) for e in np.eye(u.size)
+        ]
+        np.testing.assert_allclose(network_jacobian(problem, u), np.array(columns).T, atol=1e-7)
+
+
+def test_a_sixteen_contact_pyramid_ring_settles_with_the_exact_jacobian():
+    # 16 contacts on a ring, pyramid:3 (102 states): with finite-difference Jacobians LSODA and
+    # BDF stalled at 2,550 time constants after 25 s; given the Jacobian it settles
+    angles = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    contacts = tuple(Contact.make([np.cos(a), np.sin(a), 0], [-np.cos(a), -np.sin(a), 0], 0.5) for a in angles)
+    problem = GraspProblem(contacts, [0, 0, 1, 0, 0, 0], "pyramid:3")
+    result = settle(problem)
+    assert result.success, result.message
+    assert kkt_residuals(problem, result.u).worst < 1e-9
