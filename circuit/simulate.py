@@ -158,6 +158,7 @@ def settle(
     tol: float = DEFAULT_TOL,
     max_time: float = DEFAULT_MAX_TIME,
     method: str = "LSODA",
+    progress=None,
 ) -> SettleResult:
     """Run the network under the problem's constant wrench until it settles or ``max_time``
     (in units of 1/lam) has passed; time in the result is in seconds.
@@ -165,7 +166,8 @@ def settle(
     The run goes in chunks of growing length. LSODA is fast on these problems but can stall (tens
     of thousands of tiny steps) on the smoothed cone when a contact sits at the vertex; a chunk
     that needs more than ``STALL_CALLS`` right-hand-side calls is redone with BDF, and if BDF
-    stalls too the run ends as ``not_settled`` saying so."""
+    stalls too the run ends as ``not_settled`` saying so. ``progress(seconds, residual)``, if given,
+    is called after every chunk."""
     _check_problem(problem)
     _check_lam(lam)
     tol, max_time = limits.positive_real(tol, "tol"), limits.positive_real(max_time, "max_time")
@@ -192,13 +194,16 @@ def settle(
         np.maximum(y, 0.0, out=y)
         return u, ""
 
-    return settle_in_chunks(problem, u, lam, tol, max_time, advance)
+    return settle_in_chunks(problem, u, lam, tol, max_time, advance, progress)
 
 
-def settle_in_chunks(problem: GraspProblem, u, lam: float, tol: float, max_time: float, advance) -> SettleResult:
+def settle_in_chunks(
+    problem: GraspProblem, u, lam: float, tol: float, max_time: float, advance, progress=None
+) -> SettleResult:
     """Advance a network from u in chunks of growing length (time constants) until its natural
     residual is <= tol or ``max_time`` has passed. ``advance(u, (tau0, tau1))`` returns the state
-    at tau1 and "", or None and why it could not get there."""
+    at tau1 and "", or None and why it could not get there; ``progress(seconds, residual)`` hears
+    of every chunk."""
     tau, chunk = 0.0, 10.0
     while True:
         end, failure = advance(u, (tau, tau + chunk))
@@ -207,6 +212,8 @@ def settle_in_chunks(problem: GraspProblem, u, lam: float, tol: float, max_time:
             return SettleResult("not_settled", failure, u, tau / lam, res, kkt_residuals(problem, u))
         u, tau = end, tau + chunk
         res = float(natural_residual(problem, u))
+        if progress is not None:
+            progress(tau / lam, res)
         if res <= tol:
             return SettleResult(
                 "converged", f"settled to residual {res:.2e}", u, tau / lam, res, kkt_residuals(problem, u)

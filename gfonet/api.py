@@ -12,6 +12,7 @@ The command line (``gfonet.cli``) only parses arguments and formats this result.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -103,22 +104,29 @@ def solve(
     lam: float = 1000.0,
     max_steps: int | None = None,
     network: str | None = None,
+    progress: Callable[[float, float], None] | None = None,
 ) -> SolveResult:
     """Solve ``problem`` by ``method``: 'network' (equation 4 in continuous time), 'discrete' (the
     Euler map the C core runs, in float), 'reference' (Clarabel) or 'fixed' (the C core through its
     binding). ``friction`` overrides the problem's model; ``lam`` is the network's gain (1/s);
     ``max_steps`` the step budget of 'fixed' and 'discrete'. ``network`` ('improved' or 'paper')
-    sets 'discrete' up from the problem's data and design envelope alone (docs/float_model.md, no
-    solver); None keeps its step rule tuned at the reference optimum.
+    sets 'network' and 'discrete' up from the problem's data and design envelope alone
+    (docs/float_model.md, no solver); None runs equation (4) on the problem as given ('network')
+    and the step rule tuned at the reference optimum ('discrete'). ``progress(seconds, residual)``
+    is called after every chunk of a 'network' run (simulated time and natural residual).
 
     A load that cannot be held is found first (``circuit.certificate``) and answered
     'cannot_hold' with the certificate; an answer a method calls converged is checked
     (``relative_residuals`` within ``CHECK_TOL``) before it is reported 'solved'. Bad arguments
     raise ``circuit.errors.GfonetError`` (a ValueError or TypeError) naming the argument."""
     problem, lam, max_steps = _checked_arguments(problem, method, friction, lam, max_steps)
+    if progress is not None and not callable(progress):
+        raise InputTypeError(
+            f"progress: expected a function (seconds, residual) or None, got {type(progress).__name__}"
+        )
     if network is not None and method not in _DESIGNED_RUNNERS:
         raise InputError(
-            f"network: a network set up from the envelope runs with method 'discrete' only, not {method!r}"
+            f"network: a network set up from the envelope runs with method 'network' or 'discrete', not {method!r}"
         )
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
@@ -133,7 +141,7 @@ def solve(
                 certificate.text(),
                 {"certificate": certificate.to_dict()},
             )
-        status, x, details = _run(problem, method, lam, max_steps, network)
+        status, x, details = _run(problem, method, _Options(lam, max_steps, network, progress))
     message = details.pop("message", "")
     if x is not None and not np.all(np.isfinite(x)):
         status, x, message = _not_finite(status), None, f"{message}; the method returned non-finite forces"
@@ -186,17 +194,25 @@ def _certificate(problem):
     return find_certificate(problem)
 
 
-def _run(problem, method, lam, max_steps, network=None):
+@dataclass(frozen=True)
+class _Options:
+    """What the methods take beside the problem (as validated by ``solve``)."""
+
+    lam: float
+    max_steps: int | None
+    network: str | None
+    progress: Callable[[float, float], None] | None
+
+
+def _run(problem, method, options: _Options):
     """(status, x, details) of the method; a failure of its inner solvers becomes 'solver_failed'
     (the load can be held, as no certificate was found, but this method gave no answer)."""
     from circuit.discrete import NoStableScheme
     from circuit.reference import ReferenceSolverError
 
     try:
-        if network is None:
-            status, x, details = _RUNNERS[method](problem, lam, max_steps)
-        else:
-            status, x, details = _DESIGNED_RUNNERS[method](problem, max_steps, network)
+        runners = _RUNNERS if options.network is None else _DESIGNED_RUNNERS
+        status, x, details = runners[method](problem, options)
     except ReferenceSolverError as err:
         # Clarabel ended neither solved nor provably infeasible (e.g. AlmostPrimalInfeasible)
         return "solver_failed", None, {"message": f"reference solver: {err}"}
@@ -207,20 +223,20 @@ def _run(problem, method, lam, max_steps, network=None):
     return status, x, details
 
 
-def _reference(problem, lam, max_steps):
+def _reference(problem, options):
     from circuit.reference import reference_solve
 
     ref = reference_solve(problem)
     return ("solved" if ref.status == "optimal" else ref.status), ref.x, {"message": ref.message}
 
 
-def _network(problem, lam, max_steps):
+def _network(problem, options):
     from circuit.network import split_state
     from circuit.reference import reference_solve
     from circuit.simulate import settle
 
-    result = settle(problem, lam=lam)
-    details = {"message": result.message, "settle_time_s": result.time, "lam": lam}
+    result = settle(problem, lam=options.lam, progress=options.progress)
+    details = {"message": result.message, "settle_time_s": result.time, "lam": options.lam}
     x, _, _ = split_state(problem, result.u)
     if result.success:
         return "solved", x, details
@@ -230,7 +246,7 @@ def _network(problem, lam, max_steps):
     return "not_settled", x, details
 
 
-def _discrete(problem, lam, max_steps):
+def _discrete(problem, options):
     from circuit.discrete import run_discrete, stable_scheme
     from circuit.network import split_state
     from circuit.reference import reference_solve
@@ -239,7 +255,7 @@ def _discrete(problem, lam, max_steps):
     if ref.status != "optimal":
         return ref.status, None, {"message": ref.message}
     scheme = stable_scheme(problem, ref.state)
-    result = run_discrete(problem, scheme)
+    result = run_discrete(problem, scheme, max_steps=options.max_steps or 100_000)
     details = {
         "message": result.message,
         "steps": int(result.time),
@@ -249,7 +265,7 @@ def _discrete(problem, lam, max_steps):
     return ("solved" if result.success else "not_settled"), x, details
 
 
-def _fixed(problem, lam, max_steps):
+def _fixed(problem, options):
     """The C core in its compiled format (through the binding)."""
     from circuit.reference import reference_solve
     from fixedpoint.binding import COMPILED_FRAC_BITS
@@ -268,22 +284,41 @@ def _fixed(problem, lam, max_steps):
         solver = FixedPointSolver(problem, u_star=ref.state)
     except FormatError as err:
         raise ProblemError(str(err)) from None
-    return fixed_outcome(solver, solver.solve(DEFAULT_MAX_STEPS if max_steps is None else max_steps))
+    return fixed_outcome(solver, solver.solve(options.max_steps or DEFAULT_MAX_STEPS))
 
 
-def _designed_discrete(problem, max_steps, network):
-    """The float map of the network made from the data and the envelope (no solver)."""
-    from circuit.discrete import run_discrete
-    from circuit.network import split_state
+def _design(problem, network):
     from circuit.preconditioning import design
 
     try:
-        made = design(problem, network)
+        return design(problem, network)
     except ValueError as err:  # the envelope's bounds could not be built (named by field)
         raise ProblemError(str(err)) from None
-    result = run_discrete(made.problem, made.scheme(), max_steps=100_000 if max_steps is None else max_steps)
+
+
+def _designed_network(problem, options):
+    """Equation (4) in continuous time on the equivalent problem of the network made from the data
+    and the envelope: the same circuit with the weights of docs/float_model.md ("The improved
+    network"), settled with one time constant 1/lam for every integrator (no solver)."""
+    from circuit.network import split_state
+    from circuit.simulate import settle
+
+    made = _design(problem, options.network)
+    result = settle(made.problem, lam=options.lam, progress=options.progress)
     x = made.preconditioner.forces(split_state(made.problem, result.u)[0])
-    details = {"message": result.message, "steps": int(result.time), "network": network}
+    details = {"message": result.message, "settle_time_s": result.time, "lam": options.lam, "network": options.network}
+    return ("solved" if result.success else "not_settled"), x, details
+
+
+def _designed_discrete(problem, options):
+    """The float map of the network made from the data and the envelope (no solver)."""
+    from circuit.discrete import run_discrete
+    from circuit.network import split_state
+
+    made = _design(problem, options.network)
+    result = run_discrete(made.problem, made.scheme(), max_steps=options.max_steps or 100_000)
+    x = made.preconditioner.forces(split_state(made.problem, result.u)[0])
+    details = {"message": result.message, "steps": int(result.time), "network": options.network}
     return ("solved" if result.success else "not_settled"), x, details
 
 
@@ -309,5 +344,5 @@ def fixed_outcome(solver, result):
     return status, np.ravel(result.forces), details
 
 
-_DESIGNED_RUNNERS = {"discrete": _designed_discrete}
+_DESIGNED_RUNNERS = {"network": _designed_network, "discrete": _designed_discrete}
 _RUNNERS = {"network": _network, "discrete": _discrete, "reference": _reference, "fixed": _fixed}

@@ -15,6 +15,7 @@ import json
 import math
 import os
 import sys
+import time
 import warnings
 from dataclasses import asdict
 
@@ -128,10 +129,36 @@ def quiet_native():
             os.close(fd)
 
 
+PROGRESS_AFTER_S = 2.0  # a run longer than this reports its progress on stderr
+
+
+def _progress_printer(stream_fd: int):
+    """progress(seconds, residual) for solve: one line on stderr per chunk once the run has taken
+    PROGRESS_AFTER_S of wall time (written to the saved stream, past quiet_native)."""
+    start = time.monotonic()
+
+    def progress(seconds: float, residual: float) -> None:
+        if time.monotonic() - start > PROGRESS_AFTER_S:
+            os.write(stream_fd, f"settling: {seconds:.4g} s of circuit time, residual {residual:.2e}\n".encode())
+
+    return progress
+
+
 def cmd_solve(args):
     problem = _load(args)
-    with quiet_native():
-        result = solve(problem, method=args.method, lam=args.lam, max_steps=args.max_steps, network=args.network)
+    stderr = os.dup(2)
+    try:
+        with quiet_native():
+            result = solve(
+                problem,
+                method=args.method,
+                lam=args.lam,
+                max_steps=args.max_steps,
+                network=args.network,
+                progress=_progress_printer(stderr),
+            )
+    finally:
+        os.close(stderr)
     report = _report(problem, result)
     if args.json:
         print_json(report)
@@ -295,8 +322,9 @@ def build_parser():
         "--network",
         choices=("improved", "paper"),
         default=None,
-        help="--method discrete: set the network up from the data and the envelope alone "
-        "(no solver); default: steps tuned at the reference optimum",
+        help="--method network or discrete: set the network up from the data and the envelope alone "
+        "(no solver; 'improved' whitens G and gives each contact its own force unit); default: the "
+        "problem as given, and for discrete steps tuned at the reference optimum",
     )
     solve.add_argument("--json", action="store_true", help="print exactly one strict JSON object, errors too")
     solve.set_defaults(run=cmd_solve)

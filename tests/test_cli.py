@@ -327,7 +327,7 @@ def test_strict_json_says_what_a_non_finite_number_is():
 def test_a_claimed_solution_that_fails_the_check_is_not_solved(capsys, paper_file, monkeypatch):
     import gfonet.api
 
-    monkeypatch.setitem(gfonet.api._RUNNERS, "reference", lambda problem, lam, steps: ("solved", np.zeros(9), {}))
+    monkeypatch.setitem(gfonet.api._RUNNERS, "reference", lambda problem, options: ("solved", np.zeros(9), {}))
     code, report = run_json(capsys, paper_file, "--method", "reference")
     assert code == 1 and report["status"] == "check_failed" and "fails the check" in report["message"]
 
@@ -336,7 +336,7 @@ def test_non_finite_forces_are_never_solved(capsys, paper_file, monkeypatch):
     import gfonet.api
 
     forces = np.full(9, np.inf)
-    monkeypatch.setitem(gfonet.api._RUNNERS, "reference", lambda problem, lam, steps: ("solved", forces, {}))
+    monkeypatch.setitem(gfonet.api._RUNNERS, "reference", lambda problem, options: ("solved", forces, {}))
     code, report = run_json(capsys, paper_file, "--method", "reference")
     assert code == 1 and report["status"] == "check_failed" and report["forces"] == []
 
@@ -350,3 +350,14 @@ def test_codegen_of_a_load_that_cannot_be_held_exits_1(capsys, tmp_path):
     )
     assert main(["codegen", str(path), "--out", str(tmp_path / "code")]) == 1
     assert "cannot hold" in capsys.readouterr().err and not (tmp_path / "code").exists()
+
+
+def test_a_long_network_run_reports_its_progress_on_stderr_only(capfd, paper_file, monkeypatch):
+    import gfonet.cli
+
+    monkeypatch.setattr(gfonet.cli, "PROGRESS_AFTER_S", 0.0)  # every run counts as long
+    assert main(["solve", str(paper_file), "--json"]) == 0
+    out, err = capfd.readouterr()
+    assert json.loads(out)["status"] == "solved"  # stdout stays one JSON object
+    lines = err.splitlines()
+    assert lines and all(line.startswith("settling: ") and "residual" in line for line in lines)

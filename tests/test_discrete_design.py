@@ -91,6 +91,23 @@ def test_solve_discrete_with_a_network_calls_no_solver(monkeypatch):
     assert result.diagnostics["network"] == "improved"
 
 
+def test_solve_network_with_the_improved_network_settles_where_the_paper_network_does_not(monkeypatch):
+    # the same continuous-time circuit (4) with the improved network's weights: measured on this
+    # grasp, the paper's weights leave it not_settled after 20,000 time constants
+    problem, _ = _pyramid_grasp(seed=5)
+    ref = reference_solve(problem)
+    assert gfonet.solve(problem, method="network").status == "not_settled"
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the setup called a solver")
+
+    monkeypatch.setattr(circuit.reference, "reference_solve", refuse)
+    result = gfonet.solve(problem, method="network", network="improved")
+    assert result.status == "solved", result.message
+    assert np.linalg.norm(result.forces.ravel() - ref.x) <= 10 * FORCE_TOL * np.linalg.norm(ref.x)
+    assert result.diagnostics["network"] == "improved"
+
+
 def test_solve_refuses_a_network_for_other_methods():
     problem, _ = _pyramid_grasp()
     with pytest.raises(InputError, match="network"):
