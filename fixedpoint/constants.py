@@ -199,9 +199,11 @@ def check_range(p: FixedPointProblem) -> None:
 
 def check_supported(physical: GraspProblem, frac_bits: int) -> None:
     """Refuse at once what no scaling can fix: a format outside 8..29, a friction model the core
-    does not run."""
-    QFormat(frac_bits)
-    core_friction(physical)
+    does not run, a pyramid's mu cos(pi/K) beyond the format's range (no force unit changes it)."""
+    fmt = QFormat(frac_bits)
+    model, _, mu, _ = core_friction(physical)
+    if model == PYRAMID:
+        fmt.quantise(mu, "mu")
 
 
 def prepare(physical: GraspProblem, frac_bits: int, u_star=None) -> tuple[ScaledSetup, FixedPointProblem]:

@@ -43,6 +43,7 @@ import numpy as np
 from circuit import limits
 
 HANG_SECONDS = 10.0
+SLOWEST_LISTED = 10  # the summary names this many of the slowest runs
 SEED = 2088
 METHODS = ("network", "discrete", "reference", "fixed")
 CHECK_TOL = {"network": 1e-6, "discrete": 1e-6, "reference": 1e-6, "fixed": 1e-4}
@@ -529,12 +530,12 @@ def campaign(kinds: list[Kind], with_api: bool = True, progress: Callable[[str],
     warnings.simplefilter("default")  # a warning the product lets through is seen, not hidden
     counts: Counter = Counter()
     failures: list[str] = []
-    slowest = 0.0
+    timed: list[tuple[float, str]] = []  # (seconds, run) of every run, for the slowest ones
     for i, kind in enumerate(kinds):
         for run, failed in run_kind(kind):
             counts["runs"] += 1
             counts[f"exit {run.code}"] += 1
-            slowest = max(slowest, run.seconds)
+            timed.append((run.seconds, f"{kind.name} {' '.join(run.argv[:1] + run.argv[2:])}"))
             if "--json" in run.argv:
                 counts["json runs"] += 1
             for verdict in failed:
@@ -550,7 +551,8 @@ def campaign(kinds: list[Kind], with_api: bool = True, progress: Callable[[str],
             for verdict in run_api_call(name, call):
                 counts["api failures"] += 1
                 failures.append(f"api {name}: {verdict}")
-    return {"kinds": len(kinds), "counts": dict(counts), "slowest_s": slowest, "failures": failures}
+    slowest = sorted(timed, reverse=True)[:SLOWEST_LISTED]
+    return {"kinds": len(kinds), "counts": dict(counts), "slowest": slowest, "failures": failures}
 
 
 def main(argv=None) -> int:
@@ -577,7 +579,8 @@ def main(argv=None) -> int:
     print(f"{summary['kinds']} file kinds, {summary['counts'].get('runs', 0)} runs in {summary['seconds']:.0f} s")
     for key, value in sorted(summary["counts"].items()):
         print(f"  {key:<40} {value}")
-    print(f"  slowest run: {summary['slowest_s']:.2f} s")
+    for seconds, run in summary["slowest"]:
+        print(f"  slow: {seconds:6.2f} s  {run}")
     for line in summary["failures"][:50]:
         print(f"FAIL {line}")
     if args.json:
