@@ -17,7 +17,7 @@ OPT ?= -O2
 SANITIZE = -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g
 FORMATS = 8 16 24 28
 
-CORE = src/gfo.c include/gfo.h
+CORE = src/gfo.c src/gfo_messages.c include/gfo.h
 INCLUDES = -Iinclude
 
 FUZZ_CC ?= clang
@@ -38,7 +38,7 @@ $(BUILD)/gfo.o: $(CORE) | $(BUILD)
 	$(CC) $(WARNINGS) $(OPT) $(INCLUDES) -c src/gfo.c -o $@
 
 $(BUILD)/host_example: examples/host_example.c $(CORE) | $(BUILD)
-	$(CC) $(WARNINGS) $(OPT) $(INCLUDES) examples/host_example.c src/gfo.c -o $@
+	$(CC) $(WARNINGS) $(OPT) $(INCLUDES) examples/host_example.c src/gfo.c src/gfo_messages.c -o $@
 
 $(BUILD)/test_gfo: tests/test_gfo.c $(CORE) | $(BUILD)
 	$(CC) $(WARNINGS) $(OPT) $(INCLUDES) tests/test_gfo.c -o $@
@@ -51,14 +51,14 @@ test: | $(BUILD)
 	  $(CC) $(WARNINGS) $(OPT) $(EXTRA) $(INCLUDES) -DGFO_FRAC_BITS=$$bits tests/test_gfo.c -o $(BUILD)/test_gfo_q$$bits; \
 	  $(BUILD)/test_gfo_q$$bits; \
 	done
-	$(CC) $(WARNINGS) $(OPT) $(EXTRA) $(INCLUDES) examples/host_example.c src/gfo.c -o $(BUILD)/host_example
+	$(CC) $(WARNINGS) $(OPT) $(EXTRA) $(INCLUDES) examples/host_example.c src/gfo.c src/gfo_messages.c -o $(BUILD)/host_example
 	$(BUILD)/host_example
 
 sanitize:
 	$(MAKE) test EXTRA="$(SANITIZE)" OPT=-O0
 
 $(BUILD)/fuzz_gfo: fuzz/fuzz_gfo.c $(CORE) | $(BUILD)
-	$(FUZZ_CC) $(FUZZ_FLAGS) $(INCLUDES) fuzz/fuzz_gfo.c src/gfo.c -o $@
+	$(FUZZ_CC) $(FUZZ_FLAGS) $(INCLUDES) fuzz/fuzz_gfo.c src/gfo.c src/gfo_messages.c -o $@
 
 fuzz: $(BUILD)/fuzz_gfo
 	$(BUILD)/fuzz_gfo -seed=$(FUZZ_SEED) -runs=$(FUZZ_RUNS) -artifact_prefix=$(BUILD)/

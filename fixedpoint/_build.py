@@ -5,7 +5,7 @@ flags below, in its default format (GFO_FRAC_BITS from gfo.h)."""
 from cffi import FFI
 
 # paths relative to the project root, where setuptools runs the build
-CORE_SOURCE = "firmware_c/src/gfo.c"
+CORE_SOURCES = ["firmware_c/src/gfo.c", "firmware_c/src/gfo_messages.c"]
 CORE_INCLUDE = "firmware_c/include"
 
 ffibuilder = FFI()
@@ -48,7 +48,7 @@ int32_t gfo_frac_bits(void);
 ffibuilder.set_source(
     "fixedpoint._gfo",
     '#include "gfo.h"',
-    sources=[CORE_SOURCE],
+    sources=CORE_SOURCES,
     include_dirs=[CORE_INCLUDE],
     extra_compile_args=["-std=c99", "-O2"],
 )

@@ -97,7 +97,7 @@ class FixedPointSolver:
             check_supported(problem, frac_bits)
             self.setup = design_for_format(problem, frac_bits, network)
             self.fixed = FixedPointProblem.from_scaled(self.setup.problem, self.setup.scheme, frac_bits)
-        self.core = CCore(self.fixed)
+        self.core = CCore(self.fixed, self.setup.limits)
         self.tolerance = deadband(self.fixed) if tolerance is None else int(tolerance)
         self.set_wrench(problem.wrench)
 

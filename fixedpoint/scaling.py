@@ -30,12 +30,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from circuit.discrete import DiscreteScheme, NoStableScheme, choose_scheme
+from circuit.envelope import LoadEnvelope
 from circuit.errors import InputError
 from circuit.friction import Paraboloid
 from circuit.network import join_state, split_state
 from circuit.preconditioning import Preconditioner
 from circuit.problem import Contact, GraspProblem
-from fixedpoint.qformat import FormatError, QFormat, suggest_format
+from fixedpoint.envelope_units import NO_LIMITS, CoreLimits, rails_from_bounds
+from fixedpoint.qformat import Q_MAX, FormatError, QFormat, suggest_format
 
 # largest optimal force as a share of the range, tried in turn (more of the range first: finer
 # resolution); the paraboloid's transient grows faster than its optimum as s shrinks, so it often
@@ -103,6 +105,7 @@ class ScaledSetup:
     scheme: DiscreteScheme
     u_star: np.ndarray | None  # None for a setup from the envelope alone (design_for_format)
     peak: float
+    limits: CoreLimits = NO_LIMITS  # rails and envelope in the core's units (design_for_format's)
 
 
 def optimum_state(physical: GraspProblem) -> np.ndarray:
@@ -200,4 +203,29 @@ def design_for_format(physical: GraspProblem, frac_bits: int, network: str = "im
             f"problem: the envelope's force bound {peak:.4g} does not fit the range +-{fmt.range:.4g} of "
             f"{fmt.name}{suggest_format(peak / DESIGN_SHARE)}"
         )
-    return ScaledSetup(physical, chosen.preconditioner, chosen.problem, chosen.scheme(), None, peak)
+    limits = design_limits(chosen, physical.design_envelope, fmt)
+    return ScaledSetup(physical, chosen.preconditioner, chosen.problem, chosen.scheme(), None, peak, limits)
+
+
+RAIL_FACTOR = 2.0  # rails at this multiple of the envelope's bounds on the optimum's y and |z|
+
+
+def design_limits(made, envelope: LoadEnvelope, fmt: QFormat) -> CoreLimits:
+    """The core's rails and envelope for a design (``circuit.preconditioning.Design``) made for
+    ``envelope``, from its bounds alone: every multiplier's rail at RAIL_FACTOR times the envelope's bound on y~, every
+    z's at RAIL_FACTOR times the bound on |z~| (within the format's range), so that no optimum of
+    the envelope touches a rail and a load beyond it cannot wind the integrators up. The core's
+    envelope test compares the force and torque parts of its input L^-1 f_ext with their largest
+    values over the physical envelope (|A_ff| F + |A_ft| T and |A_tf| F + |A_tt| T for
+    A = L^-1 in blocks, spectral norms): no load of the envelope is reported outside, and every
+    load reported outside is outside; a load just beyond the envelope may pass unreported (the
+    rails still hold it)."""
+    _, y_max, z_max, _ = made.signal_bound
+    rail_y, rail_z = rails_from_bounds(RAIL_FACTOR * y_max, RAIL_FACTOR * z_max, fmt, made.problem.n_g)
+    inverse = np.linalg.inv(made.preconditioner.whitening)
+    norms = np.array([[np.linalg.norm(inverse[r : r + 3, c : c + 3], 2) for c in (0, 3)] for r in (0, 3)])
+    largest = norms @ np.array([envelope.max_force, envelope.max_torque])
+    raw = np.ceil(largest * fmt.one)
+    if raw.max() > Q_MAX:
+        raise FormatError(f"envelope: its largest scaled load {largest.max():.4g} exceeds the range of {fmt.name}")
+    return CoreLimits(rail_y, rail_z, raw.astype(np.int64))

@@ -110,7 +110,7 @@ def solve(
     Euler map the C core runs, in float), 'reference' (Clarabel) or 'fixed' (the C core through its
     binding). ``friction`` overrides the problem's model; ``lam`` is the network's gain (1/s);
     ``max_steps`` the step budget of 'fixed' and 'discrete'. ``network`` ('improved' or 'paper')
-    sets 'network' and 'discrete' up from the problem's data and design envelope alone
+    sets 'network', 'discrete' and 'fixed' up from the problem's data and design envelope alone
     (docs/float_model.md, no solver); None runs equation (4) on the problem as given ('network')
     and the step rule tuned at the reference optimum ('discrete'). ``progress(seconds, residual)``
     is called after every chunk of a 'network' run (simulated time and natural residual).
@@ -126,7 +126,8 @@ def solve(
         )
     if network is not None and method not in _DESIGNED_RUNNERS:
         raise InputError(
-            f"network: a network set up from the envelope runs with method 'network' or 'discrete', not {method!r}"
+            f"network: a network set up from the envelope runs with method 'network', 'discrete' or 'fixed', "
+            f"not {method!r}"
         )
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
@@ -322,10 +323,30 @@ def _designed_discrete(problem, options):
     return ("solved" if result.success else "not_settled"), x, details
 
 
+def _designed_fixed(problem, options):
+    """The C core set up from the data and the envelope (no solver), its rails and envelope test
+    included (``fixedpoint.scaling.design_limits``)."""
+    from fixedpoint.binding import COMPILED_FRAC_BITS
+    from fixedpoint.core import DEFAULT_MAX_STEPS, FixedPointSolver
+    from fixedpoint.qformat import FormatError
+
+    try:
+        solver = FixedPointSolver(problem, COMPILED_FRAC_BITS, network=options.network)
+    except FormatError as err:
+        raise ProblemError(str(err)) from None
+    status, x, details = fixed_outcome(solver, solver.solve(options.max_steps or DEFAULT_MAX_STEPS))
+    return status, x, {**details, "network": options.network}
+
+
 def fixed_outcome(solver, result):
     """(status, x, details) of a FixedPointResult: 'solved' only when the core converged without
     saturation; 'saturated' and 'not_settled' (step budget spent) otherwise."""
-    status = {"converged": "solved", "saturated": "saturated", "max_steps": "not_settled"}[result.status]
+    status = {
+        "converged": "solved",
+        "saturated": "saturated",
+        "max_steps": "not_settled",
+        "outside_envelope": "not_settled",  # the load is beyond the design's envelope
+    }[result.status]
     details = {
         "message": result.message,
         "format": result.format,
@@ -344,5 +365,5 @@ def fixed_outcome(solver, result):
     return status, np.ravel(result.forces), details
 
 
-_DESIGNED_RUNNERS = {"network": _designed_network, "discrete": _designed_discrete}
+_DESIGNED_RUNNERS = {"network": _designed_network, "discrete": _designed_discrete, "fixed": _designed_fixed}
 _RUNNERS = {"network": _network, "discrete": _discrete, "reference": _reference, "fixed": _fixed}

@@ -322,7 +322,7 @@ def build_parser():
         "--network",
         choices=("improved", "paper"),
         default=None,
-        help="--method network or discrete: set the network up from the data and the envelope alone "
+        help="--method network, discrete or fixed: set the network up from the data and the envelope alone "
         "(no solver; 'improved' whitens G and gives each contact its own force unit); default: the "
         "problem as given, and for discrete steps tuned at the reference optimum",
     )

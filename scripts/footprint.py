@@ -6,8 +6,9 @@
 What it measures, per target (fixedpoint/targets.py), for the -Os build and for -O2:
 
 - code size (text, data, bss: GNU size, Berkeley format, where text includes read-only data) of
-  the core alone (gfo.o, compiled as in the firmware: GFO_MAX_CONTACTS = 10, GFO_MAX_FACETS = 8)
-  and of the linked test firmware (firmware.elf, with --gc-sections);
+  the core alone (gfo.o, compiled as in the firmware: GFO_MAX_CONTACTS = 10, GFO_MAX_FACETS = 8),
+  of its optional texts (gfo_messages.o) and of the linked test firmware (firmware.elf, with
+  --gc-sections);
 - static RAM of one solver instance, sizeof(gfo_solver), for GFO_MAX_CONTACTS = 3, 8, 16 and
   GFO_MAX_FACETS = 3 (the least gfo.h allows; enough for the paraboloid) or 20 (the paper's
   pyramid); the stack of gfo_run (GCC -fstack-usage);
@@ -310,6 +311,7 @@ def measure(names) -> dict:
                 build = targets.build(name, work / f"{name}{opt}", opt=opt)
                 entry["opts"][opt] = {
                     "core": berkeley_size(target, build / "gfo.o"),
+                    "messages": berkeley_size(target, build / "gfo_messages.o"),
                     "firmware": berkeley_size(target, build / "firmware.elf"),
                     "stack": stack_bytes(name, opt, work),
                     "helpers": helpers(target, build),
@@ -377,15 +379,18 @@ def render(results) -> str:
         "",
         "## Code size (bytes: text / data / bss)",
         "",
-        "The core alone is `gfo.o`; the test firmware is `firmware.elf` (core, our startup, the",
-        "built-in problems (vectors.h) as const data, libgcc helpers; the stack, at the top of RAM, is not in bss).",
+        "The core alone is `gfo.o`; `gfo_messages.o` holds the texts of the error codes and statuses",
+        "(gfo_error_message, gfo_status_message), which a firmware that reports codes only does not link;",
+        "the test firmware is `firmware.elf` (core, texts, our startup, the built-in problems (vectors.h)",
+        "as const data, libgcc helpers; the stack, at the top of RAM, is not in bss).",
         "",
-        "| target | core -Os | core -O2 | firmware -Os | firmware -O2 |",
-        "|---|---|---|---|---|",
+        "| target | core -Os | core -O2 | texts -Os | texts -O2 | firmware -Os | firmware -O2 |",
+        "|---|---|---|---|---|---|---|",
     ]
     for n in names:
         o = results[n]["opts"]
-        cells = [" / ".join(str(v) for v in o[opt][part]) for part in ("core", "firmware") for opt in OPTS]
+        parts = ("core", "messages", "firmware")
+        cells = [" / ".join(str(v) for v in o[opt][part]) for part in parts for opt in OPTS]
         out.append(f"| {n} | " + " | ".join(cells) + " |")
 
     out += [

@@ -178,6 +178,7 @@ def compile_and_run(folder, frac_bits):
             f"-I{FIRMWARE / 'include'}",
             str(folder / "main.c"),
             str(FIRMWARE / "src" / "gfo.c"),
+            str(FIRMWARE / "src" / "gfo_messages.c"),
             "-o",
             str(program),
         ],

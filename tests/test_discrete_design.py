@@ -111,7 +111,7 @@ def test_solve_network_with_the_improved_network_settles_where_the_paper_network
 def test_solve_refuses_a_network_for_other_methods():
     problem, _ = _pyramid_grasp()
     with pytest.raises(InputError, match="network"):
-        gfonet.solve(problem, method="fixed", network="improved")
+        gfonet.solve(problem, method="reference", network="improved")
 
 
 # the envelope setup's loose force bound costs resolution: measured 4e-6 to 9e-5 on seeded grasps
@@ -131,3 +131,37 @@ def test_core_setup_from_the_envelope_calls_no_solver_and_does_not_saturate(monk
     result = solver.solve(20_000)
     assert result.status == "converged" and result.saturations == 0
     assert np.linalg.norm(result.forces.ravel() - ref.x) <= CORE_FORCE_TOL * np.linalg.norm(ref.x)
+
+
+def test_core_set_up_from_the_envelope_reports_a_load_outside_it_and_recovers():
+    problem, _ = _pyramid_grasp()
+    env = problem.design_envelope
+    solver = FixedPointSolver(problem, network="improved")
+    assert solver.solve(20_000).status == "converged"
+    # the envelope's test (force part of L^-1 f_ext) cannot flag a load inside it: its border
+    border = problem.wrench.copy()
+    border[:3] *= 0.999 * env.max_force / np.linalg.norm(problem.wrench[:3])
+    border[3:] *= 0.999 * env.max_torque / np.linalg.norm(problem.wrench[3:])
+    solver.set_wrench(border)
+    assert solver.run(20_000).status != "outside_envelope"
+    solver.set_wrench(3 * border)
+    assert solver.run(20_000).status == "outside_envelope"
+    solver.set_wrench(problem.wrench)  # back inside: converges again, no reset
+    result = solver.run(20_000)
+    assert result.status == "converged" and result.saturations == 0
+    ref = reference_solve(problem)
+    assert np.linalg.norm(result.forces.ravel() - ref.x) <= CORE_FORCE_TOL * np.linalg.norm(ref.x)
+
+
+def test_solve_fixed_with_a_network_calls_no_solver(monkeypatch):
+    problem, _ = _pyramid_grasp()
+    ref = reference_solve(problem)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the setup called a solver")
+
+    monkeypatch.setattr(circuit.reference, "reference_solve", refuse)
+    result = gfonet.solve(problem, method="fixed", network="improved")
+    assert result.status == "solved", result.message
+    assert np.linalg.norm(result.forces.ravel() - ref.x) <= CORE_FORCE_TOL * np.linalg.norm(ref.x)
+    assert result.diagnostics["network"] == "improved" and result.diagnostics["saturations"] == 0

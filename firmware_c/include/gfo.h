@@ -197,7 +197,7 @@ gfo_error gfo_get_forces(const gfo_solver *solver, gfo_q *forces, size_t length)
 gfo_error gfo_get_state(const gfo_solver *solver, gfo_q *state, size_t length);
 gfo_error gfo_set_state(gfo_solver *solver, const gfo_q *state, size_t length);
 
-/* Readable texts (static strings). */
+/* Readable texts (static strings), defined in gfo_messages.c: link it only where text is wanted. */
 const char *gfo_error_message(gfo_error error);
 const char *gfo_status_message(gfo_status status);
 

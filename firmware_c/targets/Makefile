@@ -1,6 +1,6 @@
 # Cross builds of the core and of the test firmware.
 #
-#   make TARGET=m4                  build firmware.elf, bench.elf, probe.elf and gfo.o
+#   make TARGET=m4                  build firmware.elf, bench.elf, probe.elf, gfo.o and gfo_messages.o
 #   make TARGET=host                the same firmware for this machine (firmware, probe)
 #   make TARGET=m4 BUILD=/tmp/x     build elsewhere (default: build/<target>)
 #   make TARGET=m4 BENCH_STEPS=10   steps per gfo_run in bench.elf (default 1000)
@@ -21,6 +21,7 @@ CORE_LIMITS ?= -DGFO_MAX_CONTACTS=10 -DGFO_MAX_FACETS=8
 BENCH_STEPS ?= 1000
 
 CORE := ../src/gfo.c
+MESSAGES := ../src/gfo_messages.c
 WARNINGS := -std=c99 -pedantic -Wall -Wextra -Werror
 CFLAGS = $(WARNINGS) $(OPT) $(ARCH) $(CORE_LIMITS) -I../include -I. -DFW_TARGET='"$(TARGET)"'
 
@@ -70,11 +71,14 @@ LDFLAGS = $(ARCH) $(LD_ARCH) -nostdlib -nostartfiles -Wl,--gc-sections -Wl,-Map,
 LIBS := -lgcc
 endif
 
-COMMON_OBJECTS := $(BUILD)/gfo.o $(BUILD)/fw_text.o $(BUILD)/platform.o $(RUNTIME)
+COMMON_OBJECTS := $(BUILD)/gfo.o $(BUILD)/gfo_messages.o $(BUILD)/fw_text.o $(BUILD)/platform.o $(RUNTIME)
 
-all: $(PROGRAMS) $(BUILD)/gfo.o
+all: $(PROGRAMS) $(BUILD)/gfo.o $(BUILD)/gfo_messages.o
 
 $(BUILD)/gfo.o: $(CORE) ../include/gfo.h | $(BUILD)
+	$(CC) $(CFLAGS) -c $< -o $@
+
+$(BUILD)/gfo_messages.o: $(MESSAGES) ../include/gfo.h | $(BUILD)
 	$(CC) $(CFLAGS) -c $< -o $@
 
 $(BUILD)/platform.o: $(PLATFORM)/platform.c fw_platform.h | $(BUILD)

@@ -7,6 +7,7 @@
 #include <stdio.h>
 
 #include "../src/gfo.c"
+#include "../src/gfo_messages.c"
 
 static int failures = 0;
 static int checks = 0;
