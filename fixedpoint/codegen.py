@@ -4,9 +4,12 @@ core, and a minimal example program (``gfonet codegen``).
 ``generate`` scales and quantises the problem exactly as ``fixedpoint.core.FixedPointSolver`` does
 (``fixedpoint.constants.prepare``) and renders two files:
 
-- ``<name>_problem.h``: the raw Q-format constants (gfo_problem), the scaled wrench of the problem
-  file, the convergence tolerance (``fixedpoint.core.deadband``) and the scaling back to physical
-  units; include it in one C file (its data are ``static const``);
+- ``<name>_problem.h``: the raw Q-format constants (gfo_problem, with rails and envelope for a
+  network set up from the envelope), the scaled wrench of the problem file, the convergence
+  tolerance (``fixedpoint.core.deadband``), the scaling back to physical units and the
+  integer-only conversions of ``fixedpoint.units`` (``<name>_wrench_to_core`` from micro-newtons
+  and micro-newton-metres, ``<name>_forces_from_core`` to micro-newtons); include it in one C file
+  (its data are ``static const``);
 - ``main.c``: initialise, set the wrench, run to convergence, print the forces in newtons.
 
 The text is a pure function of the problem and the format: no timestamps, no paths, so
@@ -21,11 +24,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from circuit.problem import GraspProblem
-from fixedpoint.constants import PARABOLOID, FixedPointProblem, prepare, problem_arrays
+from fixedpoint.constants import PARABOLOID, FixedPointProblem, check_supported, prepare, problem_arrays
 from fixedpoint.core import DEFAULT_MAX_STEPS, deadband
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits
 from fixedpoint.qformat import DEFAULT_FRAC_BITS, FormatError
-from fixedpoint.scaling import ScaledSetup, Scaling
+from fixedpoint.scaling import ScaledSetup, Scaling, design_for_format
+from fixedpoint.units import IntegerUnits
 
 LINE_WIDTH = 100
 _IDENTIFIER = re.compile(r"[a-z][a-z0-9_]*")
@@ -62,10 +66,53 @@ def _defines(prefix: str, rows) -> list[str]:
     return [f"#define {f'{prefix}_{key} {value}'.ljust(width)} /* {comment} */" for key, value, comment in rows]
 
 
+def _units_text(setup: ScaledSetup, upper: str) -> list[str]:
+    """The header's words on the units, for the uniform scaling or the improved network."""
+    if isinstance(setup.scaling, Scaling):
+        return [
+            " * Every gfo_q holds value * 2^GFO_FRAC_BITS of the scaled problem: forces in units of",
+            f" * {upper}_FORCE_UNIT newtons, lengths in units of {upper}_LENGTH_UNIT metres. A physical",
+            " * wrench f (N, N m) enters as round(f_r / (FORCE_UNIT * D_r) * 2^GFO_FRAC_BITS), D = (1, 1, 1,",
+            " * LENGTH_UNIT, LENGTH_UNIT, LENGTH_UNIT); a force leaves as raw * FORCE_UNIT / 2^GFO_FRAC_BITS.",
+            " * The steps are the ones the Python side chose for this problem; a load far from the",
+            " * problem file's may need them chosen again.",
+        ]
+    return [
+        " * The improved network, set up from the problem's data and its design envelope alone (no",
+        " * solver; docs/float_model.md): the core's wrench is L^-1 f_ext (the whitening, in the",
+        " * conversion below), contact i's force is raw * force_unit[i] / 2^GFO_FRAC_BITS. The rails",
+        " * and the envelope test are in the problem: a load beyond the envelope ends gfo_run with",
+        " * GFO_OUTSIDE_ENVELOPE, and the core comes back by itself once the load is inside again.",
+    ]
+
+
+def _unit_defines(setup: ScaledSetup) -> list[tuple[str, str, str]]:
+    """#define rows of the uniform units (none for the improved network's per-contact units)."""
+    scaling = setup.scaling
+    if not isinstance(scaling, Scaling):
+        return []
+    return [
+        ("FORCE_UNIT", repr(scaling.force), "N per unit of scaled force"),
+        ("LENGTH_UNIT", repr(scaling.length), "m per unit of scaled length"),
+    ]
+
+
+def _force_units(setup: ScaledSetup, m: int) -> list[float]:
+    """Newtons per unit of each contact's scaled force."""
+    scaling = setup.scaling
+    return [scaling.force] * m if isinstance(scaling, Scaling) else [float(s) for s in scaling.contact_scale]
+
+
+def integer_units(setup: ScaledSetup, frac_bits: int) -> IntegerUnits:
+    """The integer conversions of a setup (fixedpoint.units), in micro-newtons and micro-newton-metres."""
+    scaling = setup.scaling
+    if isinstance(scaling, Scaling):
+        return IntegerUnits.for_scaling(scaling.force, scaling.length, frac_bits)
+    return IntegerUnits.for_matrix(np.linalg.inv(scaling.whitening), scaling.contact_scale, frac_bits)
+
+
 def _header(physical: GraspProblem, setup: ScaledSetup, fixed: FixedPointProblem, tolerance: int, name: str) -> str:
-    fmt, scaling = fixed.format, setup.scaling
-    if not isinstance(scaling, Scaling):  # prepare (scale_for_format) always gives the uniform units
-        raise TypeError(f"codegen: expected a setup in uniform units (Scaling), got {type(scaling).__name__}")
+    fmt = fixed.format
     upper = name.upper()
     guard = f"{upper}_PROBLEM_H"
     wrench = fmt.quantise(setup.problem.wrench, "wrench")
@@ -75,17 +122,15 @@ def _header(physical: GraspProblem, setup: ScaledSetup, fixed: FixedPointProblem
         " *",
         f" * Friction model {physical.friction.name}, {physical.m} contacts, format {fmt.name} "
         f"(GFO_FRAC_BITS = {fmt.frac_bits}).",
-        " * Every gfo_q holds value * 2^GFO_FRAC_BITS of the scaled problem: forces in units of",
-        f" * {upper}_FORCE_UNIT newtons, lengths in units of {upper}_LENGTH_UNIT metres. A physical",
-        " * wrench f (N, N m) enters as round(f_r / (FORCE_UNIT * D_r) * 2^GFO_FRAC_BITS), D = (1, 1, 1,",
-        " * LENGTH_UNIT, LENGTH_UNIT, LENGTH_UNIT); a force leaves as raw * FORCE_UNIT / 2^GFO_FRAC_BITS.",
-        " * The steps are the ones the Python side chose for this problem; a load far from the",
-        f" * problem file's ({name}_wrench) may need them chosen again.",
+        *_units_text(setup, upper),
         " *",
         " * The data are static const (they can live in flash): include this header in one C file.",
         " */",
         f"#ifndef {guard}",
         f"#define {guard}",
+        "",
+        "#include <stddef.h>",
+        "#include <stdint.h>",
         "",
         '#include "gfo.h"',
         "",
@@ -104,16 +149,16 @@ def _header(physical: GraspProblem, setup: ScaledSetup, fixed: FixedPointProblem
                 ("STATE", f"{fixed.state_size}", "length of the state u = (x, y, z)"),
                 ("TOLERANCE", f"{tolerance}", "gfo_run's tolerance in LSBs: the map's deadband"),
                 ("MAX_STEPS", f"{DEFAULT_MAX_STEPS}u", "a step budget for the cold start"),
-                ("FORCE_UNIT", repr(scaling.force), "N per unit of scaled force"),
-                ("LENGTH_UNIT", repr(scaling.length), "m per unit of scaled length"),
+                *_unit_defines(setup),
             ],
         ),
         "",
+        "/* the problem file's wrench, scaled */",
+        c_array(f"{name}_wrench", wrench),
+        *c_problem(name, fixed, setup.limits),
+        integer_units(setup, fmt.frac_bits).c_source(name),
+        f"#endif /* {guard} */",
     ]
-    out.append("/* the problem file's wrench, scaled */")
-    out.append(c_array(f"{name}_wrench", wrench))
-    out += c_problem(name, fixed)
-    out.append(f"#endif /* {guard} */")
     return "\n".join(out) + "\n"
 
 
@@ -129,8 +174,9 @@ def c_problem(prefix: str, fixed: FixedPointProblem, limits: CoreLimits = NO_LIM
     ]
 
 
-def _main_c(fixed: FixedPointProblem, name: str) -> str:
+def _main_c(setup: ScaledSetup, fixed: FixedPointProblem, name: str) -> str:
     upper = name.upper()
+    units = ", ".join(repr(u) for u in _force_units(setup, fixed.m))
     return f"""\
 /*
  * main.c - the minimal use of the gfo core on {name}_problem.h, generated by `gfonet codegen`.
@@ -151,6 +197,10 @@ def _main_c(fixed: FixedPointProblem, name: str) -> str:
 
 #include "gfo.h"
 #include "{name}_problem.h"
+
+/* N per unit of each contact's scaled force: floating point only to print, never in the core (a
+ * control loop uses {name}_forces_from_core, integers only) */
+static const double force_unit[{upper}_CONTACTS] = {{{units}}};
 
 int main(void)
 {{
@@ -177,7 +227,7 @@ int main(void)
     printf("%s after %u steps, %u saturations (Q%d.%d)\\n", gfo_status_message(info.status),
            (unsigned)info.steps, (unsigned)info.saturations, 31 - GFO_FRAC_BITS, GFO_FRAC_BITS);
     for (i = 0; i < {upper}_CONTACTS; ++i) {{ /* floating point only to print, never in the core */
-        const double unit = {upper}_FORCE_UNIT / (double)GFO_Q_ONE;
+        const double unit = force_unit[i] / (double)GFO_Q_ONE;
         printf("contact %d: t1 %+.9e  t2 %+.9e  n %+.9e N\\n", i + 1, forces[3 * i] * unit,
                forces[3 * i + 1] * unit, forces[3 * i + 2] * unit);
     }}
@@ -187,17 +237,32 @@ int main(void)
 
 
 def generate(
-    physical: GraspProblem, frac_bits: int = DEFAULT_FRAC_BITS, name: str = "grasp", u_star=None
+    physical: GraspProblem,
+    frac_bits: int = DEFAULT_FRAC_BITS,
+    name: str = "grasp",
+    u_star=None,
+    network: str | None = None,
 ) -> GeneratedCode:
     """The header and the example for ``physical`` in Q(31-F).F, F = ``frac_bits``.
 
     ``name`` (lower case C identifier) prefixes every generated symbol and the header's file name.
-    ``u_star`` (the physical optimum as a state) skips the reference solve of the scaling.
+    ``network`` ('improved' or 'paper') sets the core up from the data and the design envelope
+    alone (``fixedpoint.scaling.design_for_format``: no solver, rails and envelope test included);
+    None scales at the optimum, ``u_star`` (the physical optimum as a state) or the reference
+    solver's.
     Raises FormatError when the problem cannot be scaled into the format (the message names a
     format that fits) or ``name`` is not a usable identifier."""
     if not isinstance(name, str) or not _IDENTIFIER.fullmatch(name) or name.startswith("gfo"):
         raise FormatError(f"name: expected a lower-case C identifier not starting with 'gfo', got {name!r}")
-    setup, fixed = prepare(physical, frac_bits, u_star)
+    if network is None:
+        setup, fixed = prepare(physical, frac_bits, u_star)
+    else:
+        check_supported(physical, frac_bits)
+        setup = design_for_format(physical, frac_bits, network)
+        fixed = FixedPointProblem.from_scaled(setup.problem, setup.scheme, frac_bits)
     tolerance = deadband(fixed)
-    files = {f"{name}_problem.h": _header(physical, setup, fixed, tolerance, name), "main.c": _main_c(fixed, name)}
+    files = {
+        f"{name}_problem.h": _header(physical, setup, fixed, tolerance, name),
+        "main.c": _main_c(setup, fixed, name),
+    }
     return GeneratedCode(files, setup, fixed, tolerance)

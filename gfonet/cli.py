@@ -215,7 +215,7 @@ def cmd_codegen(args):
         return EXIT_NOT_SOLVED
     try:
         with quiet_native():
-            code = generate(problem, args.frac_bits, args.name)
+            code = generate(problem, args.frac_bits, args.name, network=args.network)
     except FormatError as err:
         raise ProblemError(str(err)) from None
     except ReferenceSolverError as err:
@@ -352,6 +352,13 @@ def build_parser():
         help=f"fraction bits F of the format Q(31-F).F (default {DEFAULT_FRAC_BITS}, the core's default GFO_FRAC_BITS)",
     )
     codegen.add_argument("--name", default="grasp", help="prefix of the generated symbols (default grasp)")
+    codegen.add_argument(
+        "--network",
+        choices=("improved", "paper"),
+        default=None,
+        help="set the core up from the data and the design envelope alone (no solver; rails and the "
+        "envelope test in the header); default: scaled and stepped at the reference optimum",
+    )
     codegen.set_defaults(run=cmd_codegen)
 
     from gfonet.hardware_cli import add_commands as add_hardware_commands

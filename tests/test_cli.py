@@ -362,3 +362,39 @@ def test_a_long_network_run_reports_its_progress_on_stderr_only(capfd, paper_fil
     assert json.loads(out)["status"] == "solved"  # stdout stays one JSON object
     lines = err.splitlines()
     assert lines and all(line.startswith("settling: ") and "residual" in line for line in lines)
+
+
+def test_codegen_from_the_envelope_compiles_runs_and_converts_with_integers_only(capsys, tmp_path):
+    from circuit.grasps import real_grasp
+    from fixedpoint.codegen import integer_units
+    from fixedpoint.scaling import design_for_format
+
+    rng = np.random.default_rng(21)
+    problem = real_grasp(rng, 4, "pyramid:20", "box")
+    while not (reference_solve(problem).success and _designed(problem)):
+        problem = real_grasp(rng, 4, "pyramid:20", "box")
+    problem_file = tmp_path / "grasp.json"
+    problem.save(problem_file)
+    assert codegen(capsys, problem_file, tmp_path / "out", "--network", "improved") == 0
+    header = (tmp_path / "out" / "grasp_problem.h").read_text()
+    assert ".rail_y = grasp_rail_y" in header and ".envelope = grasp_envelope" in header
+    code, stdout, x = compile_and_run(tmp_path / "out", 24)
+    assert code == 0 and stdout.startswith("converged"), stdout
+    x_ref = reference_solve(problem).x
+    assert np.linalg.norm(x - x_ref) <= 1e-3 * np.linalg.norm(x_ref)  # the envelope setup's resolution
+    # the integer conversion of the wrench in micro-units lands within a few LSBs of the header's
+    setup = design_for_format(problem, 24)
+    micro = np.round(problem.wrench * 1e6).astype(np.int64)
+    raw = integer_units(setup, 24).wrench_to_core(micro)
+    want = np.round(setup.scaling.wrench(problem.wrench) * 2**24)
+    assert np.all(np.abs(raw - want) <= 6 + 1e-6 * np.abs(want))
+
+
+def _designed(problem) -> bool:
+    from circuit.preconditioning import design
+
+    try:
+        design(problem)
+    except ValueError:
+        return False
+    return True
