@@ -265,45 +265,77 @@ def peer_table(rows_by_cell) -> list[str]:
     return lines
 
 
-def control_loop(problem: GraspProblem, ref, ticks: int) -> dict | None:
-    """The C core (tuned setup) on a load turning by 2 degrees per tick about the vertical, x3 at
-    the first third of the run, x1/3 at the second, back to nominal at the end."""
+LOOP_TOL = 1e-4  # a control tick is done when the forces are this close (relative) to the new optimum
+LOOP_STEP_CAP = 5_000  # steps a tick may take before it counts as diverged (error > 1e-2) or slow
+SETUPS = ("tuned", "improved")
+
+
+def _loop_solver(problem: GraspProblem, ref, setup: str):
     from fixedpoint.core import FixedPointSolver
 
+    if setup == "tuned":
+        return FixedPointSolver(problem, u_star=ref.state)
+    return FixedPointSolver(problem, network=setup)
+
+
+def _tick(solver, truth) -> tuple[int, float, bool]:
+    """Steps from the current state until the forces are within LOOP_TOL of ``truth`` (one step at
+    a time for the first 32, then 16 at a time), the error at the end, and whether a clip or a
+    rail held the last step."""
+    steps, chunk = 0, 1
+    while True:
+        result = solver.run(chunk)
+        steps += result.steps
+        error = relative(result.forces, truth)
+        if error <= LOOP_TOL or steps >= LOOP_STEP_CAP or result.status == "converged":
+            return steps, error, result.status == "saturated"
+        chunk = 1 if steps < 32 else 16
+
+
+def control_loop(problem: GraspProblem, ref, ticks: int, setup: str = "tuned") -> dict | None:
+    """The C core (``setup``: 'tuned' at the optimum, or 'improved' from the envelope, with rails)
+    on a load turning by 2 degrees per tick about the vertical, x3 at the first third of the run
+    (the envelope's edge), x1/3 at the second, back to nominal at the end: per tick the steps to
+    LOOP_TOL, the error reached and whether the core ended saturated."""
     try:
-        solver = FixedPointSolver(problem, u_star=ref.state)
-    except ValueError:
+        solver = _loop_solver(problem, ref, setup)
+    except ValueError:  # no tuned scheme, no format, or no design from the envelope
         return None
     solver.solve()
-    steps, errors, saturated = [], [], 0
+    steps, errors, saturated = [], [], []
     for tick in range(ticks):
         angle = np.radians(2.0 * tick)
         turn = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
         factor = 3.0 if ticks // 3 <= tick < ticks // 2 else 1 / 3 if 2 * ticks // 3 <= tick < 5 * ticks // 6 else 1.0
         wrench = factor * np.concatenate([turn @ problem.wrench[:3], turn @ problem.wrench[3:]])
-        solver.set_wrench(wrench)
-        result = solver.run(20_000)
-        saturated += result.status == "saturated"
         try:
             truth = reference_solve(problem.with_wrench(wrench))
         except ReferenceSolverError:
-            truth = None
-        steps.append(result.steps)
-        errors.append(relative(result.forces, truth.x) if truth is not None and truth.success else np.nan)
+            continue
+        if not truth.success:
+            continue
+        solver.set_wrench(wrench)
+        tick_steps, error, held = _tick(solver, truth.x)
+        steps.append(tick_steps)
+        errors.append(error)
+        saturated.append(held)
     return {"steps": steps, "errors": errors, "saturated": saturated}
 
 
 def loop_table(results) -> list[str]:
     lines = [
-        "| model | grasps | ticks | steps per tick median / max | error max | divergences (error > 1e-2) | saturated ticks |",
-        "|---|---|---|---|---|---|---|",
+        f"| model | setup | grasps | ticks | steps per tick to {LOOP_TOL:g} median / max | error max | "
+        "divergences (error > 1e-2) | saturated ticks | latched (saturated to the end) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
-    for friction, runs in results.items():
+    for (friction, setup), runs in results.items():
         steps = np.concatenate([r["steps"] for r in runs])
         errors = np.concatenate([r["errors"] for r in runs])
+        held = [r["saturated"] for r in runs]
+        latched = sum(bool(h) and h[-1] for h in held)  # still held at the last (nominal) tick
         lines.append(
-            f"| {friction} | {len(runs)} | {len(steps)} | {np.median(steps):.0f} / {steps.max():.0f} | "
-            f"{np.nanmax(errors):.1e} | {int(np.sum(errors > 1e-2))} | {sum(r['saturated'] for r in runs)} |"
+            f"| {friction} | {setup} | {len(runs)} | {len(steps)} | {np.median(steps):.0f} / {steps.max():.0f} | "
+            f"{np.nanmax(errors):.1e} | {int(np.sum(errors > 1e-2))} | {int(sum(map(sum, held)))} | {latched} |"
         )
     return lines
 
@@ -329,15 +361,17 @@ def main(argv=None) -> int:
     loops: dict = {}
     started = time.perf_counter()
     for friction in MODELS:
-        loops[friction] = []
+        for setup in SETUPS:
+            loops[(friction, setup)] = []
         for m in m_values:
             grasps, drawn = draw_grasps(rng, friction, m, per_cell)
             rows = [grasp_row(problem, ref) for problem, ref in grasps]
             cells[(friction, m)] = (rows, drawn)
             print(f"{friction} m={m}: {len(rows)} grasps, {time.perf_counter() - started:.0f} s", file=sys.stderr)
             if m == 4 and grasps:
-                runs = (control_loop(p, r, 12 if args.quick else 60) for p, r in grasps[:3])
-                loops[friction] += [run for run in runs if run is not None]
+                for setup in SETUPS:
+                    runs = (control_loop(p, r, 12 if args.quick else 60, setup) for p, r in grasps[:3])
+                    loops[(friction, setup)] += [run for run in runs if run is not None]
     text = "\n".join(
         [
             f"Seed {SEED}, {'quick run' if args.quick else 'full run'}; steps to a relative force error of "
@@ -351,7 +385,7 @@ def main(argv=None) -> int:
             "",
             *peer_table(cells),
             "",
-            "### Control loop (C core, tuned setup; m = 4)",
+            "### Control loop (C core; m = 4; tuned at the optimum, or improved from the envelope with rails)",
             "",
             *loop_table({k: v for k, v in loops.items() if v}),
         ]
