@@ -32,6 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull
 
 from circuit.envelope import LoadEnvelope
 from circuit.friction import Cone, Paraboloid, Pyramid
@@ -92,7 +94,7 @@ class Preconditioner:
         s, c = self._column_scale(), self.objective
         p = _power(physical.friction)
         contacts = tuple(
-            Contact.make(k.position, k.normal, k.mu / si ** (p - 1), k.tangent)
+            Contact(k.position, k.normal, k.mu / si ** (p - 1), k.tangent)  # validated already: no input range
             for k, si in zip(physical.contacts, self.contact_scale)
         )
         G = np.linalg.solve(self.whitening, physical.G * s)
@@ -145,7 +147,7 @@ class Preconditioner:
 # --- bounds from the data and the envelope ------------------------------------------------------
 @dataclass(frozen=True)
 class EnvelopeBounds:
-    """What holds for every load of the envelope, from a constructed feasible force: the largest
+    """What holds for every load of the envelope, from constructed feasible forces: the largest
     force norm of an optimum ``force``, per contact the largest friction multiplier ``multiplier``
     (m,) (of the model as given) and the largest tangential force ``tangential`` (m,)."""
 
@@ -154,25 +156,17 @@ class EnvelopeBounds:
     tangential: np.ndarray
 
 
-def _particular_bounds(problem: GraspProblem, envelope: LoadEnvelope) -> np.ndarray:
-    """Per contact, the largest |x_i| of the least-norm solution of G x = -f over the envelope."""
-    pinv = np.linalg.pinv(problem.G)  # (3m, 6)
-    blocks = pinv.reshape(problem.m, 3, 6)
-    force_part = np.linalg.norm(blocks[:, :, :3], ord=2, axis=(1, 2))
-    torque_part = np.linalg.norm(blocks[:, :, 3:], ord=2, axis=(1, 2))
-    return force_part * envelope.max_force + torque_part * envelope.max_torque
-
-
-def internal_force(problem: GraspProblem) -> np.ndarray:
-    """The least-norm force with G w = 0 and every normal component 1 (the grasp squeezing the
-    object): solved from its 6 + m equality-constrained least-squares system."""
-    n, m = 3 * problem.m, problem.m
-    normals = np.zeros((m, n))
-    normals[np.arange(m), 3 * np.arange(m) + 2] = 1.0
-    A = np.vstack([problem.G, normals])
-    rhs = np.concatenate([np.zeros(6), np.ones(m)])
-    w, *_ = np.linalg.lstsq(A, rhs, rcond=None)
-    return w
+# The LP of ``internal_force`` holds each contact's tangential force inside a regular polygon of
+# this many sides inscribed in its friction circle (so that the polygon's margin is the circle's)
+SQUEEZE_SIDES = 16
+SQUEEZE_MIN_MARGIN = 1e-6  # below this friction margin (unit normals) a grasp does not squeeze
+# the squeezes tried per load for the multiplier bound, as shares of the interval of squeezes that
+# hold it (a cone's interval, unbounded, is cut at 4 times the load's own force over |w|)
+SLATER_SQUEEZES = (1 / 8, 1 / 4, 1 / 2, 3 / 4)
+# the solutions of G x = -f tried per load (``_particular_maps``): the least-norm one, and for the
+# paraboloid, whose limit |t|^2 <= mu n narrows as the force grows, ones that weigh tangential
+# forces 10 and 100 times more than normal ones
+PARTICULAR_WEIGHTS = {"paraboloid": (1.0, 0.1, 0.01), "pyramid": (1.0,), "cone": (1.0,)}
 
 
 def _limit_cone(problem: GraspProblem) -> np.ndarray:
@@ -181,54 +175,280 @@ def _limit_cone(problem: GraspProblem) -> np.ndarray:
     return problem.mu * (np.cos(np.pi / friction.facets) if isinstance(friction, Pyramid) else 1.0)
 
 
+def internal_force(problem: GraspProblem) -> np.ndarray:
+    """The squeezing direction: an internal force w (G w = 0) chosen from the geometry alone (not
+    the load) by a small linear program, each |w_it| <= r held by the polygon of SQUEEZE_SIDES
+    sides inscribed in the circle of radius r (docs/float_model.md, "Bounds from the envelope"):
+
+    - cone and pyramid: every w_in <= 1, maximising the smallest margin min_i (mu_i w_in - |w_it|)
+      (mu_i of the cone inside the model), the rate at which a squeeze moves every contact inside;
+    - paraboloid: every w_in >= 1, minimising s with |w_it| <= s sqrt(mu_i), so that the squeeze
+      alpha w stays inside every paraboloid |t|^2 <= mu n for the longest range, alpha <= 1 / s^2.
+
+    Raises ProblemError when the grasp cannot squeeze the object (a contact that nothing opposes,
+    or contacts that do not span every wrench)."""
+    if np.linalg.matrix_rank(problem.G) < 6:
+        raise ProblemError("contacts: G has rank below 6 (the contacts cannot produce every wrench)")
+    paraboloid = isinstance(problem.friction, Paraboloid)
+    mu = _limit_cone(problem)
+    # rows d_j . w_it - inset (normal_i w_in + slack_i s) <= 0 over the variables (w, s)
+    normal, slack = (np.zeros_like(mu), np.sqrt(mu)) if paraboloid else (mu, -np.ones_like(mu))
+    w = _squeeze_program(problem, normal, slack, paraboloid)
+    if not paraboloid and _squeeze_margin(w, mu).min() < SQUEEZE_MIN_MARGIN:
+        w = None
+    if w is None:
+        raise ProblemError(
+            "contacts: no internal force presses every contact strictly inside its friction limit "
+            "(the grasp cannot squeeze the object, so it cannot hold every load of an envelope)"
+        )
+    return w.ravel()
+
+
+def _squeeze_program(problem: GraspProblem, normal: np.ndarray, slack: np.ndarray, paraboloid: bool):
+    """The linear program of ``internal_force``: w (m, 3), or None when it has no solution."""
+    m, n = problem.m, 3 * problem.m
+    angles = 2 * np.pi * np.arange(SQUEEZE_SIDES) / SQUEEZE_SIDES
+    inset = np.cos(np.pi / SQUEEZE_SIDES)
+    rows = np.zeros((m, SQUEEZE_SIDES, n + 1))
+    for i in range(m):
+        rows[i, :, 3 * i] = np.cos(angles)
+        rows[i, :, 3 * i + 1] = np.sin(angles)
+        rows[i, :, 3 * i + 2] = -inset * normal[i]
+        rows[i, :, n] = -inset * slack[i]
+    normal_bound = (1.0, None) if paraboloid else (None, 1.0)
+    result = linprog(
+        np.r_[np.zeros(n), 1.0 if paraboloid else -1.0],
+        A_ub=rows.reshape(-1, n + 1),
+        b_ub=np.zeros(m * SQUEEZE_SIDES),
+        A_eq=np.hstack([problem.G, np.zeros((6, 1))]),
+        b_eq=np.zeros(6),
+        bounds=[normal_bound if k % 3 == 2 else (None, None) for k in range(n)]
+        + [(0.0, None) if paraboloid else (None, None)],
+        method="highs",
+    )
+    return result.x[:n].reshape(m, 3) if result.status == 0 else None
+
+
+def _squeeze_margin(w: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """mu_i w_in - |w_it| per contact (w: (m, 3))."""
+    return mu * w[:, 2] - np.hypot(w[:, 0], w[:, 1])
+
+
+def _ball_vertices() -> tuple[np.ndarray, float]:
+    """32 unit vectors (an icosahedron's vertices and face centres) and the factor by which they
+    must be stretched for their convex hull to contain the unit ball (1 / its inradius)."""
+    g = (1 + np.sqrt(5)) / 2
+    ico = np.array([[0, a, b * g] for a in (-1, 1) for b in (-1, 1)], dtype=float)
+    ico = np.vstack([ico, np.roll(ico, 1, axis=1), np.roll(ico, 2, axis=1)])
+    ico /= np.linalg.norm(ico, axis=1, keepdims=True)
+    faces = ico[ConvexHull(ico).simplices].sum(axis=1)
+    points = np.vstack([ico, faces / np.linalg.norm(faces, axis=1, keepdims=True)])
+    inradius = float(-ConvexHull(points).equations[:, 3].max())
+    return points, 1.0 / inradius
+
+
+BALL_VERTICES, BALL_STRETCH = _ball_vertices()
+
+
+def envelope_vertices(envelope: LoadEnvelope) -> np.ndarray:
+    """The vertices (k, 6) of a polytope containing the envelope: every pair of a force vertex and
+    a torque vertex, each ball replaced by the stretched 32-vertex polytope around it (a ball of
+    radius 0 by its centre)."""
+
+    def ball(radius: float) -> np.ndarray:
+        return BALL_STRETCH * radius * BALL_VERTICES if radius > 0 else np.zeros((1, 3))
+
+    forces, torques = ball(envelope.max_force), ball(envelope.max_torque)
+    return np.hstack([np.repeat(forces, len(torques), axis=0), np.tile(torques, (len(forces), 1))])
+
+
+@dataclass(frozen=True)
+class _Margins:
+    """The friction margins of x = p + alpha w (a lower bound of -g per contact): mu_i x_in - |x_it|^2
+    for the paraboloid, mu_i x_in - |x_it| - offset for the cone inside the other models (offset:
+    2 eps for the smoothed cone, whose -g is at least mu n - |t| - 2 eps)."""
+
+    mu: np.ndarray
+    paraboloid: bool
+    offset: float
+
+    def at(self, p: np.ndarray, w: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+        """(k, m) for the loads' particular forces p (3, k, m) (components first), the squeeze w
+        (3, m) and the squeezes alpha (k,)."""
+        x = p + alpha[:, None] * w[:, None, :]
+        t2 = x[0] ** 2 + x[1] ** 2
+        return self.mu * x[2] - (t2 if self.paraboloid else np.sqrt(t2) + self.offset)
+
+    def interval(self, p: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per load, the squeezes alpha (lo, hi) whose margins are >= 0 at every contact: each
+        contact's margin is concave in alpha, so its set is an interval, in closed form."""
+        uv, vv, uu = w[0] * p[0] + w[1] * p[1], p[0] ** 2 + p[1] ** 2, w[0] ** 2 + w[1] ** 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if self.paraboloid:
+                # mu (p_n + alpha w_n) - |v + alpha u|^2 >= 0: between the roots of a quadratic
+                b, c = self.mu * w[2] - 2 * uv, self.mu * p[2] - vv
+                disc = b**2 + 4 * uu * c
+                q = (b + np.copysign(np.sqrt(np.maximum(disc, 0)), b)) / 2
+                first, second = q / uu, -c / q
+                lo = np.where(disc >= 0, np.fmin(first, second), np.inf)
+                hi = np.where(disc >= 0, np.fmax(first, second), -np.inf)
+            else:
+                # A alpha + B >= |v + alpha u| with A > |u| (w's margin): alpha >= the larger root of
+                # (A alpha + B)^2 = |v + alpha u|^2 (the other root, if any, is where -(A alpha + B) = |.|)
+                A, B = self.mu * w[2], self.mu * p[2] - self.offset
+                a2, b1, c0 = A**2 - uu, A * B - uv, B**2 - vv
+                s = np.sqrt(np.maximum(b1**2 - a2 * c0, 0))
+                lo = np.where(b1 <= 0, (s - b1) / a2, -c0 / (b1 + s))
+                lo = np.where(np.isfinite(lo), lo, 0.0)  # b1 = s = 0: the root is 0
+                hi = np.full_like(lo, np.inf)
+        return lo.max(axis=1), hi.min(axis=1)
+
+
+def _model_margins(problem: GraspProblem, envelope: LoadEnvelope) -> _Margins:
+    friction = problem.friction
+    if isinstance(friction, Paraboloid):
+        return _Margins(problem.mu, True, 0.0)
+    offset = 0.0
+    if isinstance(friction, Cone):
+        # the network's eps follows the load's force scale, at most the envelope's
+        largest = max(problem.force_scale, envelope.max_force, envelope.max_torque / problem.length_scale)
+        offset = 2 * friction.smoothing * largest
+    return _Margins(_limit_cone(problem), False, offset)
+
+
+class _Objective:
+    """f(P f + alpha w) = f0 + f1 alpha + f2 alpha^2 / 2 for the loads f (k, 6) and a particular
+    map P (3m, 6), computed in the loads' 6 dimensions."""
+
+    def __init__(self, problem: GraspProblem, loads: np.ndarray, particular: np.ndarray, w: np.ndarray) -> None:
+        Qw = problem.Q @ w
+        self.f0 = np.sum((loads @ (0.5 * particular.T @ problem.Q @ particular)) * loads, axis=1)
+        self.f0 += loads @ (particular.T @ problem.q)
+        self.f1 = loads @ (particular.T @ Qw) + problem.q @ w
+        self.f2 = float(w @ Qw)
+        # the unconstrained minimum of f: -1/2 q'Q^-1 q
+        self.minimum = -0.5 * float(problem.q @ np.linalg.solve(problem.Q, problem.q))
+
+    def __call__(self, alpha: np.ndarray) -> np.ndarray:
+        return self.f0 + alpha * (self.f1 + 0.5 * self.f2 * alpha)
+
+
+def _slater_ratio(margins, objective, p, w, alpha) -> np.ndarray:
+    """Per load and contact (k, m), (f(x_s) - min f) / margin_i(x_s) at x_s = p + alpha w."""
+    gamma = margins.at(p, w, alpha)
+    with np.errstate(divide="ignore"):
+        ratio = np.where(gamma > 0, (objective(alpha) - objective.minimum)[:, None] / gamma, np.inf)
+    return ratio
+
+
+class _Candidates:
+    """For every load f_v (k, 6), the feasible forces p_v + alpha w of one particular map: the
+    interval (lo, hi) of squeezes that hold the load strictly (``held``, False where it is empty),
+    and ``value``, the smallest objective over it (inf where not held)."""
+
+    def __init__(self, problem, margins: _Margins, loads, particular, w, squeeze) -> None:
+        # the loads' particular forces, components first: (3, k, m)
+        self.p = np.matmul(loads, particular.reshape(problem.m, 3, 6).transpose(1, 2, 0))
+        self.squeeze = squeeze
+        lo, hi = margins.interval(self.p, squeeze)
+        held = lo < hi
+        lo, hi = np.where(held, lo, 0.0), np.where(held, hi, 1.0)  # the loads it does not hold are left out
+        # keep strictly inside: the interval's ends are roots computed in floating point; an
+        # unbounded interval (the cone's) is cut at 4 times the load's own force over |w|
+        scale = np.sqrt(np.sum(self.p**2, axis=(0, 2))) / np.linalg.norm(w) + np.abs(lo)
+        bounded = np.isfinite(hi)
+        hi = np.where(bounded, hi, lo + 4 * scale)
+        self.lo, self.hi = lo + 1e-9 * scale, np.where(bounded, hi - 1e-9 * (scale + np.abs(hi)), hi)
+        self.held = held & (self.lo < self.hi)
+        self.objective = _Objective(problem, loads, particular, w)
+        least = np.clip(-self.objective.f1 / self.objective.f2, self.lo, self.hi)
+        self.value = np.where(self.held, self.objective(least), np.inf)
+
+    def slater_ratios(self, margins: _Margins) -> np.ndarray:
+        """Per load and contact (k, m), Slater's ratio at the best of the squeezes SLATER_SQUEEZES
+        of the interval (any squeeze of it gives a valid bound; the choice only makes it
+        tighter); inf where the load is not held."""
+        span = self.hi - self.lo
+        ratios = [
+            _slater_ratio(margins, self.objective, self.p, self.squeeze, self.lo + s * span) for s in SLATER_SQUEEZES
+        ]
+        return np.where(self.held[:, None], _best_per_load(ratios), np.inf)
+
+
+def _best_per_load(ratios: list[np.ndarray]) -> np.ndarray:
+    """Of several (k, m) ratio arrays, per load (row) the one whose worst contact is smallest."""
+    stack = np.stack(ratios)
+    choice = np.argmin(stack.max(axis=2), axis=0)
+    return stack[choice, np.arange(stack.shape[1])]
+
+
+def _particular_maps(problem: GraspProblem) -> list[np.ndarray]:
+    """For each weight kappa of the model's PARTICULAR_WEIGHTS, the linear map (3m, 6) from a load f to the
+    solution of G x = -f that minimises sum_i |x_it|^2 + kappa x_in^2 (kappa = 1: the least-norm)."""
+    maps = []
+    for kappa in PARTICULAR_WEIGHTS[_model_key(problem.friction)]:
+        inverse_weight = np.tile([1.0, 1.0, 1.0 / kappa], problem.m)
+        spread = inverse_weight[:, None] * problem.G.T
+        maps.append(-spread @ np.linalg.inv(problem.G @ spread))
+    return maps
+
+
 def envelope_bounds(problem: GraspProblem, envelope: LoadEnvelope | None = None) -> EnvelopeBounds:
     """Bounds for every load of ``envelope`` (default the problem's design envelope), without a
     solver (docs/float_model.md, "Bounds from the envelope"):
 
-    - a feasible force x_s = p + alpha w for every load (p the least-norm solution of G x = -f,
-      |p_i| <= b_i over the envelope; w the internal force, G w = 0, unit normals), the smallest
-      alpha on a grid that keeps every contact strictly inside its friction limit; then
-      1/2 lam_min |x*|^2 - |q| |x*| <= f(x*) <= f(x_s) bounds the optimum's force;
-    - the multipliers from w' G' z* = 0: with stationarity G' z* = Q x* + q + J' y*, this gives
-      sum_ij y*_ij (mu_i' - w_ti . d_ij) = w' (Q x* + q), where d_ij is the constraint's tangential
-      direction (the paraboloid's 2 t_i, the pyramid's facet normal, the cone's t / |t|); every
-      coefficient is at least mu_i' - |w_ti| |d_i|, so where that is > 0 each y*_ij is at most
-      |w'(Q x* + q)| over it; else (and where it is smaller) Slater's bound
-      y*' (-g(x_s)) <= f(x_s) - min f holds.
+    - the envelope lies in a polytope whose vertices f_v pair vertices around the force ball with
+      vertices around the torque ball; at each, x_v = p_v + alpha_v w is feasible (p_v a solution of
+      G x = -f_v from ``_particular_maps``, w the squeezing direction of ``internal_force``, alpha_v
+      in the closed-form interval of squeezes that keep every contact inside its friction limit);
+      a load of the polytope is a convex combination of vertices, so the same combination of the
+      x_v is feasible for it, with an objective at most max_v f(x_v) and margins at least the x_v's;
+    - the force: 1/2 lam_min |x*|^2 - |q| |x*| <= f(x*) <= max_v f(x_v) (per vertex the feasible
+      candidate of smallest objective);
+    - the multipliers: from w' G' z* = 0 and stationarity, the balance
+      sum_ij y*_ij (mu_i' w_in - d_ij . w_it) = w'(Q x* + q) (d_ij the constraint's tangential
+      gradient: 2 t_i for the paraboloid, |d_ij| <= 1 else) bounds each y*_ij when every
+      coefficient is positive (always for the cone and the pyramid, whose w has a positive
+      margin); else Slater's bound y*_ij <= max_v (f(x_v) - min f) / margin_i(x_v) (per vertex
+      the candidate of smallest ratio);
+    - the tangential forces from the force bound and the friction limit.
 
-    Raises ProblemError when the grasp has no internal force strictly inside the friction limits
-    (it cannot hold every load of the envelope)."""
+    Raises ProblemError when the grasp cannot squeeze the object, or when at some vertex no
+    candidate keeps every contact inside its friction limit (the envelope is not shown to be held)."""
     envelope = problem.design_envelope if envelope is None else envelope
-    b = _particular_bounds(problem, envelope)
-    w = internal_force(problem).reshape(problem.m, 3)
-    if not np.all(np.abs(w[:, 2] - 1) < 1e-6):
-        raise ProblemError("contacts: the grasp cannot squeeze the object (no internal force presses every contact)")
-    mu_c = _limit_cone(problem)
-    w_t = np.hypot(w[:, 0], w[:, 1])
-    paraboloid = isinstance(problem.friction, Paraboloid)
-    alphas = np.geomspace(1e-3, 1e3, 121)[:, None] * max(float(b.max()), 1e-12)
-    t_max, n_min = alphas * w_t + b, alphas - b
-    margin = problem.mu * n_min - t_max**2 if paraboloid else mu_c * n_min - t_max
-    feasible = np.nonzero(np.all(margin > 0, axis=1))[0]
-    if feasible.size == 0:
+    w = internal_force(problem)
+    loads = envelope_vertices(envelope)
+    margins = _model_margins(problem, envelope)
+    wc = w.reshape(-1, 3)
+    squeeze = np.ascontiguousarray(wc.T)  # (3, m): components first, as the margins take them
+    candidates = [
+        _Candidates(problem, margins, loads, particular, w, squeeze) for particular in _particular_maps(problem)
+    ]
+    top = np.min([c.value for c in candidates], axis=0)
+    if not np.all(np.isfinite(top)):
+        worst = loads[int(np.argmax(~np.isfinite(top)))]
         raise ProblemError(
-            "contacts: no force presses every contact strictly inside its friction limit for every "
-            "load of the envelope (the grasp cannot hold the envelope)"
+            f"envelope: the grasp is not shown to hold every load of the envelope (|force| <= "
+            f"{envelope.max_force:g} N, |torque| <= {envelope.max_torque:g} N m): near the load "
+            f"{np.array2string(worst, precision=3)} no squeeze keeps every contact inside its friction "
+            "limit (a smaller envelope, or contacts that press the object more squarely, may hold)"
         )
-    alpha = float(alphas[feasible[0], 0])
-    x_s = float(np.sqrt(np.sum((alpha * np.linalg.norm(w, axis=1) + b) ** 2)))
     eig = np.linalg.eigvalsh(problem.Q)
-    lam_min, lam_max, norm_q = float(eig.min()), float(eig.max()), float(np.linalg.norm(problem.q))
-    f_s = 0.5 * lam_max * x_s**2 + norm_q * x_s
-    force = (norm_q + np.sqrt(norm_q**2 + 2 * lam_min * f_s)) / lam_min
-    tangential = np.minimum(force, np.sqrt(problem.mu * force)) if paraboloid else np.minimum(force, problem.mu * force)
-    direction = 2 * tangential if paraboloid else np.ones(problem.m)
-    coefficient = mu_c - w_t * direction
-    pull = float(np.linalg.norm(w)) * (lam_max * force + norm_q)
-    # Slater's bound y*' (-g(x_s)) <= f(x_s) - min f, where the first bound's coefficient is not > 0
-    slater = (f_s + 0.5 * norm_q**2 / lam_min) / margin[feasible[0]]
-    multiplier = np.where(coefficient > 0, pull / np.where(coefficient > 0, coefficient, 1.0), slater)
-    return EnvelopeBounds(force, np.minimum(multiplier, slater), tangential)
+    lam_min, norm_q = float(eig[0]), float(np.linalg.norm(problem.q))
+    force = (norm_q + np.sqrt(norm_q**2 + 2 * lam_min * float(top.max()))) / lam_min
+    mu = problem.mu
+    if margins.paraboloid:  # |t|^2 <= mu n and |t|^2 + n^2 <= force^2
+        tangential = np.sqrt((np.sqrt(mu**4 + 4 * mu**2 * force**2) - mu**2) / 2)
+    else:  # |t| <= mu n (the model lies inside the cone of mu) and |t|^2 + n^2 <= force^2
+        tangential = mu * force / np.sqrt(1 + mu**2)
+    coefficient = margins.mu * wc[:, 2] - np.hypot(wc[:, 0], wc[:, 1]) * (2 * tangential if margins.paraboloid else 1)
+    if np.all(coefficient > 0):  # every term of the balance is >= 0, so each is at most the sum
+        pull = float(np.linalg.norm(problem.Q @ w)) * force + abs(float(problem.q @ w))
+        multiplier = pull / coefficient
+    else:
+        ratios = [c.slater_ratios(margins) for c in candidates]
+        multiplier = _best_per_load(ratios).max(axis=0)
+    return EnvelopeBounds(force, multiplier, tangential)
 
 
 # --- the step rule ------------------------------------------------------------------------------
