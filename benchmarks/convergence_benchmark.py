@@ -4,7 +4,10 @@ OSQP, on a seeded distribution of grasps (circuit.grasps.real_grasp), and a cont
     PYTHONPATH=. python3 benchmarks/convergence_benchmark.py [--quick] [--out docs/performance.md]
 
 For each friction model (paraboloid, pyramid:20) and m in M_VALUES, GRASPS_PER_CELL grasps that the
-reference solver (Clarabel, refined) solves and whose envelope the data-only design holds:
+reference solver (Clarabel, refined) solves at their nominal load; "envelope not holdable" counts
+those for which the reference finds one of 36 loads on the envelope's boundary infeasible (no
+design can hold them), "no design (holdable)" the grasps the data-only design refused, and in
+brackets those of them whose 36 probe loads the reference holds:
 
 - ``tuned``: the paper's network with the step rule tuned at the reference optimum
   (circuit.discrete.stable_scheme, the setup of FixedPointSolver and --method discrete today);
@@ -41,7 +44,7 @@ from circuit.grasps import SHAPES, real_grasp  # noqa: E402
 from circuit.network import initial_state, sweep  # noqa: E402
 from circuit.preconditioning import design  # noqa: E402
 from circuit.problem import GraspProblem, ProblemError  # noqa: E402
-from circuit.reference import ReferenceSolverError, _clarabel, _model, reference_solve  # noqa: E402
+from circuit.reference import ReferenceSolverError, _clarabel, _model, can_resist, reference_solve  # noqa: E402
 
 MODELS = ("paraboloid", "pyramid:20")
 M_VALUES = (3, 4, 6, 8, 12, 16, 30)
@@ -170,10 +173,26 @@ def relative(x, x_star) -> float:
     return float(np.linalg.norm(np.ravel(x) - x_star) / np.linalg.norm(x_star))
 
 
+def envelope_probes(problem: GraspProblem) -> np.ndarray:
+    """36 loads on the boundary of the design envelope: each force +-max_force e_i with each
+    torque +-max_torque e_j."""
+    env, axes = problem.design_envelope, np.vstack([np.eye(3), -np.eye(3)])
+    return np.array([np.r_[env.max_force * f, env.max_torque * t] for f in axes for t in axes])
+
+
+def holds_envelope(problem: GraspProblem) -> bool:
+    """Whether the reference finds every probe load of the envelope feasible (a necessary check:
+    a grasp that fails it cannot hold its envelope, whatever the design)."""
+    try:
+        return all(can_resist(problem.with_wrench(load)) for load in envelope_probes(problem))
+    except ReferenceSolverError:
+        return False
+
+
 def grasp_row(problem: GraspProblem, ref) -> dict:
     from fixedpoint.core import FixedPointSolver
 
-    row = {}
+    row = {"holdable": holds_envelope(problem)}
     t_ref, _ = timed(reference_solve, problem)
     try:
         t, scheme = timed(stable_scheme, problem, ref.state)
@@ -221,18 +240,22 @@ def _converged(values) -> str:
 
 def grasp_table(rows_by_cell) -> list[str]:
     lines = [
-        "| model | m | grasps (drawn) | network | no design | converged | steps median / p95 / max | setup ms (median) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| model | m | grasps (drawn) | envelope not holdable | network | no design (holdable) | converged |"
+        " steps median / p95 / max | setup ms (median) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for (friction, m), (rows, drawn) in rows_by_cell.items():
+        unholdable = sum(not r["holdable"] for r in rows)
         for network in ("tuned", "paper", "improved"):
             missing = sum(network != "tuned" and r.get("no_design", False) for r in rows)
+            refused = sum(network != "tuned" and r.get("no_design", False) and r["holdable"] for r in rows)
             values = [r[network] for r in rows if network == "tuned" or not r.get("no_design", False)]
             med, p95, top = _stats(values)
             setups = [r[f"setup_{network}"] for r in rows if np.isfinite(r[f"setup_{network}"])]
             setup = f"{np.median(setups) * 1e3:.1f}" if setups else "-"
             lines.append(
-                f"| {friction} | {m} | {len(rows)} ({drawn}) | {network} | {missing} | {_converged(values)} | "
+                f"| {friction} | {m} | {len(rows)} ({drawn}) | {unholdable} | {network} | {missing} ({refused}) | "
+                f"{_converged(values)} | "
                 f"{med} / {p95} / {top} | {setup} |"
             )
     return lines
