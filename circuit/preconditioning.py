@@ -160,8 +160,8 @@ class EnvelopeBounds:
 # this many sides inscribed in its friction circle (so that the polygon's margin is the circle's)
 SQUEEZE_SIDES = 16
 SQUEEZE_MIN_MARGIN = 1e-6  # below this friction margin (unit normals) a grasp does not squeeze
-# the squeezes tried per load for the multiplier bound, as shares of the interval of squeezes that
-# hold it (a cone's interval, unbounded, is cut at 4 times the load's own force over |w|)
+# the squeezes tried per load for Slater's multiplier bound, as shares of the interval of squeezes
+# that hold it (cut at 4 times the load's own force over |w| past its start)
 SLATER_SQUEEZES = (1 / 8, 1 / 4, 1 / 2, 3 / 4)
 # the solutions of G x = -f tried per load (``_particular_maps``): the least-norm one, and for the
 # paraboloid, whose limit |t|^2 <= mu n narrows as the force grows, ones that weigh tangential
@@ -353,12 +353,11 @@ class _Candidates:
         lo, hi = margins.interval(self.p, squeeze)
         held = lo < hi
         lo, hi = np.where(held, lo, 0.0), np.where(held, hi, 1.0)  # the loads it does not hold are left out
-        # keep strictly inside: the interval's ends are roots computed in floating point; an
-        # unbounded interval (the cone's) is cut at 4 times the load's own force over |w|
+        # the interval is cut at 4 times the load's own force over |w| past lo (the cone's is
+        # unbounded), and kept strictly inside: its ends are roots computed in floating point
         scale = np.sqrt(np.sum(self.p**2, axis=(0, 2))) / np.linalg.norm(w) + np.abs(lo)
-        bounded = np.isfinite(hi)
-        hi = np.where(bounded, hi, lo + 4 * scale)
-        self.lo, self.hi = lo + 1e-9 * scale, np.where(bounded, hi - 1e-9 * (scale + np.abs(hi)), hi)
+        hi = np.minimum(hi, lo + 4 * scale)
+        self.lo, self.hi = lo + 1e-9 * scale, hi - 1e-9 * (scale + np.abs(hi))
         self.held = held & (self.lo < self.hi)
         self.objective = _Objective(problem, loads, particular, w)
         least = np.clip(-self.objective.f1 / self.objective.f2, self.lo, self.hi)

@@ -73,9 +73,7 @@ def _real_grasps(friction, count, seed=11):
 
 @pytest.mark.parametrize("friction", ["paraboloid", "pyramid:20", "cone"])
 def test_design_whitens_g_and_keeps_the_optimum(friction):
-    # the paraboloid's worst-case construction holds only light envelopes (its limit |t|^2 <= mu n
-    # narrows as the load grows), so fewer of its real grasps get a design
-    for problem, d in _real_grasps(friction, 1 if friction == "paraboloid" else 3):
+    for problem, d in _real_grasps(friction, 3):
         hx = d.steps[0]
         np.testing.assert_allclose((d.problem.G * hx) @ d.problem.G.T, np.eye(6), atol=1e-9)
         ref = reference_solve(problem)
@@ -91,7 +89,7 @@ def test_design_needs_no_solver(monkeypatch):
 
     monkeypatch.setattr(circuit.reference, "reference_solve", refuse)
     monkeypatch.setattr(circuit.reference, "general_solve", refuse)
-    for friction in ("pyramid:20", "cone"):
+    for friction in ("paraboloid", "pyramid:20", "cone"):
         assert _real_grasps(friction, 2)
 
 
