@@ -89,13 +89,21 @@ class Preconditioner:
     def _column_scale(self) -> np.ndarray:
         return np.repeat(self.contact_scale, 3)
 
+    def scaled_Q(self, physical: GraspProblem) -> np.ndarray:
+        """The equivalent problem's Q~ = S Q S / c."""
+        s = self._column_scale()
+        return physical.Q * np.outer(s, s) / self.objective
+
+    def scaled_mu(self, physical: GraspProblem) -> np.ndarray:
+        """The equivalent problem's friction coefficients: mu_i / s_i for the paraboloid, mu_i else."""
+        return physical.mu / self.contact_scale ** (_power(physical.friction) - 1)
+
     def problem(self, physical: GraspProblem, wrench=None) -> EquivalentProblem:
         """The equivalent problem (for ``wrench``, default the physical problem's)."""
         s, c = self._column_scale(), self.objective
-        p = _power(physical.friction)
         contacts = tuple(
-            Contact(k.position, k.normal, k.mu / si ** (p - 1), k.tangent)  # validated already: no input range
-            for k, si in zip(physical.contacts, self.contact_scale)
+            Contact(k.position, k.normal, float(mu), k.tangent)  # validated already: no input range
+            for k, mu in zip(physical.contacts, self.scaled_mu(physical))
         )
         G = np.linalg.solve(self.whitening, physical.G * s)
         wrench = physical.wrench if wrench is None else wrench
@@ -103,7 +111,7 @@ class Preconditioner:
             contacts,
             self.wrench(wrench),
             physical.friction,
-            physical.Q * np.outer(s, s) / c,
+            self.scaled_Q(physical),
             physical.q * s / c,
             grasp_matrix=G,
         )
@@ -500,24 +508,34 @@ def _curvature_rows(physical: GraspProblem, pre: Preconditioner, bounds: Envelop
     return np.column_stack([2 * y_max, 2 * y_max, np.zeros(physical.m)]).ravel()
 
 
-def _x_steps(eq: GraspProblem, curvature: np.ndarray, factor: float) -> np.ndarray:
+def _x_steps(Q: np.ndarray, curvature: np.ndarray, factor: float) -> np.ndarray:
     """hx_i = a / (sum_j |Q~_ij| + kappa_i): for fixed multipliers and a <= 1 the x update is a
     contraction (Gershgorin), and for a = 1, a diagonal Q and kappa = 0 the exact minimiser."""
-    return factor / (np.abs(eq.Q).sum(axis=1) + curvature)
+    return factor / (np.abs(Q).sum(axis=1) + curvature)
 
 
-def _row_curvatures(eq: GraspProblem, hx: np.ndarray, tangential: np.ndarray) -> np.ndarray:
-    """S_jj = J_j diag(hx) J_j' for every constraint row j: the pyramid's and the cone's gradient
-    rows are fixed (|t/|t|| = 1), the paraboloid's (2 t, -mu) is bounded with |t| <= ``tangential``."""
-    h = hx.reshape(eq.m, 3)
-    if isinstance(eq.friction, Paraboloid):
-        return 4 * tangential**2 * np.maximum(h[:, 0], h[:, 1]) + eq.mu**2 * h[:, 2]
-    if isinstance(eq.friction, Pyramid):
-        k = eq.friction.facets
+def _row_curvatures(friction, mu: np.ndarray, hx: np.ndarray, tangential: np.ndarray) -> np.ndarray:
+    """S_jj = J_j diag(hx) J_j' for every constraint row j of the model ``friction`` with the
+    coefficients ``mu``: the pyramid's and the cone's gradient rows are fixed (|t/|t|| = 1), the
+    paraboloid's (2 t, -mu) is bounded with |t| <= ``tangential``."""
+    h = hx.reshape(len(mu), 3)
+    if isinstance(friction, Paraboloid):
+        return 4 * tangential**2 * np.maximum(h[:, 0], h[:, 1]) + mu**2 * h[:, 2]
+    if isinstance(friction, Pyramid):
+        k = friction.facets
         angles = 2 * np.pi * np.arange(k) / k
-        mu = eq.mu * np.cos(np.pi / k)
-        return (np.cos(angles) ** 2 * h[:, :1] + np.sin(angles) ** 2 * h[:, 1:2] + (mu**2 * h[:, 2])[:, None]).ravel()
-    return np.maximum(h[:, 0], h[:, 1]) + eq.mu**2 * h[:, 2]
+        inscribed = mu * np.cos(np.pi / k)
+        return (
+            np.cos(angles) ** 2 * h[:, :1] + np.sin(angles) ** 2 * h[:, 1:2] + (inscribed**2 * h[:, 2])[:, None]
+        ).ravel()
+    return np.maximum(h[:, 0], h[:, 1]) + mu**2 * h[:, 2]
+
+
+def _trial_steps(physical: GraspProblem, pre: Preconditioner, bounds: EnvelopeBounds, factor: float):
+    """The x steps and the row curvatures S_jj of the change of variables ``pre`` (whitening
+    aside, which changes neither), from the scaled data without building the equivalent problem."""
+    hx = _x_steps(pre.scaled_Q(physical), _curvature_rows(physical, pre, bounds), factor)
+    return hx, _row_curvatures(physical.friction, pre.scaled_mu(physical), hx, bounds.tangential / pre.contact_scale)
 
 
 def design(physical: GraspProblem, network: str = "improved", envelope: LoadEnvelope | None = None, unit: float = 1.0):
@@ -536,25 +554,19 @@ def design(physical: GraspProblem, network: str = "improved", envelope: LoadEnve
     improved = network == "improved"
     if improved and not isinstance(physical.friction, Cone):
         # per-contact units equalising the contacts' row curvatures: S_jj scales as s_i^(-2p)
-        trial = Preconditioner(np.ones(m), np.eye(6), 1.0)
-        eq = trial.problem(physical)
-        hx = _x_steps(eq, _curvature_rows(physical, trial, bounds), a)
-        rows = _row_curvatures(eq, hx, bounds.tangential).reshape(m, -1).max(axis=1)
+        rows = _trial_steps(physical, Preconditioner(np.ones(m), np.eye(6), 1.0), bounds, a)[1]
+        rows = rows.reshape(m, -1).max(axis=1)
         relative = (rows / rows.max()) ** (1 / (2 * p))
     else:
         relative = np.ones(m)
     s = bounds.force / unit * relative
     # the objective unit: S_jj scales as c, so c = 1 / max S_jj makes the largest row curvature 1
-    trial = Preconditioner(s, np.eye(6), 1.0)
-    eq = trial.problem(physical)
-    rows = _row_curvatures(eq, _x_steps(eq, _curvature_rows(physical, trial, bounds), a), bounds.tangential / s)
-    c = 1.0 / float(rows.max())
+    c = 1.0 / float(_trial_steps(physical, Preconditioner(s, np.eye(6), 1.0), bounds, a)[1].max())
     if improved:
-        pre = Preconditioner(s, np.eye(6), c)
-        eq = pre.problem(physical)
-        hx = _x_steps(eq, _curvature_rows(physical, pre, bounds), a)
+        hx = _trial_steps(physical, Preconditioner(s, np.eye(6), c), bounds, a)[0]
+        G = physical.G * np.repeat(s, 3)
         try:
-            whitening = np.linalg.cholesky((eq.G * hx) @ eq.G.T)
+            whitening = np.linalg.cholesky((G * hx) @ G.T)
         except np.linalg.LinAlgError:
             raise ProblemError("contacts: G has rank below 6 (the contacts cannot produce every wrench)") from None
     else:
@@ -562,8 +574,8 @@ def design(physical: GraspProblem, network: str = "improved", envelope: LoadEnve
         whitening = np.diag([1.0, 1, 1, length, length, length])
     pre = Preconditioner(s, whitening, c)
     eq = pre.problem(physical)
-    hx = _x_steps(eq, _curvature_rows(physical, pre, bounds), a)
-    hy = np.minimum(1.0, b / _row_curvatures(eq, hx, bounds.tangential / s))
+    hx, rows = _trial_steps(physical, pre, bounds, a)
+    hy = np.minimum(1.0, b / rows)
     hz = np.full(6, b / float(np.linalg.eigvalsh((eq.G * hx) @ eq.G.T).max()))
     return Design(network, pre, eq, (hx, hy, hz), bounds, _signal_bounds(physical, pre, eq, bounds, hx))
 
