@@ -21,6 +21,7 @@ reaches a relative force error of 1e-6 in about 150 steps (paraboloid) and 270 (
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,6 +31,9 @@ from circuit.friction import dense_gradient
 from circuit.network import initial_state, kkt_residuals, natural_residual, split_state, sweep
 from circuit.problem import GraspProblem
 from circuit.simulate import DEFAULT_TOL, SettleResult
+
+if TYPE_CHECKING:
+    from circuit.acceleration import AcceleratedScheme
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,10 @@ class DiscreteScheme:
             out.append(np.broadcast_to(value, (size,)).copy())
         return tuple(out)
 
+    def stepper(self, problem: GraspProblem, u0=None, wrench=None):
+        """A function u -> u+ (one step of the map; the plain map holds no memory, u0 is unused)."""
+        return lambda u: discrete_step(problem, u, self, wrench)
+
 
 def discrete_step(problem: GraspProblem, u, scheme: DiscreteScheme, wrench=None):
     """One step of the map; vectorised over leading batch axes of u."""
@@ -72,8 +80,10 @@ def discrete_step(problem: GraspProblem, u, scheme: DiscreteScheme, wrench=None)
 def _check_run_arguments(problem, scheme, max_steps, tol, check_every) -> None:
     if not isinstance(problem, GraspProblem):
         raise InputTypeError(f"problem: expected a circuit.problem.GraspProblem, got {type(problem).__name__}")
-    if not isinstance(scheme, DiscreteScheme):
-        raise InputTypeError(f"scheme: expected a DiscreteScheme, got {type(scheme).__name__}")
+    from circuit.acceleration import AcceleratedScheme  # it builds on this module
+
+    if not isinstance(scheme, (DiscreteScheme, AcceleratedScheme)):
+        raise InputTypeError(f"scheme: expected a DiscreteScheme or an AcceleratedScheme, got {type(scheme).__name__}")
     limits.positive_count(max_steps, "max_steps", limits.MAX_STEPS)
     limits.positive_count(check_every, "check_every", limits.MAX_STEPS)
     limits.positive_real(tol, "tol")
@@ -81,22 +91,24 @@ def _check_run_arguments(problem, scheme, max_steps, tol, check_every) -> None:
 
 def run_discrete(
     problem: GraspProblem,
-    scheme: DiscreteScheme,
+    scheme: DiscreteScheme | AcceleratedScheme,
     max_steps: int = 100_000,
     u0=None,
     tol: float = DEFAULT_TOL,
     check_every: int = 10,
 ) -> SettleResult:
     """Iterate the map until the natural residual is <= tol (checked every ``check_every``
-    steps) or ``max_steps`` have run; ``time`` in the result counts steps."""
+    steps) or ``max_steps`` have run; ``time`` in the result counts steps. An AcceleratedScheme
+    runs the map with dual momentum (circuit.acceleration), started with none."""
     _check_run_arguments(problem, scheme, max_steps, tol, check_every)
     u = initial_state(problem) if u0 is None else limits.real_array(u0, (problem.state_size,), "u0")
+    advance = scheme.stepper(problem, u)
     steps = 0
     while steps < max_steps:
         checked = u
         with np.errstate(over="ignore", invalid="ignore"):  # a run-away is caught below
             for _ in range(min(check_every, max_steps - steps)):
-                u = discrete_step(problem, u, scheme)
+                u = advance(u)
         if not np.all(np.isfinite(u)):
             # report the last state that was checked finite, never inf or NaN
             return SettleResult(

@@ -103,13 +103,16 @@ def solve(
     lam: float = 1000.0,
     max_steps: int | None = None,
     network: str | None = None,
+    momentum: bool = False,
 ) -> SolveResult:
     """Solve ``problem`` by ``method``: 'network' (equation 4 in continuous time), 'discrete' (the
     Euler map the C core runs, in float), 'reference' (Clarabel) or 'fixed' (the C core through its
     binding). ``friction`` overrides the problem's model; ``lam`` is the network's gain (1/s);
     ``max_steps`` the step budget of 'fixed' and 'discrete'. ``network`` ('improved' or 'paper')
     sets 'discrete' up from the problem's data and design envelope alone (docs/float_model.md, no
-    solver); None keeps its step rule tuned at the reference optimum.
+    solver); None keeps its step rule tuned at the reference optimum. ``momentum`` runs that map with
+    momentum and restart on its dual integrators (docs/float_model.md, "Momentum on the dual
+    integrators"; same equilibria, fewer steps).
 
     A load that cannot be held is found first (``circuit.certificate``) and answered
     'cannot_hold' with the certificate; an answer a method calls converged is checked
@@ -120,6 +123,10 @@ def solve(
         raise InputError(
             f"network: a network set up from the envelope runs with method 'discrete' only, not {method!r}"
         )
+    if not isinstance(momentum, bool):
+        raise InputTypeError(f"momentum: expected True or False, got {momentum!r}")
+    if momentum and network is None:
+        raise InputError("momentum: runs on a network set up from the envelope: give network 'improved' or 'paper'")
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         certificate = _certificate(problem)
@@ -133,7 +140,7 @@ def solve(
                 certificate.text(),
                 {"certificate": certificate.to_dict()},
             )
-        status, x, details = _run(problem, method, lam, max_steps, network)
+        status, x, details = _run(problem, method, lam, max_steps, network, momentum)
     message = details.pop("message", "")
     if x is not None and not np.all(np.isfinite(x)):
         status, x, message = _not_finite(status), None, f"{message}; the method returned non-finite forces"
@@ -186,7 +193,7 @@ def _certificate(problem):
     return find_certificate(problem)
 
 
-def _run(problem, method, lam, max_steps, network=None):
+def _run(problem, method, lam, max_steps, network=None, momentum=False):
     """(status, x, details) of the method; a failure of its inner solvers becomes 'solver_failed'
     (the load can be held, as no certificate was found, but this method gave no answer)."""
     from circuit.discrete import NoStableScheme
@@ -196,7 +203,7 @@ def _run(problem, method, lam, max_steps, network=None):
         if network is None:
             status, x, details = _RUNNERS[method](problem, lam, max_steps)
         else:
-            status, x, details = _DESIGNED_RUNNERS[method](problem, max_steps, network)
+            status, x, details = _DESIGNED_RUNNERS[method](problem, max_steps, network, momentum)
     except ReferenceSolverError as err:
         # Clarabel ended neither solved nor provably infeasible (e.g. AlmostPrimalInfeasible)
         return "solver_failed", None, {"message": f"reference solver: {err}"}
@@ -271,8 +278,10 @@ def _fixed(problem, lam, max_steps):
     return fixed_outcome(solver, solver.solve(DEFAULT_MAX_STEPS if max_steps is None else max_steps))
 
 
-def _designed_discrete(problem, max_steps, network):
-    """The float map of the network made from the data and the envelope (no solver)."""
+def _designed_discrete(problem, max_steps, network, momentum):
+    """The float map of the network made from the data and the envelope (no solver), with momentum
+    on its dual integrators if asked."""
+    from circuit.acceleration import accelerated
     from circuit.discrete import run_discrete
     from circuit.network import split_state
     from circuit.preconditioning import design
@@ -281,9 +290,10 @@ def _designed_discrete(problem, max_steps, network):
         made = design(problem, network)
     except ValueError as err:  # the envelope's bounds could not be built (named by field)
         raise ProblemError(str(err)) from None
-    result = run_discrete(made.problem, made.scheme(), max_steps=100_000 if max_steps is None else max_steps)
+    scheme = accelerated(made) if momentum else made.scheme()
+    result = run_discrete(made.problem, scheme, max_steps=100_000 if max_steps is None else max_steps)
     x = made.preconditioner.forces(split_state(made.problem, result.u)[0])
-    details = {"message": result.message, "steps": int(result.time), "network": network}
+    details = {"message": result.message, "steps": int(result.time), "network": network, "momentum": momentum}
     return ("solved" if result.success else "not_settled"), x, details
 
 

@@ -131,7 +131,14 @@ def quiet_native():
 def cmd_solve(args):
     problem = _load(args)
     with quiet_native():
-        result = solve(problem, method=args.method, lam=args.lam, max_steps=args.max_steps, network=args.network)
+        result = solve(
+            problem,
+            method=args.method,
+            lam=args.lam,
+            max_steps=args.max_steps,
+            network=args.network,
+            momentum=args.momentum,
+        )
     report = _report(problem, result)
     if args.json:
         print_json(report)
@@ -297,6 +304,11 @@ def build_parser():
         default=None,
         help="--method discrete: set the network up from the data and the envelope alone "
         "(no solver); default: steps tuned at the reference optimum",
+    )
+    solve.add_argument(
+        "--momentum",
+        action="store_true",
+        help="with --network: momentum and restart on the dual integrators (same equilibria, fewer steps)",
     )
     solve.add_argument("--json", action="store_true", help="print exactly one strict JSON object, errors too")
     solve.set_defaults(run=cmd_solve)

@@ -1,0 +1,174 @@
+"""Momentum with restart on the dual integrators (circuit.acceleration): its fixed points are the
+KKT points, it converges from the cold start and from random starts to the reference optimum, and
+its dual steps meet the step condition they are derived from.
+
+Oracles: the reference solver (Clarabel) for the optimum, called by the tests only; numpy's
+eigenvalues for the step condition.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from support import examples
+
+import gfonet
+from circuit.acceleration import (
+    MOMENTUM_STEPS,
+    AcceleratedScheme,
+    MomentumMap,
+    accelerated,
+    momentum,
+    momentum_scheme,
+)
+from circuit.discrete import DiscreteScheme, discrete_step, run_discrete
+from circuit.errors import InputError, InputTypeError
+from circuit.friction import dense_gradient
+from circuit.grasps import real_grasp
+from circuit.network import initial_state, join_state, split_state
+from circuit.preconditioning import design
+from circuit.problem import ProblemError
+from circuit.reference import reference_solve
+from circuit.testing import resistible_grasps
+
+MODELS = {
+    "paraboloid": st.just("paraboloid"),
+    "cone": st.just("cone"),
+    "pyramid": st.integers(3, 20).map(lambda k: f"pyramid:{k}"),
+}
+FORCE_TOL = 1e-6  # relative force error once the map settled to residual 1e-10
+
+
+def _designed_grasp(friction, seed):
+    """A seeded real grasp whose improved design succeeds and whose reference solve does too."""
+    rng = np.random.default_rng(seed)
+    while True:
+        problem = real_grasp(rng, int(rng.choice((3, 4, 6))), friction, str(rng.choice(("sphere", "box", "cylinder"))))
+        try:
+            made = design(problem)
+        except ProblemError:
+            continue
+        ref = reference_solve(problem)
+        if ref.success:
+            return problem, made, ref
+
+
+def _forces(made, u):
+    return made.preconditioner.forces(split_state(made.problem, u)[0])
+
+
+def test_momentum_grows_from_zero_and_is_held_below_one():
+    np.testing.assert_allclose(momentum(np.array([0, 1, 2, 3])), [0, 0, 1 / 4, 2 / 5])
+    held = (MOMENTUM_STEPS - 1) / (MOMENTUM_STEPS + 2)
+    assert momentum(MOMENTUM_STEPS) == momentum(10 * MOMENTUM_STEPS) == pytest.approx(held)
+    assert held < 1
+
+
+@pytest.mark.parametrize("model", sorted(MODELS))
+@settings(max_examples=examples(10), deadline=None)
+@given(data=st.data())
+def test_the_reference_optimum_is_a_fixed_point_whatever_the_momentum(model, data):
+    problem = data.draw(resistible_grasps(min_contacts=2, max_contacts=5, frictions=MODELS[model]))
+    ref = reference_solve(problem)
+    assert ref.success
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    scale = problem.force_scale
+    # any steps: the fixed points of the map do not depend on them
+    scheme = DiscreteScheme(
+        rng.uniform(0.05, 0.5, 3 * problem.m) / scale, rng.uniform(0.1, 1.0, problem.n_g), rng.uniform(0.05, 0.5, 6)
+    )
+    stepper = MomentumMap(problem, scheme, ref.state)
+    stepper.since_restart = np.float64(rng.integers(1, 2 * MOMENTUM_STEPS))  # a momentum near 1
+    after = stepper.step(ref.state.copy())
+    # with the delay elements holding the state itself the step is the plain map's, to rounding ...
+    plain = discrete_step(problem, ref.state, scheme)
+    np.testing.assert_allclose(after, plain, rtol=1e-12, atol=1e-12 * max(1.0, float(np.abs(ref.state).max())))
+    # ... which leaves the optimum where it is (to the reference's accuracy and the network's
+    # smoothing of the cone, 1e-6 of the force scale)
+    np.testing.assert_allclose(after, ref.state, rtol=1e-5, atol=1e-5 * max(1.0, float(np.abs(ref.state).max())))
+    # and a state that is no KKT point is not one: the forces move
+    moved = ref.state.copy()
+    moved[: 3 * problem.m] += 0.1 * scale
+    assert np.abs(MomentumMap(problem, scheme, moved).step(moved) - moved).max() > 1e-6 * scale
+
+
+@pytest.mark.parametrize("seed", [11, 5])
+def test_cold_start_settles_to_the_reference_optimum(seed):
+    problem, made, ref = _designed_grasp("pyramid:20", seed)
+    result = run_discrete(made.problem, accelerated(made), max_steps=60_000, tol=1e-10)
+    assert result.success, result.message
+    assert np.linalg.norm(_forces(made, result.u) - ref.x) <= FORCE_TOL * np.linalg.norm(ref.x)
+
+
+def test_random_starts_settle_to_the_reference_optimum():
+    problem, made, ref = _designed_grasp("pyramid:20", seed=8)
+    rng = np.random.default_rng(9)
+    eq = made.problem
+    x_max, y_max, z_max, _ = made.signal_bound
+    for _ in range(3):
+        u0 = join_state(
+            rng.uniform(-x_max, x_max, 3 * eq.m), rng.uniform(0, y_max, eq.n_g), rng.uniform(-z_max, z_max, 6)
+        )
+        result = run_discrete(eq, accelerated(made), max_steps=80_000, u0=u0, tol=1e-10)
+        assert result.success, result.message
+        assert np.linalg.norm(_forces(made, result.u) - ref.x) <= 10 * FORCE_TOL * np.linalg.norm(ref.x)
+
+
+def test_the_accelerated_map_needs_fewer_steps_and_restarts_on_the_way():
+    problem, made, ref = _designed_grasp("pyramid:20", seed=11)
+    plain = run_discrete(made.problem, made.scheme(), max_steps=60_000, tol=1e-9)
+    fast = run_discrete(made.problem, accelerated(made), max_steps=60_000, tol=1e-9)
+    assert plain.success and fast.success
+    assert fast.time < plain.time
+    stepper = MomentumMap(made.problem, momentum_scheme(made), initial_state(made.problem))
+    u = initial_state(made.problem)
+    for _ in range(int(fast.time)):
+        u = stepper.step(u)
+    assert stepper.restarts > 0
+
+
+@pytest.mark.parametrize("seed", [11, 5])
+def test_dual_steps_keep_the_scaled_dual_hessian_at_most_one(seed):
+    # the step condition D^1/2 A~ H A~' D^1/2 <= 1, with the facet rows from the friction model
+    problem, made, _ = _designed_grasp("pyramid:20", seed)
+    eq, scheme = made.problem, momentum_scheme(made)
+    hx, hy, hz = scheme.per_integrator(eq)
+    x = np.random.default_rng(3).normal(size=(eq.m, 3))
+    J = dense_gradient(eq.constraints.grad(x)).T
+    A = np.vstack([J, eq.G])
+    d = np.sqrt(np.concatenate([hy, hz]))
+    scaled = d[:, None] * ((A * hx) @ A.T) * d[None, :]
+    assert np.linalg.eigvalsh(scaled).max() <= 1 + 1e-9
+
+
+def test_run_discrete_refuses_other_schemes_by_name():
+    problem, made, _ = _designed_grasp("pyramid:20", seed=11)
+    with pytest.raises(InputTypeError, match="scheme"):
+        run_discrete(made.problem, "momentum")
+    with pytest.raises(TypeError, match="scheme"):
+        AcceleratedScheme((0.1, 0.1, 0.1))
+
+
+@pytest.mark.parametrize("friction", ["paraboloid", "cone"])
+def test_momentum_refuses_a_nonlinear_friction_model_by_name(friction):
+    _, made, _ = _designed_grasp(friction, seed=11)
+    with pytest.raises(ProblemError, match="friction"):
+        accelerated(made)
+
+
+def test_solve_refuses_momentum_without_a_designed_network():
+    problem, _, _ = _designed_grasp("pyramid:20", seed=11)
+    with pytest.raises(InputError, match="momentum"):
+        gfonet.solve(problem, method="discrete", momentum=True)
+    with pytest.raises(InputTypeError, match="momentum"):
+        gfonet.solve(problem, method="discrete", network="improved", momentum="yes")
+
+
+def test_solve_discrete_with_momentum_matches_the_reference():
+    problem, _, ref = _designed_grasp("pyramid:20", seed=11)
+    result = gfonet.solve(problem, method="discrete", network="improved", momentum=True)
+    assert result.status == "solved", result.message
+    assert result.diagnostics["momentum"] is True
+    plain = gfonet.solve(problem, method="discrete", network="improved")
+    assert result.diagnostics["steps"] < plain.diagnostics["steps"]
+    assert np.linalg.norm(np.ravel(result.forces) - ref.x) <= 1e-5 * np.linalg.norm(ref.x)
