@@ -9,7 +9,8 @@ reference solver (Clarabel, refined) solves and whose envelope the data-only des
 - ``tuned``: the paper's network with the step rule tuned at the reference optimum
   (circuit.discrete.stable_scheme, the setup of FixedPointSolver and --method discrete today);
 - ``paper`` and ``improved``: the networks set up from the data and the envelope alone
-  (circuit.preconditioning.design, no solver);
+  (circuit.preconditioning.design, no solver), and ``improved + momentum``, the improved
+  network's map with momentum and restart on its dual integrators (circuit.acceleration);
 - the float map's steps until the relative force error is <= 1e-6 (cold start, cap MAX_STEPS),
   setup time of each rule, the C core (tuned setup, Q7.24) time per cold solve and its error;
 - Clarabel, ECOS (both models) and OSQP (pyramid) times and relative force errors against the
@@ -35,10 +36,11 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from circuit.acceleration import accelerated  # noqa: E402
 from circuit.discrete import stable_scheme  # noqa: E402
 from circuit.friction import Paraboloid  # noqa: E402
 from circuit.grasps import SHAPES, real_grasp  # noqa: E402
-from circuit.network import initial_state, sweep  # noqa: E402
+from circuit.network import initial_state  # noqa: E402
 from circuit.preconditioning import design  # noqa: E402
 from circuit.problem import GraspProblem, ProblemError  # noqa: E402
 from circuit.reference import ReferenceSolverError, _clarabel, _model, reference_solve  # noqa: E402
@@ -54,14 +56,15 @@ SEED = 2026
 BEGIN, END = "<!-- convergence-benchmark:begin -->", "<!-- convergence-benchmark:end -->"
 
 
-def steps_to_tolerance(problem: GraspProblem, steps, x_star, forces=lambda x: x, max_steps: int = MAX_STEPS):
-    """Float map steps from the cold start until |x - x*| <= TOL |x*| (checked every 5), None if it
-    diverged, max_steps if it did not get there."""
-    hx, hy, hz = steps
+def steps_to_tolerance(problem: GraspProblem, scheme, x_star, forces=lambda x: x, max_steps: int = MAX_STEPS):
+    """Float map steps (a DiscreteScheme, or an AcceleratedScheme with momentum) from the cold start
+    until |x - x*| <= TOL |x*| (checked every 5), None if it diverged, max_steps if it did not get
+    there."""
     u, n, scale = initial_state(problem), 3 * problem.m, float(np.linalg.norm(x_star))
+    advance = scheme.stepper(problem, u)
     with np.errstate(all="ignore"):
         for k in range(1, max_steps + 1):
-            u = sweep(problem, u, hx, hy, hz, problem.wrench)[0]
+            u = advance(u)
             if k % 5 == 0:
                 error = np.linalg.norm(forces(u[:n]) - x_star) / scale
                 if not np.isfinite(error) or error > 1e6:
@@ -178,7 +181,7 @@ def grasp_row(problem: GraspProblem, ref) -> dict:
     try:
         t, scheme = timed(stable_scheme, problem, ref.state)
         row["setup_tuned"] = t + t_ref
-        row["tuned"] = steps_to_tolerance(problem, (scheme.step_x, scheme.step_y, scheme.step_z), ref.x)
+        row["tuned"] = steps_to_tolerance(problem, scheme, ref.x)
     except ValueError:  # NoStableScheme: the tuned rule found no step (counted as not converged)
         row["setup_tuned"], row["tuned"] = np.nan, None
     for network in ("paper", "improved"):
@@ -186,9 +189,14 @@ def grasp_row(problem: GraspProblem, ref) -> dict:
             t, made = timed(design, problem, network, repeats=3)
         except ProblemError:  # the envelope bounds could not be constructed: no design
             row[f"setup_{network}"], row[network], row["no_design"] = np.nan, None, True
+            row["setup_momentum"], row["momentum"] = np.nan, None
             continue
         row[f"setup_{network}"] = t
-        row[network] = steps_to_tolerance(made.problem, made.steps, ref.x, made.preconditioner.forces)
+        row[network] = steps_to_tolerance(made.problem, made.scheme(), ref.x, made.preconditioner.forces)
+        if network == "improved":
+            t_momentum, fast = timed(accelerated, made, repeats=3)
+            row["setup_momentum"] = t + t_momentum
+            row["momentum"] = steps_to_tolerance(made.problem, fast, ref.x, made.preconditioner.forces)
     try:
         solver = FixedPointSolver(problem, u_star=ref.state)
         t, result = timed(solver.solve, repeats=3)
@@ -225,14 +233,15 @@ def grasp_table(rows_by_cell) -> list[str]:
         "|---|---|---|---|---|---|---|---|",
     ]
     for (friction, m), (rows, drawn) in rows_by_cell.items():
-        for network in ("tuned", "paper", "improved"):
+        for network in ("tuned", "paper", "improved", "momentum"):
             missing = sum(network != "tuned" and r.get("no_design", False) for r in rows)
             values = [r[network] for r in rows if network == "tuned" or not r.get("no_design", False)]
             med, p95, top = _stats(values)
             setups = [r[f"setup_{network}"] for r in rows if np.isfinite(r[f"setup_{network}"])]
             setup = f"{np.median(setups) * 1e3:.1f}" if setups else "-"
+            name = "improved + momentum" if network == "momentum" else network
             lines.append(
-                f"| {friction} | {m} | {len(rows)} ({drawn}) | {network} | {missing} | {_converged(values)} | "
+                f"| {friction} | {m} | {len(rows)} ({drawn}) | {name} | {missing} | {_converged(values)} | "
                 f"{med} / {p95} / {top} | {setup} |"
             )
     return lines

@@ -77,11 +77,14 @@ def test_the_reference_optimum_is_a_fixed_point_whatever_the_momentum(model, dat
     scheme = DiscreteScheme(
         rng.uniform(0.05, 0.5, 3 * problem.m) / scale, rng.uniform(0.1, 1.0, problem.n_g), rng.uniform(0.05, 0.5, 6)
     )
-    stepper = MomentumMap(problem, scheme, ref.state)
+    accelerated_map = AcceleratedScheme(scheme, curvature=model == "paraboloid")
+    stepper = MomentumMap(problem, accelerated_map, ref.state)
     stepper.since_restart = np.float64(rng.integers(1, 2 * MOMENTUM_STEPS))  # a momentum near 1
     after = stepper.step(ref.state.copy())
-    # with the delay elements holding the state itself the step is the plain map's, to rounding ...
-    plain = discrete_step(problem, ref.state, scheme)
+    # with the delay elements holding the state itself the step is a plain step, to rounding ...
+    _, y_star, _ = split_state(problem, ref.state)
+    plain_steps = DiscreteScheme(stepper._x_steps(np.maximum(y_star, 0)), scheme.step_y, scheme.step_z)
+    plain = discrete_step(problem, ref.state, plain_steps)
     np.testing.assert_allclose(after, plain, rtol=1e-12, atol=1e-12 * max(1.0, float(np.abs(ref.state).max())))
     # ... which leaves the optimum where it is (to the reference's accuracy and the network's
     # smoothing of the cone, 1e-6 of the force scale)
@@ -89,19 +92,22 @@ def test_the_reference_optimum_is_a_fixed_point_whatever_the_momentum(model, dat
     # and a state that is no KKT point is not one: the forces move
     moved = ref.state.copy()
     moved[: 3 * problem.m] += 0.1 * scale
-    assert np.abs(MomentumMap(problem, scheme, moved).step(moved) - moved).max() > 1e-6 * scale
+    assert np.abs(MomentumMap(problem, accelerated_map, moved).step(moved) - moved).max() > 1e-6 * scale
 
 
-@pytest.mark.parametrize("seed", [11, 5])
-def test_cold_start_settles_to_the_reference_optimum(seed):
-    problem, made, ref = _designed_grasp("pyramid:20", seed)
+@pytest.mark.parametrize(
+    "friction, seed", [("pyramid:20", 11), ("pyramid:20", 5), ("paraboloid", 11), ("paraboloid", 5)]
+)
+def test_cold_start_settles_to_the_reference_optimum(friction, seed):
+    problem, made, ref = _designed_grasp(friction, seed)
     result = run_discrete(made.problem, accelerated(made), max_steps=60_000, tol=1e-10)
     assert result.success, result.message
     assert np.linalg.norm(_forces(made, result.u) - ref.x) <= FORCE_TOL * np.linalg.norm(ref.x)
 
 
-def test_random_starts_settle_to_the_reference_optimum():
-    problem, made, ref = _designed_grasp("pyramid:20", seed=8)
+@pytest.mark.parametrize("friction", ["pyramid:20", "paraboloid"])
+def test_random_starts_settle_to_the_reference_optimum(friction):
+    problem, made, ref = _designed_grasp(friction, seed=8)
     rng = np.random.default_rng(9)
     eq = made.problem
     x_max, y_max, z_max, _ = made.signal_bound
@@ -114,31 +120,40 @@ def test_random_starts_settle_to_the_reference_optimum():
         assert np.linalg.norm(_forces(made, result.u) - ref.x) <= 10 * FORCE_TOL * np.linalg.norm(ref.x)
 
 
-def test_the_accelerated_map_needs_fewer_steps_and_restarts_on_the_way():
-    problem, made, ref = _designed_grasp("pyramid:20", seed=11)
+@pytest.mark.parametrize("friction", ["pyramid:20", "paraboloid"])
+def test_the_accelerated_map_needs_fewer_steps_and_restarts_on_the_way(friction):
+    problem, made, ref = _designed_grasp(friction, seed=11)
     plain = run_discrete(made.problem, made.scheme(), max_steps=60_000, tol=1e-9)
     fast = run_discrete(made.problem, accelerated(made), max_steps=60_000, tol=1e-9)
     assert plain.success and fast.success
     assert fast.time < plain.time
-    stepper = MomentumMap(made.problem, momentum_scheme(made), initial_state(made.problem))
+    stepper = MomentumMap(made.problem, accelerated(made), initial_state(made.problem))
     u = initial_state(made.problem)
     for _ in range(int(fast.time)):
         u = stepper.step(u)
     assert stepper.restarts > 0
 
 
-@pytest.mark.parametrize("seed", [11, 5])
-def test_dual_steps_keep_the_scaled_dual_hessian_at_most_one(seed):
-    # the step condition D^1/2 A~ H A~' D^1/2 <= 1, with the facet rows from the friction model
-    problem, made, _ = _designed_grasp("pyramid:20", seed)
+@pytest.mark.parametrize("friction", ["pyramid:20", "paraboloid"])
+def test_dual_steps_keep_the_scaled_dual_hessian_at_most_one(friction):
+    # the step condition D^1/2 A~ H A~' D^1/2 <= 1, with the constraint rows from the friction
+    # model at forces whose tangential parts reach the envelope's bound, and H = diag(1 / Q~_ii),
+    # the largest x steps (the paraboloid's curvature only shortens them)
+    problem, made, _ = _designed_grasp(friction, seed=11)
     eq, scheme = made.problem, momentum_scheme(made)
     hx, hy, hz = scheme.per_integrator(eq)
-    x = np.random.default_rng(3).normal(size=(eq.m, 3))
-    J = dense_gradient(eq.constraints.grad(x)).T
-    A = np.vstack([J, eq.G])
-    d = np.sqrt(np.concatenate([hy, hz]))
-    scaled = d[:, None] * ((A * hx) @ A.T) * d[None, :]
-    assert np.linalg.eigvalsh(scaled).max() <= 1 + 1e-9
+    np.testing.assert_allclose(hx, 1 / np.diag(eq.Q))
+    rng = np.random.default_rng(3)
+    tangential = made.bounds.tangential / made.preconditioner.contact_scale
+    for _ in range(5):
+        angle = rng.uniform(0, 2 * np.pi, eq.m)
+        size = tangential * rng.uniform(0.5, 1.0, eq.m)
+        x = np.column_stack([size * np.cos(angle), size * np.sin(angle), rng.uniform(0.5, 2, eq.m)])
+        J = dense_gradient(eq.constraints.grad(x)).T
+        A = np.vstack([J, eq.G])
+        d = np.sqrt(np.concatenate([hy, hz]))
+        scaled = d[:, None] * ((A * hx) @ A.T) * d[None, :]
+        assert np.linalg.eigvalsh(scaled).max() <= 1 + 1e-9
 
 
 def test_run_discrete_refuses_other_schemes_by_name():
@@ -149,10 +164,9 @@ def test_run_discrete_refuses_other_schemes_by_name():
         AcceleratedScheme((0.1, 0.1, 0.1))
 
 
-@pytest.mark.parametrize("friction", ["paraboloid", "cone"])
-def test_momentum_refuses_a_nonlinear_friction_model_by_name(friction):
-    _, made, _ = _designed_grasp(friction, seed=11)
-    with pytest.raises(ProblemError, match="friction"):
+def test_momentum_refuses_the_cone_by_name():
+    _, made, _ = _designed_grasp("cone", seed=11)
+    with pytest.raises(ProblemError, match="friction.*cone"):
         accelerated(made)
 
 

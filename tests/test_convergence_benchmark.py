@@ -16,12 +16,13 @@ def test_one_grasp_row_and_its_table_rows():
     grasps, drawn = bench.draw_grasps(rng, "pyramid:20", 3, 1)
     assert len(grasps) == 1 and drawn >= 1
     row = bench.grasp_row(*grasps[0])
-    for key in ("tuned", "paper", "improved", "core_time", "clarabel_time", "ecos_time", "osqp_time"):
+    for key in ("tuned", "paper", "improved", "momentum", "core_time", "clarabel_time", "ecos_time", "osqp_time"):
         assert key in row
     cells = {("pyramid:20", 3): ([row], drawn)}
     steps = bench.grasp_table(cells)
     peers = bench.peer_table(cells)
-    assert len(steps) == 2 + 3 and all(line.count("|") == steps[0].count("|") for line in steps)
+    # tuned, paper, improved and improved + momentum
+    assert len(steps) == 2 + 4 and all(line.count("|") == steps[0].count("|") for line in steps)
     assert len(peers) == 3 and all(line.count("|") == peers[0].count("|") for line in peers)
 
 
