@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from circuit.discrete import DiscreteScheme
+from circuit.discrete import MAX_DUAL_STEP
 from circuit.friction import Paraboloid, Pyramid
 from circuit.network import sweep
 from circuit.preconditioning import Design
@@ -60,16 +60,18 @@ def momentum(k: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class AcceleratedScheme:
-    """The steps ``scheme`` with momentum on the dual integrators and the gradient restart (module
-    docstring); ``curvature`` (the paraboloid) divides each x step by 1 + 2 hx_i y^_i on the
-    contact's tangential rows, so that hx_i = 1 / (Q~_ii + 2 y^_i) for hx_i = 1 / Q~_ii."""
+    """The map with momentum on the dual integrators and the gradient restart (module docstring):
+    ``step_x`` the x steps without the friction term, 1 / sum_j |Q~_ij| (3m,); every step divides
+    them by 1 + step_x * (the curvature of y^' g at x) and takes the dual steps from the state
+    (``MomentumMap.steps_at``)."""
 
-    scheme: DiscreteScheme
-    curvature: bool = False
+    step_x: np.ndarray
 
     def __post_init__(self) -> None:
-        if not isinstance(self.scheme, DiscreteScheme):
-            raise TypeError(f"scheme: expected a DiscreteScheme, got {type(self.scheme).__name__}")
+        value = np.asarray(self.step_x, dtype=float)
+        if value.ndim != 1 or not (np.all(np.isfinite(value)) and np.all(value > 0)):
+            raise ValueError(f"step_x: expected a 1-D array of finite steps > 0, got {self.step_x!r}")
+        object.__setattr__(self, "step_x", value)
 
     def stepper(self, problem: GraspProblem, u0: np.ndarray, wrench=None) -> Callable[[np.ndarray], np.ndarray]:
         """A function u -> u+ that holds the delay elements (the previous duals and the steps since
@@ -82,26 +84,50 @@ class MomentumMap:
     ``restarts`` counts the restarts so far (all rows)."""
 
     def __init__(self, problem: GraspProblem, scheme: AcceleratedScheme, u0, wrench=None):
-        if scheme.curvature and not isinstance(problem.friction, Paraboloid):
+        if not isinstance(problem.friction, (Pyramid, Paraboloid)):
             raise ProblemError(
-                f"friction: the curvature-matched x step is the paraboloid's, not {problem.friction.name!r}"
+                f"friction: momentum on the dual integrators needs the pyramid or the paraboloid, not "
+                f"{problem.friction.name!r} (the cone's curvature y / |t| has no bound at its vertex)"
             )
+        if np.shape(scheme.step_x) != (3 * problem.m,):
+            raise ValueError(f"step_x: expected {3 * problem.m} steps for this problem, got {np.size(scheme.step_x)}")
         self.problem = problem
         self.wrench = problem.wrench if wrench is None else wrench
-        self.steps = scheme.scheme.per_integrator(problem)
-        self.curvature = scheme.curvature
+        self.step_x = scheme.step_x
         self.n_x = 3 * problem.m
         self.dual_prev = np.array(u0[..., self.n_x :], dtype=float)
         self.since_restart = np.zeros(np.shape(u0)[:-1])
         self.restarts = 0
 
-    def _x_steps(self, y_hat: np.ndarray) -> np.ndarray:
-        hx = self.steps[0]
-        if not self.curvature:
-            return hx
-        # the paraboloid has one multiplier per contact, acting on the contact's two tangential rows
-        tangential = np.repeat(y_hat, 3, axis=-1) * np.tile([2.0, 2.0, 0.0], self.problem.m)
-        return hx / (1 + hx * tangential)
+    def x_steps(self, x: np.ndarray, y_hat: np.ndarray) -> np.ndarray:
+        """hx for the step from forces x with extrapolated multipliers y^: step_x divided by
+        1 + step_x * (the diagonal of the curvature of y^' g at x), the exact x update for a
+        diagonal Q (the paraboloid's curvature is 2 y^_i on contact i's tangential rows)."""
+        m, k = self.problem.m, self.problem.constraints.per_contact
+        xc = x.reshape(x.shape[:-1] + (m, 3))
+        curvature = self.problem.constraints.hessian_weighted(xc, y_hat.reshape(y_hat.shape[:-1] + (m, k)))
+        return self.step_x / (1 + self.step_x * np.diagonal(curvature, axis1=-2, axis2=-1).reshape(x.shape))
+
+    def dual_steps(self, x_new: np.ndarray, hx: np.ndarray, y_hat: np.ndarray, g_new: np.ndarray):
+        """(hy, hz) for the dual update from the new forces x+ (g_new = g(x+)): 1 / the Gershgorin
+        row sum of |A H A'|, A = [J(x+); G], H = diag(hx), over the multiplier rows that move in this
+        step (y^_j > 0 or y^_j + g_j(x+) > 0: the others stay at 0 whatever their step) and each row
+        itself; hy capped at 1."""
+        problem, m, k = self.problem, self.problem.m, self.problem.constraints.per_contact
+        xc = x_new.reshape(x_new.shape[:-1] + (m, 3))
+        J = problem.constraints.grad(xc)  # (..., m, k, 3)
+        h = hx.reshape(xc.shape)
+        Gc = problem.G.reshape(6, m, 3)
+        yy = np.abs(np.einsum("...ikc,...ic,...ilc->...ikl", J, h, J))  # within each contact
+        yz = np.abs(np.einsum("...ikc,...ic,ric->...ikr", J, h, Gc))
+        zz = np.abs(np.einsum("ric,...ic,sic->...rs", Gc, h, Gc))
+        moving = ((y_hat > 0) | (y_hat + g_new > 0)).reshape(y_hat.shape[:-1] + (m, k)).astype(float)
+        own = np.diagonal(yy, axis1=-2, axis2=-1)
+        y_sum = np.einsum("...ikl,...il->...ik", yy, moving) + (1 - moving) * own + yz.sum(-1)
+        z_sum = np.einsum("...ikr,...ik->...r", yz, moving) + zz.sum(-1)
+        # a row with (almost) no loop gain, a torque the contacts can hardly produce, gets the step
+        # cap of the step rule, as a large step would only amplify rounding
+        return np.minimum(1.0, 1.0 / y_sum.reshape(y_hat.shape)), 1.0 / np.maximum(z_sum, 1 / MAX_DUAL_STEP)
 
     def step(self, u: np.ndarray) -> np.ndarray:
         n_x, n_g = self.n_x, self.problem.n_g
@@ -109,63 +135,23 @@ class MomentumMap:
         beta = momentum(self.since_restart + 1)[..., None]
         hat = dual + beta * (dual - self.dual_prev)
         hat[..., :n_g] = np.maximum(hat[..., :n_g], 0.0)
-        _, hy, hz = self.steps
-        hx = self._x_steps(hat[..., :n_g])
-        new = sweep(self.problem, np.concatenate([u[..., :n_x], hat], axis=-1), hx, hy, hz, self.wrench)[0]
-        dual_new = new[..., n_x:]
+        y_hat, z_hat = hat[..., :n_g], hat[..., n_g:]
+        hx = self.x_steps(u[..., :n_x], y_hat)
+        # the x half of the sweep (no dual step yet), then the dual steps from the new x
+        moved, _, equilibrium, g = sweep(
+            self.problem, np.concatenate([u[..., :n_x], hat], axis=-1), hx, 0.0, 0.0, self.wrench
+        )
+        hy, hz = self.dual_steps(moved[..., :n_x], hx, y_hat, g)
+        y_new = y_hat + hy * (np.maximum(y_hat + g, 0.0) - y_hat)
+        dual_new = np.concatenate([y_new, z_hat - hz * equilibrium], axis=-1)
         against = np.sum((dual_new - hat) * (dual_new - dual), axis=-1) < 0
         self.restarts += int(np.sum(against))
         self.since_restart = np.where(against, 0, self.since_restart + 1)
         self.dual_prev = dual.copy()  # a delay element holds a value, not a view of u
-        return new
-
-
-# --- the steps, from the design alone ------------------------------------------------------------
-def _constraint_rows(eq: GraspProblem, tangential: np.ndarray) -> tuple[np.ndarray, bool]:
-    """J~ (n_g, 3m) and whether it is exact: the pyramid's facet rows are constant; the paraboloid's
-    (2 t, -mu) are bounded entrywise by (2 t_max, 2 t_max, mu) with |t_i| <= ``tangential``.
-    Raises ProblemError for the cone."""
-    m, friction = eq.m, eq.friction
-    if isinstance(friction, Pyramid):
-        k = friction.facets
-        angles = 2 * np.pi * np.arange(k) / k
-        mu = np.repeat((eq.mu * np.cos(np.pi / k))[:, None], k, axis=1)
-        rows = np.stack([np.broadcast_to(np.cos(angles), (m, k)), np.broadcast_to(np.sin(angles), (m, k)), -mu], -1)
-    elif isinstance(friction, Paraboloid):
-        rows = np.stack([2 * tangential, 2 * tangential, eq.mu], axis=-1)[:, None, :]
-    else:
-        raise ProblemError(
-            f"friction: momentum on the dual integrators needs the pyramid or the paraboloid, not {friction.name!r} "
-            "(the cone's curvature y / |t| has no bound at its vertex)"
-        )
-    per_contact = rows.shape[1]
-    J = np.zeros((m, per_contact, m, 3))
-    J[np.arange(m), :, np.arange(m), :] = rows
-    return J.reshape(m * per_contact, 3 * m), isinstance(friction, Pyramid)
-
-
-def dual_hessian_bound(eq: GraspProblem, hx: np.ndarray, tangential: np.ndarray) -> np.ndarray:
-    """B >= |A~ H A~'| entrywise for every x with |t_i| <= ``tangential``, A~ = [J~; G~],
-    H = diag(hx): exact for the pyramid, |A~| H |A~|' with ``_constraint_rows``' bound otherwise."""
-    J, exact = _constraint_rows(eq, tangential)
-    A = np.vstack([J, eq.G])
-    return np.abs((A * hx) @ A.T) if exact else (np.abs(A) * hx) @ np.abs(A).T
-
-
-def momentum_scheme(made: Design) -> DiscreteScheme:
-    """Steps for the accelerated map from the design alone: hx_i = 1 / sum_j |Q~_ij| (1 / Q~_ii,
-    the exact x update, for a diagonal Q; the paraboloid's curvature is added per step) and for
-    every dual row h_j = 1 / sum_l B_jl (``dual_hessian_bound``; Gershgorin: the dual Hessian times
-    the steps then has eigenvalues <= 1, the step condition of the accelerated method), hy capped
-    at 1. Raises ProblemError for the cone."""
-    eq = made.problem
-    hx = 1.0 / np.abs(eq.Q).sum(axis=1)
-    bound = dual_hessian_bound(eq, hx, made.bounds.tangential / made.preconditioner.contact_scale)
-    h = 1.0 / bound.sum(axis=1)
-    return DiscreteScheme(hx, np.minimum(h[: eq.n_g], 1.0), h[eq.n_g :])
+        return np.concatenate([moved[..., :n_x], dual_new], axis=-1)
 
 
 def accelerated(made: Design) -> AcceleratedScheme:
-    """The accelerated map of a design (``momentum_scheme``'s steps; the curvature-matched x step
-    for the paraboloid)."""
-    return AcceleratedScheme(momentum_scheme(made), curvature=isinstance(made.problem.friction, Paraboloid))
+    """The accelerated map of a design: x steps 1 / sum_j |Q~_ij| of its equivalent problem (the
+    exact x update for a diagonal Q once the curvature is added); nothing else is set up."""
+    return AcceleratedScheme(1.0 / np.abs(made.problem.Q).sum(axis=1))

@@ -19,23 +19,18 @@ from circuit.acceleration import (
     MomentumMap,
     accelerated,
     momentum,
-    momentum_scheme,
 )
 from circuit.discrete import DiscreteScheme, discrete_step, run_discrete
 from circuit.errors import InputError, InputTypeError
 from circuit.friction import dense_gradient
 from circuit.grasps import real_grasp
-from circuit.network import initial_state, join_state, split_state
+from circuit.network import constraint_values, initial_state, join_state, split_state
 from circuit.preconditioning import design
 from circuit.problem import ProblemError
 from circuit.reference import reference_solve
 from circuit.testing import resistible_grasps
 
-MODELS = {
-    "paraboloid": st.just("paraboloid"),
-    "cone": st.just("cone"),
-    "pyramid": st.integers(3, 20).map(lambda k: f"pyramid:{k}"),
-}
+MODELS = {"paraboloid": st.just("paraboloid"), "pyramid": st.integers(3, 20).map(lambda k: f"pyramid:{k}")}
 FORCE_TOL = 1e-6  # relative force error once the map settled to residual 1e-10
 
 
@@ -64,7 +59,7 @@ def test_momentum_grows_from_zero_and_is_held_below_one():
     assert held < 1
 
 
-@pytest.mark.parametrize("model", sorted(MODELS))
+@pytest.mark.parametrize("model", ["paraboloid", "pyramid"])
 @settings(max_examples=examples(10), deadline=None)
 @given(data=st.data())
 def test_the_reference_optimum_is_a_fixed_point_whatever_the_momentum(model, data):
@@ -73,26 +68,26 @@ def test_the_reference_optimum_is_a_fixed_point_whatever_the_momentum(model, dat
     assert ref.success
     rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
     scale = problem.force_scale
-    # any steps: the fixed points of the map do not depend on them
-    scheme = DiscreteScheme(
-        rng.uniform(0.05, 0.5, 3 * problem.m) / scale, rng.uniform(0.1, 1.0, problem.n_g), rng.uniform(0.05, 0.5, 6)
-    )
-    accelerated_map = AcceleratedScheme(scheme, curvature=model == "paraboloid")
-    stepper = MomentumMap(problem, accelerated_map, ref.state)
+    # any x steps: the fixed points of the map do not depend on them
+    stepper = MomentumMap(problem, AcceleratedScheme(rng.uniform(0.05, 2.0, 3 * problem.m)), ref.state)
     stepper.since_restart = np.float64(rng.integers(1, 2 * MOMENTUM_STEPS))  # a momentum near 1
     after = stepper.step(ref.state.copy())
     # with the delay elements holding the state itself the step is a plain step, to rounding ...
-    _, y_star, _ = split_state(problem, ref.state)
-    plain_steps = DiscreteScheme(stepper._x_steps(np.maximum(y_star, 0)), scheme.step_y, scheme.step_z)
-    plain = discrete_step(problem, ref.state, plain_steps)
-    np.testing.assert_allclose(after, plain, rtol=1e-12, atol=1e-12 * max(1.0, float(np.abs(ref.state).max())))
-    # ... which leaves the optimum where it is (to the reference's accuracy and the network's
-    # smoothing of the cone, 1e-6 of the force scale)
-    np.testing.assert_allclose(after, ref.state, rtol=1e-5, atol=1e-5 * max(1.0, float(np.abs(ref.state).max())))
+    x_star, y_star, _ = split_state(problem, ref.state)
+    hx = stepper.x_steps(x_star, np.maximum(y_star, 0))
+    g_star = constraint_values(problem.constraints, x_star)
+    steps = DiscreteScheme(hx, *stepper.dual_steps(x_star, hx, np.maximum(y_star, 0), g_star))
+    plain = discrete_step(problem, ref.state, steps)
+    size = max(1.0, float(np.abs(ref.state).max()))
+    np.testing.assert_allclose(after, plain, rtol=1e-12, atol=1e-12 * size)
+    # ... which leaves the optimum where it is (to the reference's accuracy)
+    np.testing.assert_allclose(after, ref.state, rtol=1e-6, atol=1e-6 * size)
     # and a state that is no KKT point is not one: the forces move
     moved = ref.state.copy()
     moved[: 3 * problem.m] += 0.1 * scale
-    assert np.abs(MomentumMap(problem, accelerated_map, moved).step(moved) - moved).max() > 1e-6 * scale
+    assert (
+        np.abs(MomentumMap(problem, AcceleratedScheme(stepper.step_x), moved).step(moved) - moved).max() > 1e-6 * scale
+    )
 
 
 @pytest.mark.parametrize(
@@ -135,23 +130,26 @@ def test_the_accelerated_map_needs_fewer_steps_and_restarts_on_the_way(friction)
 
 
 @pytest.mark.parametrize("friction", ["pyramid:20", "paraboloid"])
-def test_dual_steps_keep_the_scaled_dual_hessian_at_most_one(friction):
-    # the step condition D^1/2 A~ H A~' D^1/2 <= 1, with the constraint rows from the friction
-    # model at forces whose tangential parts reach the envelope's bound, and H = diag(1 / Q~_ii),
-    # the largest x steps (the paraboloid's curvature only shortens them)
+def test_dual_steps_keep_the_scaled_dual_hessian_of_the_rows_in_play_at_most_one(friction):
+    # the step condition D^1/2 A H A' D^1/2 <= 1 at random states, A = [J(x); G] over the
+    # multiplier rows that move (y^ > 0 or y^ + g(x) > 0) and the equilibrium rows, H the x steps
     problem, made, _ = _designed_grasp(friction, seed=11)
-    eq, scheme = made.problem, momentum_scheme(made)
-    hx, hy, hz = scheme.per_integrator(eq)
-    np.testing.assert_allclose(hx, 1 / np.diag(eq.Q))
+    eq = made.problem
+    stepper = MomentumMap(eq, accelerated(made), initial_state(eq))
+    np.testing.assert_allclose(stepper.step_x, 1 / np.diag(eq.Q))
     rng = np.random.default_rng(3)
-    tangential = made.bounds.tangential / made.preconditioner.contact_scale
+    x_max, y_max, _, _ = made.signal_bound
     for _ in range(5):
-        angle = rng.uniform(0, 2 * np.pi, eq.m)
-        size = tangential * rng.uniform(0.5, 1.0, eq.m)
-        x = np.column_stack([size * np.cos(angle), size * np.sin(angle), rng.uniform(0.5, 2, eq.m)])
-        J = dense_gradient(eq.constraints.grad(x)).T
-        A = np.vstack([J, eq.G])
-        d = np.sqrt(np.concatenate([hy, hz]))
+        x = rng.uniform(-x_max, x_max, 3 * eq.m)
+        y_hat = np.where(rng.uniform(size=eq.n_g) < 0.5, 0.0, rng.uniform(0, y_max, eq.n_g))
+        hx = stepper.x_steps(x, y_hat)
+        g = constraint_values(eq.constraints, x)
+        hy, hz = stepper.dual_steps(x, hx, y_hat, g)
+        if friction == "paraboloid":  # the exact x step: 1 / (Q~_ii + 2 y^) on the tangential rows
+            np.testing.assert_allclose(hx, 1 / (np.diag(eq.Q) + np.repeat(2 * y_hat, 3) * np.tile([1, 1, 0], eq.m)))
+        in_play = (y_hat > 0) | (y_hat + g > 0)
+        A = np.vstack([dense_gradient(eq.constraints.grad(x.reshape(eq.m, 3))).T[in_play], eq.G])
+        d = np.sqrt(np.concatenate([hy[in_play], hz]))
         scaled = d[:, None] * ((A * hx) @ A.T) * d[None, :]
         assert np.linalg.eigvalsh(scaled).max() <= 1 + 1e-9
 
@@ -160,14 +158,16 @@ def test_run_discrete_refuses_other_schemes_by_name():
     problem, made, _ = _designed_grasp("pyramid:20", seed=11)
     with pytest.raises(InputTypeError, match="scheme"):
         run_discrete(made.problem, "momentum")
-    with pytest.raises(TypeError, match="scheme"):
-        AcceleratedScheme((0.1, 0.1, 0.1))
+    with pytest.raises(ValueError, match="step_x"):
+        AcceleratedScheme(np.array([0.1, -0.1, 0.1]))
+    with pytest.raises(ValueError, match="step_x"):
+        run_discrete(made.problem, AcceleratedScheme(np.ones(5)))
 
 
 def test_momentum_refuses_the_cone_by_name():
     _, made, _ = _designed_grasp("cone", seed=11)
     with pytest.raises(ProblemError, match="friction.*cone"):
-        accelerated(made)
+        run_discrete(made.problem, accelerated(made))
 
 
 def test_solve_refuses_momentum_without_a_designed_network():
