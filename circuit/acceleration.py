@@ -6,31 +6,33 @@ of the previous step, and the x integrator and the dual integrators read the ext
 
     y^ = max(y + beta_k (y - y_prev), 0),   z^ = z + beta_k (z - z_prev)
 
-instead of y and z; the sweep itself is the plain one (``circuit.network.sweep``) run from (x, y^, z^):
+instead of y and z; the sweep is the plain one (``circuit.network.sweep``) run from (x, y^, z^):
 
     x+ = x + hx * ( -Q x - q - grad_g(x) y^ + G' z^ )
     y+ = y^ + hy * ( max(y^ + g(x+), 0) - y^ )
     z+ = z^ + hz * ( -G x+ - f_ext )
 
-The x update is the exact minimiser of the Lagrangian for a diagonal Q: hx_i = 1 / Q~_ii for the
-pyramid (a linear g), and for the paraboloid, whose y g adds the curvature 2 y_i to contact i's
-tangential rows, hx_i = 1 / (Q~_ii + 2 y^_i) there (one reciprocal per contact and step). The plain
-map is then projected gradient ascent on the dual function and this is Nesterov's accelerated
-version of it, beta_k = (k - 1) / (k + 2) with k the step's number since the last restart, 1 for the
-first (a table of constants in a port). The restart is O'Donoghue and Candes' gradient test: when
-the step just taken points against the momentum, (d+ - d^)'(d+ - d) < 0 with d = (y, z), the counter
-k returns to 0 (the next step has no momentum). It is the sign of a sum of products of differences,
-an integer test in a port.
+with steps set from the state at every step:
+
+- hx_i = 1 / (sum_j |Q~_ij| + c_i), c_i the diagonal of the curvature of y^' g (0 for the pyramid,
+  2 y^_i on the paraboloid's tangential rows): the exact minimiser of the Lagrangian for a diagonal
+  Q, so that the plain map is projected gradient ascent on the dual function and this one is
+  Nesterov's accelerated version of it;
+- h_j = 1 / sum_l |A H A'|_jl (A = [J(x+); G], H = diag(hx)) over the multiplier rows that move in
+  this step (y^_j > 0 or y^_j + g_j(x+) > 0; the others stay at 0 whatever their step) and row j
+  itself: by Gershgorin the dual Hessian of this step times the steps is <= 1, the step condition
+  of the accelerated method; hy capped at 1.
+
+beta_k = (k - 1) / (k + 2) with k the step's number since the last restart, 1 for the first (a table
+of constants in a port). The restart is O'Donoghue and Candes' gradient test: when the step just
+taken points against the momentum, (d+ - d^)'(d+ - d) < 0 with d = (y, z), the counter k returns to
+0 (the next step has no momentum). It is the sign of a sum of products of differences, an integer
+test in a port; the steps cost one reciprocal per contact (paraboloid) and per dual row and step.
 
 Fixed points are unchanged: at a fixed point d = d_prev, so d^ = d and the step is a plain step
 with positive steps, whose fixed points are the KKT points (circuit.discrete). y^ >= 0 by the
-clamp, so y+ >= 0 for 0 < hy <= 1 as in the plain map (Theorem 1).
-
-The dual steps (``momentum_scheme``) come from the design alone and make the dual Hessian times the
-steps <= 1, the step condition of the accelerated method: h_j = 1 / sum_l B_jl with B >= |A~ H A~'|
-entrywise (A~ = [J~; G~], H = diag(1 / Q~_ii) >= the exact x steps; Gershgorin): exact for the
-pyramid's constant facet rows, and for the paraboloid's rows (2 t, -mu) from the envelope's bound
-on |t|. The cone, whose curvature y / |t| has no bound at the vertex, is refused.
+clamp, so y+ >= 0 as hy <= 1 (Theorem 1). The cone, whose curvature y / |t| has no bound at its
+vertex, is refused.
 """
 
 from __future__ import annotations
@@ -46,9 +48,11 @@ from circuit.network import sweep
 from circuit.preconditioning import Design
 from circuit.problem import GraspProblem, ProblemError
 
-# beta_k grows as (k - 1) / (k + 2) up to this many steps after a restart and stays there: a table
-# of MOMENTUM_STEPS constants in a port, and a largest momentum below 1
-MOMENTUM_STEPS = 1024
+# beta_k grows as (k - 1) / (k + 2) up to this many steps after a restart and stays there, a largest
+# momentum below 1. On four hard pyramid grasps of the benchmark a hold at 1,024 left them unsettled
+# after 20,000 steps, where 4,096 and no hold at all settle them in 8,000 to 11,500 (the others do
+# not change). A port can hold beta_k in a coarse table: it changes slowly once k is large.
+MOMENTUM_STEPS = 4096
 
 
 def momentum(k: np.ndarray) -> np.ndarray:

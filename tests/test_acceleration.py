@@ -6,6 +6,8 @@ Oracles: the reference solver (Clarabel) for the optimum, called by the tests on
 eigenvalues for the step condition.
 """
 
+import json
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -29,6 +31,7 @@ from circuit.preconditioning import design
 from circuit.problem import ProblemError
 from circuit.reference import reference_solve
 from circuit.testing import resistible_grasps
+from gfonet.cli import main
 
 MODELS = {"paraboloid": st.just("paraboloid"), "pyramid": st.integers(3, 20).map(lambda k: f"pyramid:{k}")}
 FORCE_TOL = 1e-6  # relative force error once the map settled to residual 1e-10
@@ -186,3 +189,15 @@ def test_solve_discrete_with_momentum_matches_the_reference():
     plain = gfonet.solve(problem, method="discrete", network="improved")
     assert result.diagnostics["steps"] < plain.diagnostics["steps"]
     assert np.linalg.norm(np.ravel(result.forces) - ref.x) <= 1e-5 * np.linalg.norm(ref.x)
+
+
+def test_the_command_runs_the_map_with_momentum(capsys, tmp_path):
+    problem, _, ref = _designed_grasp("paraboloid", seed=11)
+    path = tmp_path / "grasp.json"
+    problem.save(path)
+    args = ["solve", str(path), "--method", "discrete", "--network", "improved", "--momentum", "--json"]
+    assert main(args) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["status"] == "solved"
+    forces = np.concatenate([f["local"] for f in report["forces"]])
+    assert np.linalg.norm(forces - ref.x) <= 1e-5 * np.linalg.norm(ref.x)
