@@ -67,7 +67,7 @@ class AcceleratedScheme:
     """The map with momentum on the dual integrators and the gradient restart (module docstring):
     ``step_x`` the x steps without the friction term, 1 / sum_j |Q~_ij| (3m,); every step divides
     them by 1 + step_x * (the curvature of y^' g at x) and takes the dual steps from the state
-    (``MomentumMap.steps_at``)."""
+    (``MomentumMap.dual_steps``)."""
 
     step_x: np.ndarray
 

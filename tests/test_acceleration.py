@@ -168,9 +168,11 @@ def test_run_discrete_refuses_other_schemes_by_name():
 
 
 def test_momentum_refuses_the_cone_by_name():
-    _, made, _ = _designed_grasp("cone", seed=11)
+    problem, made, _ = _designed_grasp("cone", seed=11)
     with pytest.raises(ProblemError, match="friction.*cone"):
         run_discrete(made.problem, accelerated(made))
+    with pytest.raises(ProblemError, match="friction.*cone"):
+        gfonet.solve(problem, method="discrete", network="improved", momentum=True)
 
 
 def test_solve_refuses_momentum_without_a_designed_network():
