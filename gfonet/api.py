@@ -104,6 +104,7 @@ def solve(
     lam: float = 1000.0,
     max_steps: int | None = None,
     network: str | None = None,
+    momentum: bool = False,
     progress: Callable[[float, float], None] | None = None,
 ) -> SolveResult:
     """Solve ``problem`` by ``method``: 'network' (equation 4 in continuous time), 'discrete' (the
@@ -114,12 +115,18 @@ def solve(
     (docs/float_model.md, no solver); None runs equation (4) on the problem as given ('network')
     and the step rule tuned at the reference optimum ('discrete'). ``progress(seconds, residual)``
     is called after every chunk of a 'network' run (simulated time and natural residual).
+    ``momentum`` runs 'discrete' with a network with momentum and restart on its dual integrators
+    (docs/float_model.md, "Momentum on the dual integrators"; same equilibria, fewer steps).
 
     A load that cannot be held is found first (``circuit.certificate``) and answered
     'cannot_hold' with the certificate; an answer a method calls converged is checked
     (``relative_residuals`` within ``CHECK_TOL``) before it is reported 'solved'. Bad arguments
     raise ``circuit.errors.GfonetError`` (a ValueError or TypeError) naming the argument."""
     problem, lam, max_steps = _checked_arguments(problem, method, friction, lam, max_steps)
+    if not isinstance(momentum, bool):
+        raise InputTypeError(f"momentum: expected True or False, got {momentum!r}")
+    if momentum and (network is None or method != "discrete"):
+        raise InputError("momentum: runs with method 'discrete' on a network set up from the envelope (give network)")
     if progress is not None and not callable(progress):
         raise InputTypeError(
             f"progress: expected a function (seconds, residual) or None, got {type(progress).__name__}"
@@ -142,7 +149,7 @@ def solve(
                 certificate.text(),
                 {"certificate": certificate.to_dict()},
             )
-        status, x, details = _run(problem, method, _Options(lam, max_steps, network, progress))
+        status, x, details = _run(problem, method, _Options(lam, max_steps, network, momentum, progress))
     message = details.pop("message", "")
     if x is not None and not np.all(np.isfinite(x)):
         status, x, message = _not_finite(status), None, f"{message}; the method returned non-finite forces"
@@ -202,6 +209,7 @@ class _Options:
     lam: float
     max_steps: int | None
     network: str | None
+    momentum: bool
     progress: Callable[[float, float], None] | None
 
 
@@ -312,14 +320,22 @@ def _designed_network(problem, options):
 
 
 def _designed_discrete(problem, options):
-    """The float map of the network made from the data and the envelope (no solver)."""
+    """The float map of the network made from the data and the envelope (no solver), with momentum
+    on its dual integrators if asked."""
+    from circuit.acceleration import accelerated
     from circuit.discrete import run_discrete
     from circuit.network import split_state
 
     made = _design(problem, options.network)
-    result = run_discrete(made.problem, made.scheme(), max_steps=options.max_steps or 100_000)
+    scheme = accelerated(made) if options.momentum else made.scheme()
+    result = run_discrete(made.problem, scheme, max_steps=options.max_steps or 100_000)
     x = made.preconditioner.forces(split_state(made.problem, result.u)[0])
-    details = {"message": result.message, "steps": int(result.time), "network": options.network}
+    details = {
+        "message": result.message,
+        "steps": int(result.time),
+        "network": options.network,
+        "momentum": options.momentum,
+    }
     return ("solved" if result.success else "not_settled"), x, details
 
 

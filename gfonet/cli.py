@@ -155,6 +155,7 @@ def cmd_solve(args):
                 lam=args.lam,
                 max_steps=args.max_steps,
                 network=args.network,
+                momentum=args.momentum,
                 progress=_progress_printer(stderr),
             )
     finally:
@@ -325,6 +326,12 @@ def build_parser():
         help="--method network, discrete or fixed: set the network up from the data and the envelope alone "
         "(no solver; 'improved' whitens G and gives each contact its own force unit); default: the "
         "problem as given, and for discrete steps tuned at the reference optimum",
+    )
+    solve.add_argument(
+        "--momentum",
+        action="store_true",
+        help="--method discrete with --network: momentum and restart on the dual integrators (same "
+        "equilibria, fewer steps)",
     )
     solve.add_argument("--json", action="store_true", help="print exactly one strict JSON object, errors too")
     solve.set_defaults(run=cmd_solve)

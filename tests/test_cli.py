@@ -382,11 +382,12 @@ def test_codegen_from_the_envelope_compiles_runs_and_converts_with_integers_only
     assert code == 0 and stdout.startswith("converged"), stdout
     x_ref = reference_solve(problem).x
     assert np.linalg.norm(x - x_ref) <= 1e-3 * np.linalg.norm(x_ref)  # the envelope setup's resolution
-    # the integer conversion of the wrench in micro-units lands within a few LSBs of the header's
+    # the integer conversion of the wrench in micro-units: within a few LSBs of the exact product
+    # of the same micro-unit wrench (its own rounding to 1e-6 N m is worth tens of LSBs here)
     setup = design_for_format(problem, 24)
     micro = np.round(problem.wrench * 1e6).astype(np.int64)
     raw = integer_units(setup, 24).wrench_to_core(micro)
-    want = np.round(setup.scaling.wrench(problem.wrench) * 2**24)
+    want = setup.scaling.wrench(micro * 1e-6) * 2**24
     assert np.all(np.abs(raw - want) <= 6 + 1e-6 * np.abs(want))
 
 

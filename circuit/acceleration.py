@@ -1,0 +1,161 @@
+"""Momentum with adaptive restart on the dual integrators of the discrete map (docs/float_model.md,
+"Momentum on the dual integrators").
+
+The change of Fig. 1: every dual integrator (y_j and z_r) gets one delay element holding its output
+of the previous step, and the x integrator and the dual integrators read the extrapolated duals
+
+    y^ = max(y + beta_k (y - y_prev), 0),   z^ = z + beta_k (z - z_prev)
+
+instead of y and z; the sweep is the plain one (``circuit.network.sweep``) run from (x, y^, z^):
+
+    x+ = x + hx * ( -Q x - q - grad_g(x) y^ + G' z^ )
+    y+ = y^ + hy * ( max(y^ + g(x+), 0) - y^ )
+    z+ = z^ + hz * ( -G x+ - f_ext )
+
+with steps set from the state at every step:
+
+- hx_i = 1 / (sum_j |Q~_ij| + c_i), c_i the diagonal of the curvature of y^' g (0 for the pyramid,
+  2 y^_i on the paraboloid's tangential rows): the exact minimiser of the Lagrangian for a diagonal
+  Q, so that the plain map is projected gradient ascent on the dual function and this one is
+  Nesterov's accelerated version of it;
+- h_j = 1 / sum_l |A H A'|_jl (A = [J(x+); G], H = diag(hx)) over the multiplier rows that move in
+  this step (y^_j > 0 or y^_j + g_j(x+) > 0; the others stay at 0 whatever their step) and row j
+  itself: by Gershgorin the dual Hessian of this step times the steps is <= 1, the step condition
+  of the accelerated method; hy capped at 1.
+
+beta_k = (k - 1) / (k + 2) with k the step's number since the last restart, 1 for the first (a table
+of constants in a port). The restart is O'Donoghue and Candes' gradient test: when the step just
+taken points against the momentum, (d+ - d^)'(d+ - d) < 0 with d = (y, z), the counter k returns to
+0 (the next step has no momentum). It is the sign of a sum of products of differences, an integer
+test in a port; the steps cost one reciprocal per contact (paraboloid) and per dual row and step.
+
+Fixed points are unchanged: at a fixed point d = d_prev, so d^ = d and the step is a plain step
+with positive steps, whose fixed points are the KKT points (circuit.discrete). y^ >= 0 by the
+clamp, so y+ >= 0 as hy <= 1 (Theorem 1). The cone, whose curvature y / |t| has no bound at its
+vertex, is refused.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from circuit.discrete import MAX_DUAL_STEP
+from circuit.friction import Paraboloid, Pyramid
+from circuit.network import sweep
+from circuit.preconditioning import Design
+from circuit.problem import GraspProblem, ProblemError
+
+# beta_k grows as (k - 1) / (k + 2) up to this many steps after a restart and stays there, a largest
+# momentum below 1. On four hard pyramid grasps of the benchmark a hold at 1,024 left them unsettled
+# after 20,000 steps, where 4,096 and no hold at all settle them in 8,000 to 11,500 (the others do
+# not change). A port can hold beta_k in a coarse table: it changes slowly once k is large.
+MOMENTUM_STEPS = 4096
+
+
+def momentum(k: np.ndarray) -> np.ndarray:
+    """beta_k = (k - 1) / (k + 2) for the k-th step since the last restart (0 for k <= 1), held at
+    k = MOMENTUM_STEPS."""
+    k = np.minimum(np.asarray(k, dtype=float), MOMENTUM_STEPS)
+    return np.maximum(k - 1, 0) / (k + 2)
+
+
+@dataclass(frozen=True)
+class AcceleratedScheme:
+    """The map with momentum on the dual integrators and the gradient restart (module docstring):
+    ``step_x`` the x steps without the friction term, 1 / sum_j |Q~_ij| (3m,); every step divides
+    them by 1 + step_x * (the curvature of y^' g at x) and takes the dual steps from the state
+    (``MomentumMap.dual_steps``)."""
+
+    step_x: np.ndarray
+
+    def __post_init__(self) -> None:
+        value = np.asarray(self.step_x, dtype=float)
+        if value.ndim != 1 or not (np.all(np.isfinite(value)) and np.all(value > 0)):
+            raise ValueError(f"step_x: expected a 1-D array of finite steps > 0, got {self.step_x!r}")
+        object.__setattr__(self, "step_x", value)
+
+    def stepper(self, problem: GraspProblem, u0: np.ndarray, wrench=None) -> Callable[[np.ndarray], np.ndarray]:
+        """A function u -> u+ that holds the delay elements (the previous duals and the steps since
+        the last restart), started at u0 with no momentum; vectorised over leading batch axes."""
+        return MomentumMap(problem, self, u0, wrench).step
+
+
+class MomentumMap:
+    """The accelerated map's state: the delay elements d_prev and the counter k per batch row;
+    ``restarts`` counts the restarts so far (all rows)."""
+
+    def __init__(self, problem: GraspProblem, scheme: AcceleratedScheme, u0, wrench=None):
+        if not isinstance(problem.friction, (Pyramid, Paraboloid)):
+            raise ProblemError(
+                f"friction: momentum on the dual integrators needs the pyramid or the paraboloid, not "
+                f"{problem.friction.name!r} (the cone's curvature y / |t| has no bound at its vertex)"
+            )
+        if np.shape(scheme.step_x) != (3 * problem.m,):
+            raise ValueError(f"step_x: expected {3 * problem.m} steps for this problem, got {np.size(scheme.step_x)}")
+        self.problem = problem
+        self.wrench = problem.wrench if wrench is None else wrench
+        self.step_x = scheme.step_x
+        self.n_x = 3 * problem.m
+        self.dual_prev = np.array(u0[..., self.n_x :], dtype=float)
+        self.since_restart = np.zeros(np.shape(u0)[:-1])
+        self.restarts = 0
+
+    def x_steps(self, x: np.ndarray, y_hat: np.ndarray) -> np.ndarray:
+        """hx for the step from forces x with extrapolated multipliers y^: step_x divided by
+        1 + step_x * (the diagonal of the curvature of y^' g at x), the exact x update for a
+        diagonal Q (the paraboloid's curvature is 2 y^_i on contact i's tangential rows)."""
+        m, k = self.problem.m, self.problem.constraints.per_contact
+        xc = x.reshape(x.shape[:-1] + (m, 3))
+        curvature = self.problem.constraints.hessian_weighted(xc, y_hat.reshape(y_hat.shape[:-1] + (m, k)))
+        return self.step_x / (1 + self.step_x * np.diagonal(curvature, axis1=-2, axis2=-1).reshape(x.shape))
+
+    def dual_steps(self, x_new: np.ndarray, hx: np.ndarray, y_hat: np.ndarray, g_new: np.ndarray):
+        """(hy, hz) for the dual update from the new forces x+ (g_new = g(x+)): 1 / the Gershgorin
+        row sum of |A H A'|, A = [J(x+); G], H = diag(hx), over the multiplier rows that move in this
+        step (y^_j > 0 or y^_j + g_j(x+) > 0: the others stay at 0 whatever their step) and each row
+        itself; hy capped at 1."""
+        problem, m, k = self.problem, self.problem.m, self.problem.constraints.per_contact
+        xc = x_new.reshape(x_new.shape[:-1] + (m, 3))
+        J = problem.constraints.grad(xc)  # (..., m, k, 3)
+        h = hx.reshape(xc.shape)
+        Gc = problem.G.reshape(6, m, 3)
+        yy = np.abs(np.einsum("...ikc,...ic,...ilc->...ikl", J, h, J))  # within each contact
+        yz = np.abs(np.einsum("...ikc,...ic,ric->...ikr", J, h, Gc))
+        zz = np.abs(np.einsum("ric,...ic,sic->...rs", Gc, h, Gc))
+        moving = ((y_hat > 0) | (y_hat + g_new > 0)).reshape(y_hat.shape[:-1] + (m, k)).astype(float)
+        own = np.diagonal(yy, axis1=-2, axis2=-1)
+        y_sum = np.einsum("...ikl,...il->...ik", yy, moving) + (1 - moving) * own + yz.sum(-1)
+        z_sum = np.einsum("...ikr,...ik->...r", yz, moving) + zz.sum(-1)
+        # a row with (almost) no loop gain, a torque the contacts can hardly produce, gets the step
+        # cap of the step rule, as a large step would only amplify rounding
+        return np.minimum(1.0, 1.0 / y_sum.reshape(y_hat.shape)), 1.0 / np.maximum(z_sum, 1 / MAX_DUAL_STEP)
+
+    def step(self, u: np.ndarray) -> np.ndarray:
+        n_x, n_g = self.n_x, self.problem.n_g
+        dual = u[..., n_x:]
+        beta = momentum(self.since_restart + 1)[..., None]
+        hat = dual + beta * (dual - self.dual_prev)
+        hat[..., :n_g] = np.maximum(hat[..., :n_g], 0.0)
+        y_hat, z_hat = hat[..., :n_g], hat[..., n_g:]
+        hx = self.x_steps(u[..., :n_x], y_hat)
+        # the x half of the sweep (no dual step yet), then the dual steps from the new x
+        moved, _, equilibrium, g = sweep(
+            self.problem, np.concatenate([u[..., :n_x], hat], axis=-1), hx, 0.0, 0.0, self.wrench
+        )
+        hy, hz = self.dual_steps(moved[..., :n_x], hx, y_hat, g)
+        y_new = y_hat + hy * (np.maximum(y_hat + g, 0.0) - y_hat)
+        dual_new = np.concatenate([y_new, z_hat - hz * equilibrium], axis=-1)
+        against = np.sum((dual_new - hat) * (dual_new - dual), axis=-1) < 0
+        self.restarts += int(np.sum(against))
+        self.since_restart = np.where(against, 0, self.since_restart + 1)
+        self.dual_prev = dual.copy()  # a delay element holds a value, not a view of u
+        return np.concatenate([moved[..., :n_x], dual_new], axis=-1)
+
+
+def accelerated(made: Design) -> AcceleratedScheme:
+    """The accelerated map of a design: x steps 1 / sum_j |Q~_ij| of its equivalent problem (the
+    exact x update for a diagonal Q once the curvature is added); nothing else is set up."""
+    return AcceleratedScheme(1.0 / np.abs(made.problem.Q).sum(axis=1))
