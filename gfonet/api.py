@@ -112,8 +112,9 @@ def solve(
     binding). ``friction`` overrides the problem's model; ``lam`` is the network's gain (1/s);
     ``max_steps`` the step budget of 'fixed' and 'discrete'. ``network`` ('improved' or 'paper')
     sets 'network', 'discrete' and 'fixed' up from the problem's data and design envelope alone
-    (docs/float_model.md, no solver); None runs equation (4) on the problem as given ('network')
-    and the step rule tuned at the reference optimum ('discrete'). ``progress(seconds, residual)``
+    (docs/float_model.md, no solver); None runs 'network' with the improved network where its
+    setup exists (else the problem as given, said in the message) and 'discrete' and 'fixed' with
+    the step rule tuned at the reference optimum. ``progress(seconds, residual)``
     is called after every chunk of a 'network' run (simulated time and natural residual).
     ``momentum`` runs 'discrete' with a network with momentum and restart on its dual integrators
     (docs/float_model.md, "Momentum on the dual integrators"; same equilibria, fewer steps).
@@ -240,6 +241,20 @@ def _reference(problem, options):
 
 
 def _network(problem, options):
+    """The default of method 'network': the improved network where the envelope setup exists
+    (docs/float_model.md, "The improved network"), else equation (4) on the problem as given (the
+    paper's weights), saying why."""
+    try:
+        made = _design(problem, "improved")
+    except ProblemError as err:
+        status, x, details = _plain_network(problem, options)
+        details["network"] = "paper"
+        details["message"] += f"; the improved network could not be set up ({err}), so the paper's weights ran"
+        return status, x, details
+    return _settle_design(made, options)
+
+
+def _plain_network(problem, options):
     from circuit.network import split_state
     from circuit.reference import reference_solve
     from circuit.simulate import settle
@@ -306,16 +321,19 @@ def _design(problem, network):
 
 
 def _designed_network(problem, options):
-    """Equation (4) in continuous time on the equivalent problem of the network made from the data
+    return _settle_design(_design(problem, options.network), options)
+
+
+def _settle_design(made, options):
+    """Equation (4) in continuous time on the equivalent problem of a network made from the data
     and the envelope: the same circuit with the weights of docs/float_model.md ("The improved
     network"), settled with one time constant 1/lam for every integrator (no solver)."""
     from circuit.network import split_state
     from circuit.simulate import settle
 
-    made = _design(problem, options.network)
     result = settle(made.problem, lam=options.lam, progress=options.progress)
     x = made.preconditioner.forces(split_state(made.problem, result.u)[0])
-    details = {"message": result.message, "settle_time_s": result.time, "lam": options.lam, "network": options.network}
+    details = {"message": result.message, "settle_time_s": result.time, "lam": options.lam, "network": made.network}
     return ("solved" if result.success else "not_settled"), x, details
 
 

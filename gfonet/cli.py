@@ -324,8 +324,9 @@ def build_parser():
         choices=("improved", "paper"),
         default=None,
         help="--method network, discrete or fixed: set the network up from the data and the envelope alone "
-        "(no solver; 'improved' whitens G and gives each contact its own force unit); default: the "
-        "problem as given, and for discrete steps tuned at the reference optimum",
+        "(no solver; 'improved' whitens G and gives each contact its own force unit); default: network "
+        "runs the improved network where its setup exists (else the problem as given), discrete and fixed "
+        "tune their steps at the reference optimum",
     )
     solve.add_argument(
         "--momentum",

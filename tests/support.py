@@ -55,7 +55,9 @@ def load_script(path: Path, name: str):
 
 def integrate_to_rest(circuit, u0, duration: float, rtol: float, atol: float) -> np.ndarray:
     """The final state of a compiled Fig. 1 circuit (circuit.blocks) integrated from u0 for
-    ``duration`` (s) with LSODA."""
-    sol = solve_ivp(lambda t, u: circuit.rhs(u, t), (0.0, duration), u0, method="LSODA", rtol=rtol, atol=atol)
+    ``duration`` (s) with DOP853: explicit, so a rail's kink costs a few rejected steps, where
+    LSODA was measured to crawl for minutes at some rail values (0.75 or exactly 0.8 of the
+    paper's largest force) and not at others."""
+    sol = solve_ivp(lambda t, u: circuit.rhs(u, t), (0.0, duration), u0, method="DOP853", rtol=rtol, atol=atol)
     assert sol.success, sol.message
     return sol.y[:, -1]

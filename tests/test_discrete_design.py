@@ -16,8 +16,9 @@ from circuit.errors import InputError
 from circuit.grasps import real_grasp
 from circuit.network import join_state, split_state
 from circuit.preconditioning import design
-from circuit.problem import ProblemError
+from circuit.problem import Contact, GraspProblem, ProblemError
 from circuit.reference import reference_solve
+from circuit.simulate import settle
 from fixedpoint.core import FixedPointSolver
 
 FORCE_TOL = 1e-6  # relative force error once the map settled to residual 1e-10
@@ -97,16 +98,27 @@ def test_solve_network_with_the_improved_network_settles_where_the_paper_network
     # ones 7 of 8 (seed 5 stays at residual 1.5e-3); this is seed 1
     problem, _ = _pyramid_grasp(seed=1)
     ref = reference_solve(problem)
-    assert gfonet.solve(problem, method="network").status == "not_settled"
+    assert not settle(problem).success  # equation (4) with the paper's weights, as given
 
     def refuse(*args, **kwargs):
         raise AssertionError("the setup called a solver")
 
     monkeypatch.setattr(circuit.reference, "reference_solve", refuse)
-    result = gfonet.solve(problem, method="network", network="improved")
-    assert result.status == "solved", result.message
-    assert np.linalg.norm(result.forces.ravel() - ref.x) <= 10 * FORCE_TOL * np.linalg.norm(ref.x)
-    assert result.diagnostics["network"] == "improved"
+    for network in ("improved", None):  # the improved network is the method's default
+        result = gfonet.solve(problem, method="network", network=network)
+        assert result.status == "solved", result.message
+        assert np.linalg.norm(result.forces.ravel() - ref.x) <= 10 * FORCE_TOL * np.linalg.norm(ref.x)
+        assert result.diagnostics["network"] == "improved"
+
+
+def test_solve_network_runs_the_paper_weights_where_the_envelope_setup_is_refused():
+    # a load no internal force can squeeze past: the improved setup is refused, the paper's runs
+    contacts = (Contact.make([0, 1, 0], [0, -1, 0], 0.6), Contact.make([0, -1, 0], [0, 1, 0], 0.6))
+    problem = GraspProblem(contacts, [0, 0, 0.1, 0, 0, 0], "pyramid:4")
+    with pytest.raises(ProblemError):
+        design(problem)
+    result = gfonet.solve(problem, method="network")
+    assert result.diagnostics["network"] == "paper" and "could not be set up" in result.message
 
 
 def test_solve_refuses_a_network_for_other_methods():
