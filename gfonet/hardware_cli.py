@@ -60,7 +60,8 @@ def _design(args, strict=True):
         friction_margin=args.friction_margin,
     )
     problem = load_problem(args.problem)
-    limits.check_simulated(problem.state_size, problem.mu, "problem")
+    # the circuit commands bound the size by their contacts (below), not by the integrators
+    limits.check_simulated(problem.state_size, problem.mu, "problem", max_state=None)
     limits.check_size(problem.m, limits.MAX_CIRCUIT_CONTACTS, "contacts", "contacts (for the circuit commands)")
     d = design(problem, scaling, args.series, strict=strict)
     print(design_report(d), file=sys.stderr if getattr(args, "json", False) else sys.stdout)
@@ -90,7 +91,7 @@ def cmd_bom(args):
 
 
 def cmd_netlist(args):
-    from circuit.hardware.spice import SpiceError, netlist, run
+    from circuit.hardware.spice import SpiceError, netlist
 
     if args.out is None and not args.run_ngspice:
         raise ProblemError("--out: required unless --run is given")
@@ -118,18 +119,39 @@ def cmd_netlist(args):
     if not args.run_ngspice:
         return EXIT_OK
     try:
-        result = run(d, text)
+        result, comparison = _run_until_settled(d, text, args, parts)
     except SpiceError as err:
         print(f"gfonet: ngspice: {err}", file=sys.stderr)
         return EXIT_FAILED
-    from circuit.hardware.spice import against_optimum
-
     x = result.final[: 3 * d.problem.m]
     print(f"ngspice ran in {result.seconds:.2f} s, {len(result.t)} time points; final forces (N):")
     print(" ".join(f"{v:.9f}" for v in x))
-    if args.load == "constant":
-        print(against_optimum(d, result).text())
-    return EXIT_OK
+    if comparison is None:
+        return EXIT_OK
+    print(comparison.text())
+    return EXIT_OK if comparison.settled else EXIT_FAILED
+
+
+LONGEST_RUN = 4000.0  # time constants: netlist --run lengthens a run that has not settled up to this
+
+
+def _run_until_settled(d, text, args, parts):
+    """Run the netlist; under a constant load with the default length, run it again four times
+    longer (up to LONGEST_RUN time constants) while it has not settled. Returns the last run and
+    its comparison with the optimum (None under the paper's moving load)."""
+    from circuit.hardware.spice import DEFAULT_SETTLE, against_optimum, netlist, run
+
+    result = run(d, text)
+    if args.load != "constant":
+        return result, None
+    comparison = against_optimum(d, result)
+    length = DEFAULT_SETTLE
+    while args.t_end is None and not comparison.settled and length < LONGEST_RUN:
+        length = min(4 * length, LONGEST_RUN)
+        print(f"note: not settled; ngspice again for {length:g} time constants", flush=True)
+        result = run(d, netlist(d, args.form, t_end=length / d.scaling.lam, load=args.load, parts=parts))
+        comparison = against_optimum(d, result)
+    return result, comparison
 
 
 def cmd_tolerance(args):

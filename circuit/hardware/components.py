@@ -278,6 +278,12 @@ class Design:
     def resistor_values(self, rounded: bool) -> np.ndarray:
         return np.array([r.rounded if rounded else r.ohms for r in self.resistors])
 
+    @property
+    def opamp_count(self) -> int:
+        """Op-amp stages: one integrator per state, the unity inverters, one summing rectifier per
+        constraint (in this order wherever parts are listed per op-amp)."""
+        return self.problem.state_size + len(self.inverted) + self.problem.n_g
+
     def state_scale(self) -> np.ndarray:
         """Volts per unit of each state (a for x and z, b for y), in the order of u."""
         p = self.problem
@@ -479,7 +485,8 @@ class Parts:
 
     resistors          ohms, (n_resistors,) or (B, n_resistors), in ``Design.resistors`` order
     capacitors         farads per integrator, (n_states,) or (B, n_states)
-    opamp_gain         DC open-loop gain A of every op-amp: a number, or (B,) one per circuit; inf = ideal
+    opamp_gain         DC open-loop gain A: a number (or (B,)) for every op-amp, or one per op-amp
+                       (n_opamps,) or (B, n_opamps) in ``Design.opamp_count`` order; inf = ideal
     offset_integrator  input offset voltage of each integrator's op-amp (V), (n_states,) or batched
     offset_inverter    input offset of each inverter (V), (n_inverters,) or batched
     offset_summer      input offset of each y summer (V), (n_g,) or batched
@@ -518,6 +525,12 @@ def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, No
     R = np.asarray(parts.resistors, dtype=float)
     batch = R.shape[:-1]
     A = np.asarray(parts.opamp_gain, dtype=float)  # 1 / inf = 0 makes every formula ideal
+    per_opamp = A.ndim == R.ndim  # one gain per op-amp: integrators, inverters, y summers in turn
+    n, n_inv = p.state_size, len(d.inverted)
+
+    def gain_of(opamp: int):
+        return A[..., opamp] if per_opamp else A
+
     a, b, r0 = d.volts_per_newton, d.volts_per_multiplier, d.r0
     ratio = r0 / R  # |c| as built, per resistor
 
@@ -532,9 +545,9 @@ def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, No
     for i, node in enumerate(d.inverted):
         rin, rfb = (R[..., j] for j in by_amp[Amplifier("inv", node)])
         noise_gain = 1.0 + rfb / rin
-        inverter_gain[node] = rfb / rin * _amp_factor(noise_gain, A)
-        inverter_offset[node] = noise_gain * element(parts.offset_inverter, i) * _amp_factor(noise_gain, A)
-    n = p.state_size
+        factor = _amp_factor(noise_gain, gain_of(n + i))
+        inverter_gain[node] = rfb / rin * factor
+        inverter_offset[node] = noise_gain * element(parts.offset_inverter, i) * factor
     weights = {"Q": np.zeros(batch + (n_x, n_x)), "G_T": np.zeros(batch + (n_x, 6)), "G": np.zeros(batch + (6, n_x))}
     gains = {
         "p": np.ones(batch + (n_x,)),
@@ -571,16 +584,16 @@ def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, No
         if node[0] == "y":
             gains["l"][..., s - n_x] /= own
         gain_error[..., s] = (
-            d.capacitor / np.asarray(parts.capacitors, dtype=float)[..., s] / (1.0 + 1.0 / A) * own - 1.0
+            d.capacitor / np.asarray(parts.capacitors, dtype=float)[..., s] / (1.0 + 1.0 / gain_of(s)) * own - 1.0
         )
-        leakage[..., s] = conductance_ratio / (A * own)
+        leakage[..., s] = conductance_ratio / (gain_of(s) * own)
         offset[..., s] = drift / (own * (b if node[0] == "y" else a))
     # the y summers: -S = (Rf/Ra) (Y + (Ra/Rb) b g) / (1 + NG/A) - NG Vos / (1 + NG/A)
     sum_gain, sum_offset, g_gain = np.ones(batch + (n_g,)), np.zeros(batch + (n_g,)), np.ones(batch + (n_g,))
     for k in range(n_g):
         ra, rb, rf = (R[..., j] for j in by_amp[Amplifier("sumy", f"y{k + 1}")])
         noise_gain = 1.0 + rf / ra + rf / rb
-        factor = _amp_factor(noise_gain, A)
+        factor = _amp_factor(noise_gain, gain_of(n + n_inv + k))
         sum_gain[..., k] = rf / ra * factor
         sum_offset[..., k] = -noise_gain * element(parts.offset_summer, k) * factor / b
         g_gain[..., k] = ra / rb

@@ -195,9 +195,9 @@ def netlist(
         values = np.asarray(parts.resistors, dtype=float)
         if values.shape != (len(d.resistors),) or not np.all(np.isfinite(values) & (values > 0)):
             raise ProblemError(f"resistors: expected {len(d.resistors)} finite values > 0 (ohms)")
-        gain = float(np.asarray(parts.opamp_gain))
-        if not (np.isfinite(gain) and gain > 1):
-            raise ProblemError(f"opamp_gain: must be a finite number > 1, got {gain!r}")
+        gain = np.asarray(parts.opamp_gain, dtype=float)
+        if gain.shape not in ((), (d.opamp_count,)) or not np.all(np.isfinite(gain) & (gain > 1)):
+            raise ProblemError(f"opamp_gain: must be one finite number > 1 or {d.opamp_count} of them (one per op-amp)")
         lines += _part_models(d, opamp)
         lines += _processor_lines(d, ProcessorFlaws.of(d, parts))
         lines += _opamp_core(d, nodes, parts)
@@ -276,7 +276,7 @@ def _opamp_core(d: Design, nodes, parts: Parts) -> list[str]:
         each(parts.offset_inverter, n_i),
         each(parts.offset_summer, n_g),
     )
-    aol = _num(float(np.asarray(parts.opamp_gain)))
+    aol = [_num(v) for v in each(parts.opamp_gain, d.opamp_count)]  # integrators, inverters, summers
     lines = []
     for r, ohms in zip(d.resistors, values):
         virtual = {"int": f"n_{r.amp.node}", "inv": f"ni_{r.amp.node}", "sumy": f"ns{r.amp.node[1:]}"}[r.amp.kind]
@@ -285,13 +285,13 @@ def _opamp_core(d: Design, nodes, parts: Parts) -> list[str]:
         else:
             lines.append(f"{r.ref} {virtual} {r.source} {_num(ohms)}")
     for s, node in enumerate(nodes):
-        lines.append(f"Xint_{node} 0 n_{node} {node} opamp vos={_num(off_int[s])} aol={aol}")
+        lines.append(f"Xint_{node} 0 n_{node} {node} opamp vos={_num(off_int[s])} aol={aol[s]}")
         lines.append(f"C{node} n_{node} {node} {_num(capacitors[s])} IC=0")
     for i, node in enumerate(d.inverted):
-        lines.append(f"Xinv_{node} 0 ni_{node} {node[0]}n{node[1:]} opamp vos={_num(off_inv[i])} aol={aol}")
+        lines.append(f"Xinv_{node} 0 ni_{node} {node[0]}n{node[1:]} opamp vos={_num(off_inv[i])} aol={aol[n_s + i]}")
     lines.append("* summing precision rectifiers: ln = -max(Y + b g, 0) (D1 clamps, D2 conducts when Y + b g > 0)")
     for k in range(n_g):
-        lines.append(f"Xsumy{k + 1} 0 ns{k + 1} oa{k + 1} opamp vos={_num(off_sum[k])} aol={aol}")
+        lines.append(f"Xsumy{k + 1} 0 ns{k + 1} oa{k + 1} opamp vos={_num(off_sum[k])} aol={aol[n_s + n_i + k]}")
         lines.append(f"D1_{k + 1} oa{k + 1} ns{k + 1} D1N4148")
         lines.append(f"D2_{k + 1} ln{k + 1} oa{k + 1} D1N4148")
     return lines
@@ -366,18 +366,30 @@ def simulate_spice(d: Design, form: str = "behavioural", **options) -> SpiceResu
 
 
 SETTLE_SHARE = 1e-3  # settled: within this share of the final value
+SETTLED_BEFORE = 0.8  # ... from this share of the run on (a run still moving in its last 20 % has not settled)
 
 
 @dataclass(frozen=True)
 class OptimumComparison:
     """An ngspice run against the optimum of the circuit's problem (from the reference solver,
-    a check only): relative force error, and the settling time (s) to SETTLE_SHARE of the final
-    forces."""
+    a check only): relative force error, the settling time (s) to SETTLE_SHARE of the final
+    forces, the run's length (s), and whether it settled (before SETTLED_BEFORE of the run)."""
 
     force_error: float
     settle_seconds: float
+    run_seconds: float
+
+    @property
+    def settled(self) -> bool:
+        return self.settle_seconds <= SETTLED_BEFORE * self.run_seconds
 
     def text(self) -> str:
+        if not self.settled:
+            return (
+                f"not settled: the forces still move by more than {SETTLE_SHARE:g} of their final value in the last "
+                f"{1 - SETTLED_BEFORE:.0%} of the {self.run_seconds * 1e6:.0f} us run (force error against the optimum "
+                f"at its end {self.force_error:.3e})"
+            )
         return (
             f"force error against the optimum |x - x*|/|x*| = {self.force_error:.3e}; settling time to "
             f"{SETTLE_SHARE:g} of the final forces: {self.settle_seconds * 1e6:.1f} us"
@@ -394,4 +406,6 @@ def against_optimum(d: Design, result: SpiceResult) -> OptimumComparison:
     away = np.linalg.norm(x - final, axis=1) > SETTLE_SHARE * np.linalg.norm(final)
     last_away = int(np.nonzero(away)[0].max()) + 1 if away.any() else 0
     settle = float(result.t[min(last_away, len(result.t) - 1)])
-    return OptimumComparison(float(np.linalg.norm(final - x_star) / np.linalg.norm(x_star)), settle)
+    return OptimumComparison(
+        float(np.linalg.norm(final - x_star) / np.linalg.norm(x_star)), settle, float(result.t[-1])
+    )

@@ -17,7 +17,7 @@ Measures, each against the ideal problem (the true G, the true load):
                           loaded contact pulls (negative normal force), which no fingertip can
 
 Distributions of the draws: resistors and capacitors uniform within +-tolerance, op-amp DC gain
-log-uniform in [gain_min, gain_max] (one value per circuit), offsets uniform within +-offset.
+log-uniform in [gain_min, gain_max] (each op-amp its own), offsets uniform within +-offset.
 """
 
 from __future__ import annotations
@@ -126,9 +126,10 @@ def sample_parts(
     resistors = d.resistor_values(rounded=False) * (1.0 + resistor_spread)
     capacitors = d.capacitor * (1.0 + spread(tol.capacitor, (count, p.state_size)))
     if math.isinf(tol.opamp_gain_min):
-        gain = np.full(count, np.inf)
-    else:
-        gain = np.exp(rng.uniform(math.log(tol.opamp_gain_min), math.log(tol.opamp_gain_max), size=count))
+        gain = np.full((count, d.opamp_count), np.inf)
+    else:  # every op-amp its own gain
+        low, high = math.log(tol.opamp_gain_min), math.log(tol.opamp_gain_max)
+        gain = np.exp(rng.uniform(low, high, size=(count, d.opamp_count)))
     n_mult = p.n_g + 3 * p.m
     # Without multipliers (the pyramid) a processor is a resistor network around an op-amp: its gain
     # spreads like its resistors, its offset is the op-amp's times a noise gain of about 2.
@@ -166,7 +167,13 @@ def _step_size(problem, state):
         z = step * modes
         if np.all(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1.0):
             return float(step)
-    raise ProblemError("tolerance: no stable Runge-Kutta step found for this network")
+    fastest, slowest = float(np.abs(modes).max()), float(np.abs(modes).min())
+    raise ProblemError(
+        f"tolerance: this grasp's network is too stiff to simulate: its modes run from {fastest / STEP_SAFETY:.3g} "
+        f"to {slowest / STEP_SAFETY:.3g} per time constant, so a stable step would be below {MAX_STEP / 40:.3g} RC "
+        f"and the circuit would need about {3 * STEP_SAFETY / slowest:.3g} RC to settle; no Monte Carlo is run "
+        f"(with {problem.friction.name} friction the built circuit would be as slow: use --friction pyramid:K or cone)"
+    )
 
 
 def _subset(parts: Parts, index) -> Parts:
@@ -174,8 +181,7 @@ def _subset(parts: Parts, index) -> Parts:
     fields = {}
     for name, value in vars(parts).items():
         value = np.asarray(value)
-        shared_ndim = 0 if name == "opamp_gain" else 1  # one number per op-amp kind / one row of parts
-        fields[name] = value[index] if value.ndim > shared_ndim else value
+        fields[name] = value[index] if value.ndim > 1 else value  # one row of parts is shared
     return Parts(**fields)
 
 
@@ -354,7 +360,8 @@ def _integrate(d: Design, parts: Parts, index: np.ndarray, how: Integration, pro
     ran_away = np.zeros(count, dtype=bool)
 
     def compiled(rows):
-        return fig1_diagram(p, lam=1.0, nonideal=opamp_nonideal(d, _subset(parts, index[rows]), rails=True)).compile()
+        nonideal = opamp_nonideal(d, _subset(parts, index[rows]), rails=True)
+        return SlewLimited(fig1_diagram(p, lam=1.0, nonideal=nonideal).compile(), slew_limit(d))
 
     active = np.arange(count)
     circuit = compiled(active)
@@ -387,6 +394,22 @@ def _integrate(d: Design, parts: Parts, index: np.ndarray, how: Integration, pro
             )
     u[active] = v
     return BatchRun(u, settled, settle_time, ran_away)
+
+
+def slew_limit(d: Design) -> np.ndarray:
+    """The fastest each integrator's output can move (OPA4192 slew rate), in state units per
+    time constant: |dV/dt| <= slew is |du/dtau| <= slew / (lam * volts per unit)."""
+    return OPA4192.slew / (d.scaling.lam * d.state_scale())
+
+
+class SlewLimited:
+    """A compiled circuit whose integrators' rates are held within their slew limits."""
+
+    def __init__(self, circuit, limit: np.ndarray):
+        self.circuit, self.limit = circuit, limit
+
+    def rhs(self, u):
+        return np.clip(self.circuit.rhs(u), -self.limit, self.limit)
 
 
 def _rk4_step(circuit, v, h):
