@@ -79,7 +79,7 @@ def cmd_bom(args):
         report = rail_check(d, wrench=paper_wrench_at, t_end=PAPER_DURATION)
         what = "the paper's moving load over one circle"
     else:
-        report = rail_check(d)
+        report = d.rail_report or rail_check(d)
         what = "the problem's load, 600 time constants"
     print()
     print(f"rail check ({what}, from zero):")

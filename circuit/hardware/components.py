@@ -264,6 +264,7 @@ class Design:
     grasp: GraspProblem
     dropped: list[tuple[str, str, float]] = field(default_factory=list)  # (integrator, source, weight)
     notes: list[str] = field(default_factory=list)
+    rail_report: RailReport | None = None  # the automatic design's rail check under the problem's load
 
     @property
     def volts_per_newton(self) -> float:
@@ -308,9 +309,7 @@ def peak_estimate(problem: GraspProblem) -> float:
 def automatic_volts_per_newton(problem: GraspProblem, rail: float) -> float:
     """The largest 'round' V/N (1, 2, 5 per decade, rounded down) that keeps PEAK_SAFETY times
     ``peak_estimate`` within HEADROOM of the rails: as large as fits, so that offsets matter least."""
-    fit = HEADROOM * rail / (PEAK_SAFETY * peak_estimate(problem))
-    decade = 10.0 ** math.floor(math.log10(fit))
-    return max(step * decade for step in (1.0, 2.0, 5.0) if step * decade <= fit * (1 + 1e-12))
+    return _round_down_125(HEADROOM * rail / (PEAK_SAFETY * peak_estimate(problem)))
 
 
 def _weight_magnitudes(problem: GraspProblem) -> np.ndarray:
@@ -378,13 +377,40 @@ def design(problem: GraspProblem, scaling: Scaling | None = None, series: str = 
     """Every component of the op-amp circuit for ``problem``; refuses impossible choices.
 
     Volts per newton and C are chosen for the grasp and its load envelope unless ``scaling`` sets
-    them. A weight below DROP_RATIO of the circuit's largest gets no resistor (listed in
+    them; an automatic volts per newton is then checked by ``rail_check`` (the float circuit from
+    zero under the problem's load) and lowered to the 1-2-5 value below the largest that fits when
+    a node would leave the rails: ``peak_estimate`` bounds the forces, not the paraboloid's y,
+    which can be 50 times larger. A weight below DROP_RATIO of the circuit's largest gets no resistor (listed in
     ``dropped``). A weight whose resistor R0 / |c| still falls outside R_MIN..R_MAX (a designer's
     C) is refused when ``strict``; with ``strict=False`` it is kept and listed in ``notes`` (the
     behavioural netlist, which has no resistors, does not care)."""
     if not isinstance(problem, GraspProblem):
         raise ProblemError(f"problem: expected a GraspProblem, got {type(problem).__name__}")
     scaling = (scaling or Scaling()).checked()
+    d = _design(problem, scaling, series, strict)
+    if scaling.volts_per_newton is not None or scaling.volts_per_multiplier is not None:
+        return d
+    d.rail_report = report = rail_check(d)
+    if report.ok:
+        return d
+    fitting = _round_down_125(report.best_volts_per_newton)
+    lowered = _design(problem, replace(scaling, volts_per_newton=fitting), series, strict)
+    lowered.rail_report = report.rescaled(fitting)
+    lowered.notes.append(
+        f"volts per newton: {d.volts_per_newton:g} V/N (from the load envelope) would put nodes near the rails "
+        f"(peak {max(report.peaks.values()):.3g} V), so the design uses {fitting:g} V/N"
+    )
+    return lowered
+
+
+def _round_down_125(value: float) -> float:
+    """The largest 1, 2 or 5 times a power of ten that is at most ``value``."""
+    decade = 10.0 ** math.floor(math.log10(value))
+    return max(step * decade for step in (1.0, 2.0, 5.0) if step * decade <= value * (1 + 1e-12))
+
+
+def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool) -> Design:
+    """``design`` with the volts per newton from the load envelope (or the designer's)."""
     if series not in E_SERIES:
         raise ProblemError(f"series: expected one of {', '.join(E_SERIES)}, got {series!r}")
     check_holdable(problem)
@@ -691,6 +717,7 @@ def processor_scales(d: Design) -> list[ScaleFactor]:
 
 # --- rails --------------------------------------------------------------------------------------
 HEADROOM = 0.8  # a node may use this share of the rail
+RAIL_RTOL = 1e-6  # the rail check's integration tolerance
 
 
 @dataclass
@@ -707,6 +734,13 @@ class RailReport:
     ok: bool
     volts_per_newton: float
     best_volts_per_newton: float
+
+    def rescaled(self, volts_per_newton: float) -> RailReport:
+        """The same trajectory at another a (b = a): linear nodes scale with a, products with a^2."""
+        k = volts_per_newton / self.volts_per_newton
+        peaks = {name: v * (k * k if name == "multiplier products" else k) for name, v in self.peaks.items()}
+        ok = all(v <= HEADROOM * self.rail for v in peaks.values())
+        return RailReport(self.rail, peaks, ok, volts_per_newton, self.best_volts_per_newton)
 
     def text(self) -> str:
         lines = [f"rails +-{self.rail:g} V (use up to {HEADROOM:.0%}), scaling {self.volts_per_newton:g} V/N"]
@@ -732,7 +766,8 @@ def rail_check(d: Design, wrench=None, t_end: float | None = None, samples: int 
     lam = d.scaling.lam
     t_end = 600.0 / lam if t_end is None else float(t_end)
     t = np.linspace(0.0, t_end, samples)
-    sol = simulate(p, (0.0, t_end), lam, wrench=wrench, t_eval=t)
+    # peaks to a few digits: a loose tolerance (the default 1e-10 is for settled forces) is 10 times faster
+    sol = simulate(p, (0.0, t_end), lam, wrench=wrench, t_eval=t, rtol=RAIL_RTOL, atol=RAIL_RTOL * p.force_scale)
     u = sol.y.T
     wrench_of_t = (lambda s: p.wrench) if wrench is None else wrench
     loads = np.array([wrench_of_t(s) for s in t])
