@@ -46,6 +46,7 @@ def _add_scaling(parser):
         help=f"design the forces for mu reduced by this share, so the built circuit holds (default {FRICTION_MARGIN:g})",
     )
     parser.add_argument("--series", default="E96", help="resistor E-series: E12, E24, E48, E96 (default E96)")
+    parser.add_argument("--friction", help="override the problem's model: paraboloid, cone or pyramid:K")
 
 
 def _design(args, strict=True):
@@ -60,6 +61,11 @@ def _design(args, strict=True):
         friction_margin=args.friction_margin,
     )
     problem = load_problem(args.problem)
+    if args.friction:
+        try:
+            problem = problem.with_friction(args.friction)
+        except ValueError as err:
+            raise ProblemError(f"--{err}") from None
     # the circuit commands bound the size by their contacts (below), not by the integrators
     limits.check_simulated(problem.state_size, problem.mu, "problem", max_state=None)
     limits.check_size(problem.m, limits.MAX_CIRCUIT_CONTACTS, "contacts", "contacts (for the circuit commands)")

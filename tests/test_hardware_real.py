@@ -4,20 +4,24 @@ coverage, and the Python Monte Carlo against ngspice on the same sampled circuit
 import numpy as np
 import pytest
 
+from circuit.hardware import components
 from circuit.hardware.components import (
     DROP_RATIO,
+    FRICTION_MARGIN,
     Scaling,
     bill_of_materials,
     bom_csv,
     design,
     processor_resistors,
     processor_scales,
+    rail_check,
 )
 from circuit.hardware.real_grasps import real_grasps, sphere_1kg_4_contacts
 from circuit.hardware.spice import against_optimum, netlist, run
 from circuit.hardware.tolerance import Tolerances, monte_carlo, run_batch, sample_parts
 from circuit.problem import Contact, GraspProblem, ProblemError, paper_example
 from circuit.reference import reference_solve
+from gfonet.cli import main
 
 GRASPS = [g for g in real_grasps(12, seed=3) if reference_solve(g).status == "optimal"][:3]
 
@@ -89,3 +93,49 @@ def test_kicad_netlist_has_every_part_and_connects_every_pin_once(tmp_path):
     nodes = [node for line in pins for node in line.split("(node ")[1:]]
     assert len(nodes) == len(set(nodes))  # no pin on two nets
     assert 2 * len(d.resistors) <= len(nodes)
+
+
+# --- causes of the failures found by scripts/hardware_sweep.py on real_grasps(50, seed=12) -------
+SWEEP_GRASPS = real_grasps(11, seed=12)  # the sweep's first grasps (the same generator and seed)
+
+
+def test_automatic_volts_per_newton_is_lowered_until_every_node_fits():
+    # m = 7, 15 N: the load envelope's estimate (forces) chose 0.2 V/N, and the paraboloid's y reached 10.4 V
+    d = design(SWEEP_GRASPS[10], Scaling(friction_margin=FRICTION_MARGIN))
+    assert any(note.startswith("volts per newton:") for note in d.notes)
+    assert d.volts_per_newton == 0.1
+    report = rail_check(d)
+    assert report.ok, report.text()
+    assert report.peaks == pytest.approx(d.rail_report.peaks, rel=1e-9)  # the kept report is this design's
+
+
+def test_a_network_too_stiff_to_simulate_is_refused_with_its_modes():
+    d = design(SWEEP_GRASPS[2], Scaling(friction_margin=FRICTION_MARGIN))  # m = 5, y* up to 6371
+    with pytest.raises(ProblemError, match=r"too stiff to simulate: its modes run from [0-9.e+]+ to [0-9.e-]+ per"):
+        monte_carlo(d, samples=2)
+
+
+def test_the_circuit_commands_take_a_grasp_past_the_network_limit(tmp_path, monkeypatch, capsys):
+    grasp = real_grasps(5, seed=12, friction="pyramid:20")[4]  # a box held by 7 fingers: 167 integrators
+    assert grasp.state_size > 150  # the float network's limit for solve and simulate
+    path = tmp_path / "grasp.json"
+    grasp.save(path)
+
+    def reached(problem, *args, **kwargs):  # the design itself takes 20 s here: stop where it would start
+        raise ProblemError(f"reached the design of {problem.state_size} integrators")
+
+    monkeypatch.setattr(components, "design", reached)
+    for command in ("bom", "netlist", "tolerance"):
+        assert main([command, str(path), "--out", "x.cir"] if command == "netlist" else [command, str(path)]) == 2
+        assert "reached the design of 167 integrators" in capsys.readouterr().err
+
+
+def test_netlist_run_says_when_ngspice_has_not_settled(tmp_path, capsys):
+    path = tmp_path / "paper.json"
+    paper_example().save(path)
+    code = main(["netlist", str(path), "--form", "opamp", "--run", "--t-end", "0.02"])  # 20 RC: still moving
+    out = capsys.readouterr().out
+    assert code == 1 and "not settled: the forces still move" in out, out
+    code = main(["netlist", str(path), "--form", "opamp", "--run"])
+    out = capsys.readouterr().out
+    assert code == 0 and "settling time to 0.001 of the final forces" in out, out

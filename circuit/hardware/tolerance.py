@@ -172,7 +172,7 @@ def _step_size(problem, state):
         f"tolerance: this grasp's network is too stiff to simulate: its modes run from {fastest / STEP_SAFETY:.3g} "
         f"to {slowest / STEP_SAFETY:.3g} per time constant, so a stable step would be below {MAX_STEP / 40:.3g} RC "
         f"and the circuit would need about {3 * STEP_SAFETY / slowest:.3g} RC to settle; no Monte Carlo is run "
-        f"(with {problem.friction.name} friction the built circuit would be as slow: use --friction pyramid:K or cone)"
+        f"(the built circuit is as slow; --friction pyramid:K or cone gives another network)"
     )
 
 
