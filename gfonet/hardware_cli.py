@@ -139,6 +139,7 @@ def cmd_netlist(args):
 
 
 LONGEST_RUN = 4000.0  # time constants: netlist --run lengthens a run that has not settled up to this
+SPICE_TIMEOUT = 120.0  # s of ngspice for the default run of 600 time constants
 
 
 def _run_until_settled(d, text, args, parts):
@@ -147,7 +148,7 @@ def _run_until_settled(d, text, args, parts):
     its comparison with the optimum (None under the paper's moving load)."""
     from circuit.hardware.spice import DEFAULT_SETTLE, against_optimum, netlist, run
 
-    result = run(d, text)
+    result = run(d, text, timeout=SPICE_TIMEOUT)
     if args.load != "constant":
         return result, None
     comparison = against_optimum(d, result)
@@ -155,7 +156,8 @@ def _run_until_settled(d, text, args, parts):
     while args.t_end is None and not comparison.settled and length < LONGEST_RUN:
         length = min(4 * length, LONGEST_RUN)
         print(f"note: not settled; ngspice again for {length:g} time constants", flush=True)
-        result = run(d, netlist(d, args.form, t_end=length / d.scaling.lam, load=args.load, parts=parts))
+        longer = netlist(d, args.form, t_end=length / d.scaling.lam, load=args.load, parts=parts)
+        result = run(d, longer, timeout=SPICE_TIMEOUT * length / DEFAULT_SETTLE)  # as long per time constant
         comparison = against_optimum(d, result)
     return result, comparison
 
