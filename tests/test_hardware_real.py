@@ -12,6 +12,8 @@ from circuit.hardware.components import (
     bill_of_materials,
     bom_csv,
     design,
+    nominal_parts,
+    opamp_nonideal,
     processor_resistors,
     processor_scales,
     rail_check,
@@ -139,3 +141,19 @@ def test_netlist_run_says_when_ngspice_has_not_settled(tmp_path, capsys):
     code = main(["netlist", str(path), "--form", "opamp", "--run"])
     out = capsys.readouterr().out
     assert code == 0 and "settling time to 0.001 of the final forces" in out, out
+
+
+def test_each_opamp_has_its_own_gain():
+    d = design(paper_example())
+    one = opamp_nonideal(d, nominal_parts(d, opamp_gain=1e5))
+    same = opamp_nonideal(d, nominal_parts(d, opamp_gain=np.full(d.opamp_count, 1e5)))
+    for block in one:
+        for name in ("gain_error", "offset", "leakage"):
+            np.testing.assert_array_equal(getattr(same[block], name), getattr(one[block], name))
+    gains = np.full(d.opamp_count, 1e5)
+    gains[0] = 1e3  # x1's integrator: 100 times the leak, the other integrators as they were
+    leak = opamp_nonideal(d, nominal_parts(d, opamp_gain=gains))["int_x"].leakage
+    assert leak[0] == pytest.approx(100 * one["int_x"].leakage[0], rel=1e-6)
+    np.testing.assert_array_equal(leak[1:], one["int_x"].leakage[1:])
+    drawn = sample_parts(d, Tolerances(), 3, np.random.default_rng(0)).opamp_gain
+    assert drawn.shape == (3, d.opamp_count) and len(np.unique(drawn)) == drawn.size

@@ -418,9 +418,11 @@ def _rk4_step(circuit, v, h):
     stages = []
     point = v
     for weight in (0.5, 0.5, 1.0, None):
-        safe = np.where(bad[:, None] | ~np.isfinite(point), 0.0, point)
-        bad |= ~np.all(np.isfinite(point), axis=1)
-        rate = circuit.rhs(safe)
+        finite = np.isfinite(point)
+        if not finite.all():  # the circuit refuses NaN: evaluate the overflowed rows at 0, drop them below
+            bad |= ~finite.all(axis=1)
+            point = np.where(bad[:, None], 0.0, point)
+        rate = circuit.rhs(point)
         stages.append(rate)
         if weight is not None:
             point = v + weight * h * rate
