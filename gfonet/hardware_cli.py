@@ -49,6 +49,25 @@ def _add_scaling(parser):
     parser.add_argument("--friction", help="override the problem's model: paraboloid, cone or pyramid:K")
 
 
+def _answering_cannot_hold(command):
+    """``command`` with "this grasp cannot hold the load" as an answer (exit 1, like ``solve``), not
+    as bad input."""
+
+    def run(args):
+        from circuit.hardware.components import CannotHold
+
+        try:
+            return command(args)
+        except CannotHold as err:
+            message = " ".join(str(err).split())
+            print(f"gfonet: {message}", file=sys.stderr)
+            if getattr(args, "json", False):
+                print(json.dumps({"status": "cannot hold", "error": {"field": "problem", "message": message}}))
+            return EXIT_FAILED
+
+    return run
+
+
 def _design(args, strict=True):
     from circuit.hardware.components import Scaling, design
     from circuit.hardware.tolerance import design_report
@@ -203,7 +222,7 @@ def add_commands(subparsers) -> None:
         choices=["constant", "paper"],
         help="rail check under the problem's load or the paper's circular motion",
     )
-    bom.set_defaults(run=cmd_bom)
+    bom.set_defaults(run=_answering_cannot_hold(cmd_bom))
 
     net = subparsers.add_parser("netlist", help="write an ngspice netlist of the circuit")
     _add_scaling(net)
@@ -235,7 +254,7 @@ def add_commands(subparsers) -> None:
         dest="run_ngspice",  # args.run is the command
         help="run it in ngspice and print the final forces",
     )
-    net.set_defaults(run=cmd_netlist)
+    net.set_defaults(run=_answering_cannot_hold(cmd_netlist))
 
     mc = subparsers.add_parser("tolerance", help="Monte Carlo over component tolerances")
     _add_scaling(mc)
@@ -259,4 +278,4 @@ def add_commands(subparsers) -> None:
     )
     mc.add_argument("--json", action="store_true", help="print one JSON object")
     mc.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    mc.set_defaults(run=cmd_tolerance)
+    mc.set_defaults(run=_answering_cannot_hold(cmd_tolerance))

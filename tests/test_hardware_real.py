@@ -61,6 +61,15 @@ def test_an_unresistible_grasp_is_refused_as_such():
         design(problem)
 
 
+def test_the_commands_answer_cannot_hold_with_exit_1(tmp_path, capsys):
+    grasp = real_grasps(1, seed=12)[0]  # the sweep's first grasp: 3 fingers on a sphere, paraboloid
+    path = tmp_path / "grasp.json"
+    grasp.save(path)
+    for argv in (["bom"], ["netlist", "--form", "opamp", "--run"], ["tolerance", "--json"]):
+        assert main([argv[0], str(path), *argv[1:]]) == 1
+        assert "this grasp cannot hold the load" in capsys.readouterr().err
+
+
 def test_sphere_1kg_tolerance_runs_and_holds():
     d = design(sphere_1kg_4_contacts("pyramid:20"), Scaling(friction_margin=0.1))
     result = monte_carlo(d, samples=64, seed=1)

@@ -363,10 +363,14 @@ def holdable(problem: GraspProblem) -> bool:
     return reference_solve(problem).status == "optimal"
 
 
+class CannotHold(ProblemError):
+    """The grasp cannot resist its load: an answer about the grasp, not bad input (exit 1 in the CLI)."""
+
+
 def check_holdable(problem: GraspProblem) -> None:
     """Refuse a grasp whose contacts cannot resist its load under its friction model."""
     if not holdable(problem):
-        raise ProblemError(
+        raise CannotHold(
             f"problem: this grasp cannot hold the load (no contact forces within the {problem.friction.name} "
             f"friction model balance f_ext = {np.round(problem.wrench, 6).tolist()}); no choice of components "
             f"changes that: add contacts, move them, or reduce the load"
