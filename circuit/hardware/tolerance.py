@@ -39,6 +39,7 @@ TARGET_SECONDS = 60.0  # the budget: 10,000 circuits of the paper example in und
 SETTLED_RATE = 1e-9  # a circuit has settled when |du/dtau| is below this times the force scale
 DEFAULT_MAX_TIME = 4000.0  # time constants: a pyramid's slowest circuits settle in about 3000
 MAX_STEP = 2.0  # time constants, the longest Runge-Kutta step tried
+MIN_STEP = 2e-3  # ... and the shortest: 2 million steps for DEFAULT_MAX_TIME
 DIVERGED = 1e3  # a state this many times the optimum's largest value has run away
 IDLE_SHARE = 0.02  # a contact with less force than this share of the force scale carries nothing (idle)
 RETRIES = 3  # a runaway circuit is run again with the step halved, this many times
@@ -163,14 +164,15 @@ def _step_size(problem, state):
         jac[:, i] = (network_rhs(problem, shifted) - base) / h
     modes = np.linalg.eigvals(jac) * STEP_SAFETY
     modes = modes[np.abs(modes) > 1e-9]
-    for step in np.linspace(MAX_STEP, MAX_STEP / 40, 80):
+    # long steps on a fine grid, then shorter ones on a coarse one, down to MIN_STEP
+    for step in np.concatenate([np.linspace(MAX_STEP, MAX_STEP / 40, 80), np.geomspace(MAX_STEP / 44, MIN_STEP, 40)]):
         z = step * modes
         if np.all(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1.0):
             return float(step)
     fastest, slowest = float(np.abs(modes).max()), float(np.abs(modes).min())
     raise ProblemError(
         f"tolerance: this grasp's network is too stiff to simulate: its modes run from {fastest / STEP_SAFETY:.3g} "
-        f"to {slowest / STEP_SAFETY:.3g} per time constant, so a stable step would be below {MAX_STEP / 40:.3g} RC "
+        f"to {slowest / STEP_SAFETY:.3g} per time constant, so a stable step would be below {MIN_STEP:.3g} RC "
         f"and the circuit would need about {3 * STEP_SAFETY / slowest:.3g} RC to settle; no Monte Carlo is run "
         f"(the built circuit is as slow; --friction pyramid:K or cone gives another network)"
     )
