@@ -46,6 +46,26 @@ def _add_scaling(parser):
         help=f"design the forces for mu reduced by this share, so the built circuit holds (default {FRICTION_MARGIN:g})",
     )
     parser.add_argument("--series", default="E96", help="resistor E-series: E12, E24, E48, E96 (default E96)")
+    parser.add_argument("--friction", help="override the problem's model: paraboloid, cone or pyramid:K")
+
+
+def _answering_cannot_hold(command):
+    """``command`` with "this grasp cannot hold the load" as an answer (exit 1, like ``solve``), not
+    as bad input."""
+
+    def run(args):
+        from circuit.hardware.components import CannotHold
+
+        try:
+            return command(args)
+        except CannotHold as err:
+            message = " ".join(str(err).split())
+            print(f"gfonet: {message}", file=sys.stderr)
+            if getattr(args, "json", False):
+                print(json.dumps({"status": "cannot hold", "error": {"field": "problem", "message": message}}))
+            return EXIT_FAILED
+
+    return run
 
 
 def _design(args, strict=True):
@@ -60,7 +80,13 @@ def _design(args, strict=True):
         friction_margin=args.friction_margin,
     )
     problem = load_problem(args.problem)
-    limits.check_simulated(problem.state_size, problem.mu, "problem")
+    if args.friction:
+        try:
+            problem = problem.with_friction(args.friction)
+        except ValueError as err:
+            raise ProblemError(f"--{err}") from None
+    # the circuit commands bound the size by their contacts (below), not by the integrators
+    limits.check_simulated(problem.state_size, problem.mu, "problem", max_state=None)
     limits.check_size(problem.m, limits.MAX_CIRCUIT_CONTACTS, "contacts", "contacts (for the circuit commands)")
     d = design(problem, scaling, args.series, strict=strict)
     print(design_report(d), file=sys.stderr if getattr(args, "json", False) else sys.stdout)
@@ -78,7 +104,7 @@ def cmd_bom(args):
         report = rail_check(d, wrench=paper_wrench_at, t_end=PAPER_DURATION)
         what = "the paper's moving load over one circle"
     else:
-        report = rail_check(d)
+        report = d.rail_report or rail_check(d)
         what = "the problem's load, 600 time constants"
     print()
     print(f"rail check ({what}, from zero):")
@@ -90,7 +116,7 @@ def cmd_bom(args):
 
 
 def cmd_netlist(args):
-    from circuit.hardware.spice import SpiceError, netlist, run
+    from circuit.hardware.spice import SpiceError, netlist
 
     if args.out is None and not args.run_ngspice:
         raise ProblemError("--out: required unless --run is given")
@@ -118,18 +144,41 @@ def cmd_netlist(args):
     if not args.run_ngspice:
         return EXIT_OK
     try:
-        result = run(d, text)
+        result, comparison = _run_until_settled(d, text, args, parts)
     except SpiceError as err:
         print(f"gfonet: ngspice: {err}", file=sys.stderr)
         return EXIT_FAILED
-    from circuit.hardware.spice import against_optimum
-
     x = result.final[: 3 * d.problem.m]
     print(f"ngspice ran in {result.seconds:.2f} s, {len(result.t)} time points; final forces (N):")
     print(" ".join(f"{v:.9f}" for v in x))
-    if args.load == "constant":
-        print(against_optimum(d, result).text())
-    return EXIT_OK
+    if comparison is None:
+        return EXIT_OK
+    print(comparison.text())
+    return EXIT_OK if comparison.settled else EXIT_FAILED
+
+
+LONGEST_RUN = 4000.0  # time constants: netlist --run lengthens a run that has not settled up to this
+SPICE_TIMEOUT = 120.0  # s of ngspice for the default run of 600 time constants
+
+
+def _run_until_settled(d, text, args, parts):
+    """Run the netlist; under a constant load with the default length, run it again four times
+    longer (up to LONGEST_RUN time constants) while it has not settled. Returns the last run and
+    its comparison with the optimum (None under the paper's moving load)."""
+    from circuit.hardware.spice import DEFAULT_SETTLE, against_optimum, netlist, run
+
+    result = run(d, text, timeout=SPICE_TIMEOUT)
+    if args.load != "constant":
+        return result, None
+    comparison = against_optimum(d, result)
+    length = DEFAULT_SETTLE
+    while args.t_end is None and not comparison.settled and length < LONGEST_RUN:
+        length = min(4 * length, LONGEST_RUN)
+        print(f"note: not settled; ngspice again for {length:g} time constants", flush=True)
+        longer = netlist(d, args.form, t_end=length / d.scaling.lam, load=args.load, parts=parts)
+        result = run(d, longer, timeout=SPICE_TIMEOUT * length / DEFAULT_SETTLE)  # as long per time constant
+        comparison = against_optimum(d, result)
+    return result, comparison
 
 
 def cmd_tolerance(args):
@@ -173,7 +222,7 @@ def add_commands(subparsers) -> None:
         choices=["constant", "paper"],
         help="rail check under the problem's load or the paper's circular motion",
     )
-    bom.set_defaults(run=cmd_bom)
+    bom.set_defaults(run=_answering_cannot_hold(cmd_bom))
 
     net = subparsers.add_parser("netlist", help="write an ngspice netlist of the circuit")
     _add_scaling(net)
@@ -205,7 +254,7 @@ def add_commands(subparsers) -> None:
         dest="run_ngspice",  # args.run is the command
         help="run it in ngspice and print the final forces",
     )
-    net.set_defaults(run=cmd_netlist)
+    net.set_defaults(run=_answering_cannot_hold(cmd_netlist))
 
     mc = subparsers.add_parser("tolerance", help="Monte Carlo over component tolerances")
     _add_scaling(mc)
@@ -229,4 +278,4 @@ def add_commands(subparsers) -> None:
     )
     mc.add_argument("--json", action="store_true", help="print one JSON object")
     mc.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    mc.set_defaults(run=cmd_tolerance)
+    mc.set_defaults(run=_answering_cannot_hold(cmd_tolerance))

@@ -264,6 +264,7 @@ class Design:
     grasp: GraspProblem
     dropped: list[tuple[str, str, float]] = field(default_factory=list)  # (integrator, source, weight)
     notes: list[str] = field(default_factory=list)
+    rail_report: RailReport | None = None  # the automatic design's rail check under the problem's load
 
     @property
     def volts_per_newton(self) -> float:
@@ -277,6 +278,12 @@ class Design:
 
     def resistor_values(self, rounded: bool) -> np.ndarray:
         return np.array([r.rounded if rounded else r.ohms for r in self.resistors])
+
+    @property
+    def opamp_count(self) -> int:
+        """Op-amp stages: one integrator per state, the unity inverters, one summing rectifier per
+        constraint (in this order wherever parts are listed per op-amp)."""
+        return self.problem.state_size + len(self.inverted) + self.problem.n_g
 
     def state_scale(self) -> np.ndarray:
         """Volts per unit of each state (a for x and z, b for y), in the order of u."""
@@ -302,9 +309,7 @@ def peak_estimate(problem: GraspProblem) -> float:
 def automatic_volts_per_newton(problem: GraspProblem, rail: float) -> float:
     """The largest 'round' V/N (1, 2, 5 per decade, rounded down) that keeps PEAK_SAFETY times
     ``peak_estimate`` within HEADROOM of the rails: as large as fits, so that offsets matter least."""
-    fit = HEADROOM * rail / (PEAK_SAFETY * peak_estimate(problem))
-    decade = 10.0 ** math.floor(math.log10(fit))
-    return max(step * decade for step in (1.0, 2.0, 5.0) if step * decade <= fit * (1 + 1e-12))
+    return _round_down_125(HEADROOM * rail / (PEAK_SAFETY * peak_estimate(problem)))
 
 
 def _weight_magnitudes(problem: GraspProblem) -> np.ndarray:
@@ -358,10 +363,14 @@ def holdable(problem: GraspProblem) -> bool:
     return reference_solve(problem).status == "optimal"
 
 
+class CannotHold(ProblemError):
+    """The grasp cannot resist its load: an answer about the grasp, not bad input (exit 1 in the CLI)."""
+
+
 def check_holdable(problem: GraspProblem) -> None:
     """Refuse a grasp whose contacts cannot resist its load under its friction model."""
     if not holdable(problem):
-        raise ProblemError(
+        raise CannotHold(
             f"problem: this grasp cannot hold the load (no contact forces within the {problem.friction.name} "
             f"friction model balance f_ext = {np.round(problem.wrench, 6).tolist()}); no choice of components "
             f"changes that: add contacts, move them, or reduce the load"
@@ -372,13 +381,40 @@ def design(problem: GraspProblem, scaling: Scaling | None = None, series: str = 
     """Every component of the op-amp circuit for ``problem``; refuses impossible choices.
 
     Volts per newton and C are chosen for the grasp and its load envelope unless ``scaling`` sets
-    them. A weight below DROP_RATIO of the circuit's largest gets no resistor (listed in
+    them; an automatic volts per newton is then checked by ``rail_check`` (the float circuit from
+    zero under the problem's load) and lowered to the 1-2-5 value below the largest that fits when
+    a node would leave the rails: ``peak_estimate`` bounds the forces, not the paraboloid's y,
+    which can be 50 times larger. A weight below DROP_RATIO of the circuit's largest gets no resistor (listed in
     ``dropped``). A weight whose resistor R0 / |c| still falls outside R_MIN..R_MAX (a designer's
     C) is refused when ``strict``; with ``strict=False`` it is kept and listed in ``notes`` (the
     behavioural netlist, which has no resistors, does not care)."""
     if not isinstance(problem, GraspProblem):
         raise ProblemError(f"problem: expected a GraspProblem, got {type(problem).__name__}")
     scaling = (scaling or Scaling()).checked()
+    d = _design(problem, scaling, series, strict)
+    if scaling.volts_per_newton is not None or scaling.volts_per_multiplier is not None:
+        return d
+    d.rail_report = report = rail_check(d)
+    if report.ok:
+        return d
+    fitting = _round_down_125(report.best_volts_per_newton)
+    lowered = _design(problem, replace(scaling, volts_per_newton=fitting), series, strict)
+    lowered.rail_report = report.rescaled(fitting)
+    lowered.notes.append(
+        f"volts per newton: {d.volts_per_newton:g} V/N (from the load envelope) would put nodes near the rails "
+        f"(peak {max(report.peaks.values()):.3g} V), so the design uses {fitting:g} V/N"
+    )
+    return lowered
+
+
+def _round_down_125(value: float) -> float:
+    """The largest 1, 2 or 5 times a power of ten that is at most ``value``."""
+    decade = 10.0 ** math.floor(math.log10(value))
+    return max(step * decade for step in (1.0, 2.0, 5.0) if step * decade <= value * (1 + 1e-12))
+
+
+def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool) -> Design:
+    """``design`` with the volts per newton from the load envelope (or the designer's)."""
     if series not in E_SERIES:
         raise ProblemError(f"series: expected one of {', '.join(E_SERIES)}, got {series!r}")
     check_holdable(problem)
@@ -479,7 +515,8 @@ class Parts:
 
     resistors          ohms, (n_resistors,) or (B, n_resistors), in ``Design.resistors`` order
     capacitors         farads per integrator, (n_states,) or (B, n_states)
-    opamp_gain         DC open-loop gain A of every op-amp: a number, or (B,) one per circuit; inf = ideal
+    opamp_gain         DC open-loop gain A: a number (or (B,)) for every op-amp, or one per op-amp
+                       (n_opamps,) or (B, n_opamps) in ``Design.opamp_count`` order; inf = ideal
     offset_integrator  input offset voltage of each integrator's op-amp (V), (n_states,) or batched
     offset_inverter    input offset of each inverter (V), (n_inverters,) or batched
     offset_summer      input offset of each y summer (V), (n_g,) or batched
@@ -518,6 +555,12 @@ def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, No
     R = np.asarray(parts.resistors, dtype=float)
     batch = R.shape[:-1]
     A = np.asarray(parts.opamp_gain, dtype=float)  # 1 / inf = 0 makes every formula ideal
+    per_opamp = A.ndim == R.ndim  # one gain per op-amp: integrators, inverters, y summers in turn
+    n, n_inv = p.state_size, len(d.inverted)
+
+    def gain_of(opamp: int):
+        return A[..., opamp] if per_opamp else A
+
     a, b, r0 = d.volts_per_newton, d.volts_per_multiplier, d.r0
     ratio = r0 / R  # |c| as built, per resistor
 
@@ -532,9 +575,9 @@ def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, No
     for i, node in enumerate(d.inverted):
         rin, rfb = (R[..., j] for j in by_amp[Amplifier("inv", node)])
         noise_gain = 1.0 + rfb / rin
-        inverter_gain[node] = rfb / rin * _amp_factor(noise_gain, A)
-        inverter_offset[node] = noise_gain * element(parts.offset_inverter, i) * _amp_factor(noise_gain, A)
-    n = p.state_size
+        factor = _amp_factor(noise_gain, gain_of(n + i))
+        inverter_gain[node] = rfb / rin * factor
+        inverter_offset[node] = noise_gain * element(parts.offset_inverter, i) * factor
     weights = {"Q": np.zeros(batch + (n_x, n_x)), "G_T": np.zeros(batch + (n_x, 6)), "G": np.zeros(batch + (6, n_x))}
     gains = {
         "p": np.ones(batch + (n_x,)),
@@ -571,16 +614,16 @@ def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, No
         if node[0] == "y":
             gains["l"][..., s - n_x] /= own
         gain_error[..., s] = (
-            d.capacitor / np.asarray(parts.capacitors, dtype=float)[..., s] / (1.0 + 1.0 / A) * own - 1.0
+            d.capacitor / np.asarray(parts.capacitors, dtype=float)[..., s] / (1.0 + 1.0 / gain_of(s)) * own - 1.0
         )
-        leakage[..., s] = conductance_ratio / (A * own)
+        leakage[..., s] = conductance_ratio / (gain_of(s) * own)
         offset[..., s] = drift / (own * (b if node[0] == "y" else a))
     # the y summers: -S = (Rf/Ra) (Y + (Ra/Rb) b g) / (1 + NG/A) - NG Vos / (1 + NG/A)
     sum_gain, sum_offset, g_gain = np.ones(batch + (n_g,)), np.zeros(batch + (n_g,)), np.ones(batch + (n_g,))
     for k in range(n_g):
         ra, rb, rf = (R[..., j] for j in by_amp[Amplifier("sumy", f"y{k + 1}")])
         noise_gain = 1.0 + rf / ra + rf / rb
-        factor = _amp_factor(noise_gain, A)
+        factor = _amp_factor(noise_gain, gain_of(n + n_inv + k))
         sum_gain[..., k] = rf / ra * factor
         sum_offset[..., k] = -noise_gain * element(parts.offset_summer, k) * factor / b
         g_gain[..., k] = ra / rb
@@ -678,6 +721,7 @@ def processor_scales(d: Design) -> list[ScaleFactor]:
 
 # --- rails --------------------------------------------------------------------------------------
 HEADROOM = 0.8  # a node may use this share of the rail
+RAIL_RTOL = 1e-6  # the rail check's integration tolerance
 
 
 @dataclass
@@ -694,6 +738,13 @@ class RailReport:
     ok: bool
     volts_per_newton: float
     best_volts_per_newton: float
+
+    def rescaled(self, volts_per_newton: float) -> RailReport:
+        """The same trajectory at another a (b = a): linear nodes scale with a, products with a^2."""
+        k = volts_per_newton / self.volts_per_newton
+        peaks = {name: v * (k * k if name == "multiplier products" else k) for name, v in self.peaks.items()}
+        ok = all(v <= HEADROOM * self.rail for v in peaks.values())
+        return RailReport(self.rail, peaks, ok, volts_per_newton, self.best_volts_per_newton)
 
     def text(self) -> str:
         lines = [f"rails +-{self.rail:g} V (use up to {HEADROOM:.0%}), scaling {self.volts_per_newton:g} V/N"]
@@ -719,7 +770,8 @@ def rail_check(d: Design, wrench=None, t_end: float | None = None, samples: int 
     lam = d.scaling.lam
     t_end = 600.0 / lam if t_end is None else float(t_end)
     t = np.linspace(0.0, t_end, samples)
-    sol = simulate(p, (0.0, t_end), lam, wrench=wrench, t_eval=t)
+    # peaks to a few digits: a loose tolerance (the default 1e-10 is for settled forces) is 10 times faster
+    sol = simulate(p, (0.0, t_end), lam, wrench=wrench, t_eval=t, rtol=RAIL_RTOL, atol=RAIL_RTOL * p.force_scale)
     u = sol.y.T
     wrench_of_t = (lambda s: p.wrench) if wrench is None else wrench
     loads = np.array([wrench_of_t(s) for s in t])

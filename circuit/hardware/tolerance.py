@@ -17,7 +17,7 @@ Measures, each against the ideal problem (the true G, the true load):
                           loaded contact pulls (negative normal force), which no fingertip can
 
 Distributions of the draws: resistors and capacitors uniform within +-tolerance, op-amp DC gain
-log-uniform in [gain_min, gain_max] (one value per circuit), offsets uniform within +-offset.
+log-uniform in [gain_min, gain_max] (each op-amp its own), offsets uniform within +-offset.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ TARGET_SECONDS = 60.0  # the budget: 10,000 circuits of the paper example in und
 SETTLED_RATE = 1e-9  # a circuit has settled when |du/dtau| is below this times the force scale
 DEFAULT_MAX_TIME = 4000.0  # time constants: a pyramid's slowest circuits settle in about 3000
 MAX_STEP = 2.0  # time constants, the longest Runge-Kutta step tried
+MIN_STEP = 2e-3  # ... and the shortest: 2 million steps for DEFAULT_MAX_TIME
 DIVERGED = 1e3  # a state this many times the optimum's largest value has run away
 IDLE_SHARE = 0.02  # a contact with less force than this share of the force scale carries nothing (idle)
 RETRIES = 3  # a runaway circuit is run again with the step halved, this many times
@@ -126,9 +127,10 @@ def sample_parts(
     resistors = d.resistor_values(rounded=False) * (1.0 + resistor_spread)
     capacitors = d.capacitor * (1.0 + spread(tol.capacitor, (count, p.state_size)))
     if math.isinf(tol.opamp_gain_min):
-        gain = np.full(count, np.inf)
-    else:
-        gain = np.exp(rng.uniform(math.log(tol.opamp_gain_min), math.log(tol.opamp_gain_max), size=count))
+        gain = np.full((count, d.opamp_count), np.inf)
+    else:  # every op-amp its own gain
+        low, high = math.log(tol.opamp_gain_min), math.log(tol.opamp_gain_max)
+        gain = np.exp(rng.uniform(low, high, size=(count, d.opamp_count)))
     n_mult = p.n_g + 3 * p.m
     # Without multipliers (the pyramid) a processor is a resistor network around an op-amp: its gain
     # spreads like its resistors, its offset is the op-amp's times a noise gain of about 2.
@@ -162,11 +164,18 @@ def _step_size(problem, state):
         jac[:, i] = (network_rhs(problem, shifted) - base) / h
     modes = np.linalg.eigvals(jac) * STEP_SAFETY
     modes = modes[np.abs(modes) > 1e-9]
-    for step in np.linspace(MAX_STEP, MAX_STEP / 40, 80):
+    # long steps on a fine grid, then shorter ones on a coarse one, down to MIN_STEP
+    for step in np.concatenate([np.linspace(MAX_STEP, MAX_STEP / 40, 80), np.geomspace(MAX_STEP / 44, MIN_STEP, 40)]):
         z = step * modes
         if np.all(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1.0):
             return float(step)
-    raise ProblemError("tolerance: no stable Runge-Kutta step found for this network")
+    fastest, slowest = float(np.abs(modes).max()), float(np.abs(modes).min())
+    raise ProblemError(
+        f"tolerance: this grasp's network is too stiff to simulate: its modes run from {fastest / STEP_SAFETY:.3g} "
+        f"to {slowest / STEP_SAFETY:.3g} per time constant, so a stable step would be below {MIN_STEP:.3g} RC "
+        f"and the circuit would need about {3 * STEP_SAFETY / slowest:.3g} RC to settle; no Monte Carlo is run "
+        f"(the built circuit is as slow; --friction pyramid:K or cone gives another network)"
+    )
 
 
 def _subset(parts: Parts, index) -> Parts:
@@ -174,8 +183,7 @@ def _subset(parts: Parts, index) -> Parts:
     fields = {}
     for name, value in vars(parts).items():
         value = np.asarray(value)
-        shared_ndim = 0 if name == "opamp_gain" else 1  # one number per op-amp kind / one row of parts
-        fields[name] = value[index] if value.ndim > shared_ndim else value
+        fields[name] = value[index] if value.ndim > 1 else value  # one row of parts is shared
     return Parts(**fields)
 
 
@@ -354,7 +362,8 @@ def _integrate(d: Design, parts: Parts, index: np.ndarray, how: Integration, pro
     ran_away = np.zeros(count, dtype=bool)
 
     def compiled(rows):
-        return fig1_diagram(p, lam=1.0, nonideal=opamp_nonideal(d, _subset(parts, index[rows]), rails=True)).compile()
+        nonideal = opamp_nonideal(d, _subset(parts, index[rows]), rails=True)
+        return SlewLimited(fig1_diagram(p, lam=1.0, nonideal=nonideal).compile(), slew_limit(d))
 
     active = np.arange(count)
     circuit = compiled(active)
@@ -389,15 +398,33 @@ def _integrate(d: Design, parts: Parts, index: np.ndarray, how: Integration, pro
     return BatchRun(u, settled, settle_time, ran_away)
 
 
+def slew_limit(d: Design) -> np.ndarray:
+    """The fastest each integrator's output can move (OPA4192 slew rate), in state units per
+    time constant: |dV/dt| <= slew is |du/dtau| <= slew / (lam * volts per unit)."""
+    return OPA4192.slew / (d.scaling.lam * d.state_scale())
+
+
+class SlewLimited:
+    """A compiled circuit whose integrators' rates are held within their slew limits."""
+
+    def __init__(self, circuit, limit: np.ndarray):
+        self.circuit, self.limit = circuit, limit
+
+    def rhs(self, u):
+        return np.clip(self.circuit.rhs(u), -self.limit, self.limit)
+
+
 def _rk4_step(circuit, v, h):
     """One classical Runge-Kutta step; rows that overflow come back as NaN (found by the caller)."""
     bad = np.zeros(v.shape[0], dtype=bool)
     stages = []
     point = v
     for weight in (0.5, 0.5, 1.0, None):
-        safe = np.where(bad[:, None] | ~np.isfinite(point), 0.0, point)
-        bad |= ~np.all(np.isfinite(point), axis=1)
-        rate = circuit.rhs(safe)
+        finite = np.isfinite(point)
+        if not finite.all():  # the circuit refuses NaN: evaluate the overflowed rows at 0, drop them below
+            bad |= ~finite.all(axis=1)
+            point = np.where(bad[:, None], 0.0, point)
+        rate = circuit.rhs(point)
         stages.append(rate)
         if weight is not None:
             point = v + weight * h * rate
