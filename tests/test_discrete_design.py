@@ -78,32 +78,40 @@ def test_random_starts_converge_to_the_optimum():
         assert np.linalg.norm(x - ref.x) <= 10 * FORCE_TOL * np.linalg.norm(ref.x)
 
 
-def test_solve_discrete_with_a_network_calls_no_solver(monkeypatch):
-    problem, _ = _pyramid_grasp()
-    ref = reference_solve(problem)
+@pytest.fixture
+def no_solver(monkeypatch):
+    """reference_solve refused: what runs after this calls no solver at setup."""
 
     def refuse(*args, **kwargs):
         raise AssertionError("the setup called a solver")
 
     monkeypatch.setattr(circuit.reference, "reference_solve", refuse)
-    result = gfonet.solve(problem, method="discrete", network="improved")
-    assert result.status == "solved"
-    assert np.linalg.norm(result.forces.ravel() - ref.x) <= 10 * FORCE_TOL * np.linalg.norm(ref.x)
+
+
+# the envelope setup's loose force bound costs the core resolution: measured 4e-6 to 9e-5 on seeded
+# grasps (docs/float_model.md, "In fixed point, measured"), short of the tuned setup's 1e-6
+CORE_FORCE_TOL = 1e-3
+
+
+@pytest.mark.parametrize("method, tol", [("discrete", 10 * FORCE_TOL), ("fixed", CORE_FORCE_TOL)])
+def test_solve_with_a_network_calls_no_solver(method, tol, request):
+    problem, _ = _pyramid_grasp()
+    ref = reference_solve(problem)
+    request.getfixturevalue("no_solver")
+    result = gfonet.solve(problem, method=method, network="improved")
+    assert result.status == "solved", result.message
+    assert np.linalg.norm(result.forces.ravel() - ref.x) <= tol * np.linalg.norm(ref.x)
     assert result.diagnostics["network"] == "improved"
 
 
-def test_solve_network_with_the_improved_network_settles_where_the_paper_network_does_not(monkeypatch):
+def test_solve_network_with_the_improved_network_settles_where_the_paper_network_does_not(request):
     # the same continuous-time circuit (4) with the improved network's weights: measured on the
     # grasps of seeds 1-8, the paper's weights settle 1 of 8 in 20,000 time constants, the improved
     # ones 7 of 8 (seed 5 stays at residual 1.5e-3); this is seed 1
     problem, _ = _pyramid_grasp(seed=1)
     ref = reference_solve(problem)
     assert not settle(problem).success  # equation (4) with the paper's weights, as given
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("the setup called a solver")
-
-    monkeypatch.setattr(circuit.reference, "reference_solve", refuse)
+    request.getfixturevalue("no_solver")
     for network in ("improved", None):  # the improved network is the method's default
         result = gfonet.solve(problem, method="network", network=network)
         assert result.status == "solved", result.message
@@ -127,19 +135,10 @@ def test_solve_refuses_a_network_for_other_methods():
         gfonet.solve(problem, method="reference", network="improved")
 
 
-# the envelope setup's loose force bound costs resolution: measured 4e-6 to 9e-5 on seeded grasps
-# (docs/float_model.md, "In fixed point, measured"), short of the tuned setup's 1e-6
-CORE_FORCE_TOL = 1e-3
-
-
-def test_core_setup_from_the_envelope_calls_no_solver_and_does_not_saturate(monkeypatch):
+def test_core_setup_from_the_envelope_calls_no_solver_and_does_not_saturate(request):
     problem, _ = _pyramid_grasp()
     ref = reference_solve(problem)
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("the setup called a solver")
-
-    monkeypatch.setattr(circuit.reference, "reference_solve", refuse)
+    request.getfixturevalue("no_solver")
     solver = FixedPointSolver(problem, network="improved")
     result = solver.solve(20_000)
     assert result.status == "converged" and result.saturations == 0
@@ -164,17 +163,3 @@ def test_core_set_up_from_the_envelope_reports_a_load_outside_it_and_recovers():
     assert result.status == "converged" and result.saturations == 0
     ref = reference_solve(problem)
     assert np.linalg.norm(result.forces.ravel() - ref.x) <= CORE_FORCE_TOL * np.linalg.norm(ref.x)
-
-
-def test_solve_fixed_with_a_network_calls_no_solver(monkeypatch):
-    problem, _ = _pyramid_grasp()
-    ref = reference_solve(problem)
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("the setup called a solver")
-
-    monkeypatch.setattr(circuit.reference, "reference_solve", refuse)
-    result = gfonet.solve(problem, method="fixed", network="improved")
-    assert result.status == "solved", result.message
-    assert np.linalg.norm(result.forces.ravel() - ref.x) <= CORE_FORCE_TOL * np.linalg.norm(ref.x)
-    assert result.diagnostics["network"] == "improved" and result.diagnostics["saturations"] == 0
