@@ -248,8 +248,8 @@ def _network(problem, options):
         made = _design(problem, "improved")
     except ProblemError as err:
         status, x, details = _plain_network(problem, options)
-        details["network"] = "paper"
-        details["message"] += f"; the improved network could not be set up ({err}), so the paper's weights ran"
+        details["network"], details["network_refused"] = "paper", str(err)
+        details["message"] += f"; the paper's weights (the improved network's setup was refused: {err.field})"
         return status, x, details
     return _settle_design(made, options)
 

@@ -126,7 +126,8 @@ def test_solve_network_runs_the_paper_weights_where_the_envelope_setup_is_refuse
     with pytest.raises(ProblemError):
         design(problem)
     result = gfonet.solve(problem, method="network")
-    assert result.diagnostics["network"] == "paper" and "could not be set up" in result.message
+    assert result.diagnostics["network"] == "paper" and "setup was refused" in result.message
+    assert result.diagnostics["network_refused"].startswith(("contacts:", "envelope:"))
 
 
 def test_solve_refuses_a_network_for_other_methods():
