@@ -61,3 +61,14 @@ def integrate_to_rest(circuit, u0, duration: float, rtol: float, atol: float) ->
     sol = solve_ivp(lambda t, u: circuit.rhs(u, t), (0.0, duration), u0, method="DOP853", rtol=rtol, atol=atol)
     assert sol.success, sol.message
     return sol.y[:, -1]
+
+
+def random_start(made, rng) -> np.ndarray:
+    """A state of a design's equivalent problem (circuit.preconditioning.Design) drawn uniformly
+    inside its bounds on the optimum's signals: |x~| <= x_max, 0 <= y~ <= y_max, |z~| <= z_max."""
+    from circuit.network import join_state
+
+    eq, (x_max, y_max, z_max, _) = made.problem, made.signal_bound
+    return join_state(
+        rng.uniform(-x_max, x_max, 3 * eq.m), rng.uniform(0, y_max, eq.n_g), rng.uniform(-z_max, z_max, 6)
+    )

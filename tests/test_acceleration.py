@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from support import examples
+from support import examples, random_start
 
 import gfonet
 from circuit.acceleration import (
@@ -26,7 +26,7 @@ from circuit.discrete import DiscreteScheme, discrete_step, run_discrete
 from circuit.errors import InputError, InputTypeError
 from circuit.friction import dense_gradient
 from circuit.grasps import real_grasp
-from circuit.network import constraint_values, initial_state, join_state, split_state
+from circuit.network import constraint_values, initial_state, split_state
 from circuit.preconditioning import design
 from circuit.problem import ProblemError
 from circuit.reference import reference_solve
@@ -108,11 +108,8 @@ def test_random_starts_settle_to_the_reference_optimum(friction):
     problem, made, ref = _designed_grasp(friction, seed=8)
     rng = np.random.default_rng(9)
     eq = made.problem
-    x_max, y_max, z_max, _ = made.signal_bound
     for _ in range(3):
-        u0 = join_state(
-            rng.uniform(-x_max, x_max, 3 * eq.m), rng.uniform(0, y_max, eq.n_g), rng.uniform(-z_max, z_max, 6)
-        )
+        u0 = random_start(made, rng)
         result = run_discrete(eq, accelerated(made), max_steps=80_000, u0=u0, tol=1e-10)
         assert result.success, result.message
         assert np.linalg.norm(_forces(made, result.u) - ref.x) <= 10 * FORCE_TOL * np.linalg.norm(ref.x)

@@ -8,13 +8,14 @@ Oracle: the reference solver (Clarabel) for each load's optimum, called by the t
 
 import numpy as np
 import pytest
+from support import random_start
 
 import circuit.reference
 import gfonet
 from circuit.discrete import run_discrete
 from circuit.errors import InputError
 from circuit.grasps import real_grasp
-from circuit.network import join_state, split_state
+from circuit.network import split_state
 from circuit.preconditioning import design
 from circuit.problem import Contact, GraspProblem, ProblemError
 from circuit.reference import reference_solve
@@ -67,11 +68,8 @@ def test_random_starts_converge_to_the_optimum():
     ref = reference_solve(problem)
     rng = np.random.default_rng(9)
     eq = made.problem
-    x_max, y_max, z_max, _ = made.signal_bound
     for _ in range(3):
-        u0 = join_state(
-            rng.uniform(-x_max, x_max, 3 * eq.m), rng.uniform(0, y_max, eq.n_g), rng.uniform(-z_max, z_max, 6)
-        )
+        u0 = random_start(made, rng)
         result = run_discrete(eq, made.scheme(), max_steps=80_000, u0=u0, tol=1e-9)
         assert result.success, result.message
         x = made.preconditioner.forces(split_state(eq, result.u)[0])
