@@ -15,7 +15,7 @@ from fixedpoint._gfo import ffi, lib
 from fixedpoint.constants import FixedPointProblem, problem_arrays
 from fixedpoint.core_facts import STATUS_NAMES
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits, check_raw_state
-from fixedpoint.qformat import Q_MAX, FormatError
+from fixedpoint.qformat import FormatError
 
 COMPILED_FRAC_BITS = int(lib.GFO_FRAC_BITS)
 MAX_CONTACTS = int(lib.GFO_MAX_CONTACTS)
@@ -121,10 +121,7 @@ class CCore:
 
     @state.setter
     def state(self, raw) -> None:
-        rails = self.limits.rail_y, self.limits.rail_z
-        rail_y = np.full(self.fixed.n_g, Q_MAX) if rails[0] is None else rails[0]
-        rail_z = np.full(6, Q_MAX) if rails[1] is None else rails[1]
-        values = check_raw_state(raw, 3 * self.fixed.m, rail_y, rail_z)
+        values = check_raw_state(raw, 3 * self.fixed.m, *self.limits.rails(self.fixed.n_g))
         if values.ndim != 1:
             raise InputError(f"state: expected one state of {self.fixed.state_size} values, got shape {values.shape}")
         _check(

@@ -24,11 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from circuit.problem import GraspProblem
-from fixedpoint.constants import PARABOLOID, FixedPointProblem, check_supported, prepare, problem_arrays
+from fixedpoint.constants import PARABOLOID, FixedPointProblem, prepare, prepare_from_envelope, problem_arrays
 from fixedpoint.core import DEFAULT_MAX_STEPS, deadband
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits
 from fixedpoint.qformat import DEFAULT_FRAC_BITS, FormatError
-from fixedpoint.scaling import ScaledSetup, Scaling, design_for_format
+from fixedpoint.scaling import ScaledSetup, Scaling
 from fixedpoint.units import IntegerUnits
 
 LINE_WIDTH = 100
@@ -257,9 +257,7 @@ def generate(
     if network is None:
         setup, fixed = prepare(physical, frac_bits, u_star)
     else:
-        check_supported(physical, frac_bits)
-        setup = design_for_format(physical, frac_bits, network)
-        fixed = FixedPointProblem.from_scaled(setup.problem, setup.scheme, frac_bits)
+        setup, fixed = prepare_from_envelope(physical, frac_bits, network)
     tolerance = deadband(fixed)
     files = {
         f"{name}_problem.h": _header(physical, setup, fixed, tolerance, name),

@@ -22,7 +22,7 @@ from circuit.friction import Paraboloid, Pyramid
 from circuit.problem import GraspProblem
 from fixedpoint.core_facts import ACC_LIMIT, PARABOLOID, PYRAMID
 from fixedpoint.qformat import MIN_FRAC_BITS, Q_MAX, FormatError, QFormat, round_shift
-from fixedpoint.scaling import ScaledSetup, optimum_state, scale_for_format
+from fixedpoint.scaling import ScaledSetup, design_for_format, optimum_state, scale_for_format
 
 
 @dataclass(frozen=True)
@@ -227,3 +227,14 @@ def prepare(physical: GraspProblem, frac_bits: int, u_star=None) -> tuple[Scaled
         raise FormatError(
             f"{err}; the whole problem fits no 32-bit format with at least {MIN_FRAC_BITS} fraction bits"
         ) from None
+
+
+def prepare_from_envelope(
+    physical: GraspProblem, frac_bits: int, network: str = "improved"
+) -> tuple[ScaledSetup, FixedPointProblem]:
+    """As ``prepare``, from the problem's data and design envelope alone (no solver): the network
+    ``network`` made for the format by ``fixedpoint.scaling.design_for_format``, rails and envelope
+    test in ``setup.limits``."""
+    check_supported(physical, frac_bits)
+    setup = design_for_format(physical, frac_bits, network)
+    return setup, FixedPointProblem.from_scaled(setup.problem, setup.scheme, frac_bits)

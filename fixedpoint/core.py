@@ -19,8 +19,8 @@ import numpy as np
 from circuit.errors import InputError, InputTypeError
 from circuit.problem import GraspProblem
 from fixedpoint.binding import COMPILED_FRAC_BITS, MAX_CONTACTS, CCore, check_compiled_format, lib
-from fixedpoint.constants import FixedPointProblem, check_supported, prepare
-from fixedpoint.scaling import ScaledSetup, design_for_format
+from fixedpoint.constants import FixedPointProblem, prepare, prepare_from_envelope
+from fixedpoint.scaling import ScaledSetup
 
 DEFAULT_MAX_STEPS = 100_000
 
@@ -94,9 +94,7 @@ class FixedPointSolver:
         if network is None:
             self.setup, self.fixed = prepare(problem, frac_bits, u_star)
         else:
-            check_supported(problem, frac_bits)
-            self.setup = design_for_format(problem, frac_bits, network)
-            self.fixed = FixedPointProblem.from_scaled(self.setup.problem, self.setup.scheme, frac_bits)
+            self.setup, self.fixed = prepare_from_envelope(problem, frac_bits, network)
         self.core = CCore(self.fixed, self.setup.limits)
         self.tolerance = deadband(self.fixed) if tolerance is None else int(tolerance)
         self.set_wrench(problem.wrench)

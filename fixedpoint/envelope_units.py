@@ -48,6 +48,12 @@ class CoreLimits:
         if self.envelope is not None and self.envelope.size != 2:
             raise InputError(f"envelope: expected 2 values (force, torque), got {self.envelope.size}")
 
+    def rails(self, n_g: int) -> tuple[np.ndarray, np.ndarray]:
+        """(rail_y, rail_z) as the core holds them: the format's range where the fields are NULL."""
+        if self.rail_y is None or self.rail_z is None:
+            return np.full(n_g, Q_MAX, dtype=np.int64), np.full(6, Q_MAX, dtype=np.int64)
+        return self.rail_y, self.rail_z
+
     def arrays(self) -> dict[str, np.ndarray]:
         """The given fields by gfo_problem field name (NULL ones left out)."""
         return {
@@ -59,8 +65,13 @@ NO_LIMITS = CoreLimits()
 
 
 def envelope_bounds(envelope: LoadEnvelope, force_unit: float, length_unit: float, fmt: QFormat) -> np.ndarray:
-    """The core's envelope (raw): max_force / s and max_torque / (s L), rounded up."""
-    scaled = (envelope.max_force / force_unit, envelope.max_torque / (force_unit * length_unit))
+    """The core's envelope (raw) for the uniform units: max_force / s and max_torque / (s L)."""
+    return raw_envelope((envelope.max_force / force_unit, envelope.max_torque / (force_unit * length_unit)), fmt)
+
+
+def raw_envelope(scaled, fmt: QFormat) -> np.ndarray:
+    """The core's envelope (raw) from the largest scaled |force| and |torque| of its input, rounded
+    up so that every load inside stays inside; FormatError beyond the format's range."""
     raw = np.array([math.ceil(v * fmt.one) for v in scaled], dtype=np.int64)
     if raw.max() > Q_MAX:
         raise FormatError(

@@ -63,8 +63,9 @@ class BitTrueModel:
         if len(self.limits) != batch:
             raise InputError(f"limits: one per problem ({batch}), got {len(self.limits)}")
         n_g = self.m * self.facets
-        self.rail_y = np.stack([np.full(n_g, Q_MAX) if lim.rail_y is None else lim.rail_y for lim in self.limits])
-        self.rail_z = np.stack([np.full(6, Q_MAX) if lim.rail_z is None else lim.rail_z for lim in self.limits])
+        rails = [lim.rails(n_g) for lim in self.limits]
+        self.rail_y = np.stack([rail_y for rail_y, _ in rails])
+        self.rail_z = np.stack([rail_z for _, rail_z in rails])
         if self.rail_y.shape != (batch, n_g):
             raise InputError(f"limits: rail_y needs {n_g} values per problem")
         self.outside = np.zeros(batch, bool)

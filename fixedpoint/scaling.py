@@ -36,8 +36,8 @@ from circuit.friction import Paraboloid
 from circuit.network import join_state, split_state
 from circuit.preconditioning import Preconditioner
 from circuit.problem import Contact, GraspProblem
-from fixedpoint.envelope_units import NO_LIMITS, CoreLimits, rails_from_bounds
-from fixedpoint.qformat import Q_MAX, FormatError, QFormat, suggest_format
+from fixedpoint.envelope_units import NO_LIMITS, CoreLimits, rails_from_bounds, raw_envelope
+from fixedpoint.qformat import FormatError, QFormat, suggest_format
 
 # largest optimal force as a share of the range, tried in turn (more of the range first: finer
 # resolution); the paraboloid's transient grows faster than its optimum as s shrinks, so it often
@@ -225,7 +225,4 @@ def design_limits(made, envelope: LoadEnvelope, fmt: QFormat) -> CoreLimits:
     inverse = np.linalg.inv(made.preconditioner.whitening)
     norms = np.array([[np.linalg.norm(inverse[r : r + 3, c : c + 3], 2) for c in (0, 3)] for r in (0, 3)])
     largest = norms @ np.array([envelope.max_force, envelope.max_torque])
-    raw = np.ceil(largest * fmt.one)
-    if raw.max() > Q_MAX:
-        raise FormatError(f"envelope: its largest scaled load {largest.max():.4g} exceeds the range of {fmt.name}")
-    return CoreLimits(rail_y, rail_z, raw.astype(np.int64))
+    return CoreLimits(rail_y, rail_z, raw_envelope(largest, fmt))

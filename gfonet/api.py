@@ -360,12 +360,11 @@ def _designed_discrete(problem, options):
 def _designed_fixed(problem, options):
     """The C core set up from the data and the envelope (no solver), its rails and envelope test
     included (``fixedpoint.scaling.design_limits``)."""
-    from fixedpoint.binding import COMPILED_FRAC_BITS
     from fixedpoint.core import DEFAULT_MAX_STEPS, FixedPointSolver
     from fixedpoint.qformat import FormatError
 
     try:
-        solver = FixedPointSolver(problem, COMPILED_FRAC_BITS, network=options.network)
+        solver = FixedPointSolver(problem, network=options.network)
     except FormatError as err:
         raise ProblemError(str(err)) from None
     status, x, details = fixed_outcome(solver, solver.solve(options.max_steps or DEFAULT_MAX_STEPS))
