@@ -104,7 +104,7 @@ def solve(
     lam: float = 1000.0,
     max_steps: int | None = None,
     network: str | None = None,
-    momentum: bool = False,
+    momentum: bool | None = None,
     progress: Callable[[float, float], None] | None = None,
 ) -> SolveResult:
     """Solve ``problem`` by ``method``: 'network' (equation 4 in continuous time), 'discrete' (the
@@ -112,22 +112,24 @@ def solve(
     binding). ``friction`` overrides the problem's model; ``lam`` is the network's gain (1/s);
     ``max_steps`` the step budget of 'fixed' and 'discrete'. ``network`` ('improved' or 'paper')
     sets 'network', 'discrete' and 'fixed' up from the problem's data and design envelope alone
-    (docs/float_model.md, no solver); None runs 'network' with the improved network where its
-    setup exists (else the problem as given, said in the message) and 'discrete' and 'fixed' with
-    the step rule tuned at the reference optimum. ``progress(seconds, residual)``
-    is called after every chunk of a 'network' run (simulated time and natural residual).
-    ``momentum`` runs 'discrete' with a network with momentum and restart on its dual integrators
-    (docs/float_model.md, "Momentum on the dual integrators"; same equilibria, fewer steps).
+    (docs/float_model.md, no solver); None runs 'network' and 'discrete' with the improved network
+    where its setup exists (else 'network' on the problem as given and 'discrete' with the step rule
+    tuned at the reference optimum, said in the message) and 'fixed' with the step rule tuned at the
+    reference optimum. ``momentum`` (method 'discrete') adds momentum and restart on the dual
+    integrators (docs/float_model.md, "Momentum on the dual integrators"; same equilibria, fewer
+    steps); None uses it where the friction model allows (pyramid, paraboloid).
+    ``progress(seconds, residual)`` is called after every chunk of a 'network' run (simulated time
+    and natural residual).
 
     A load that cannot be held is found first (``circuit.certificate``) and answered
     'cannot_hold' with the certificate; an answer a method calls converged is checked
     (``relative_residuals`` within ``CHECK_TOL``) before it is reported 'solved'. Bad arguments
     raise ``circuit.errors.GfonetError`` (a ValueError or TypeError) naming the argument."""
     problem, lam, max_steps = _checked_arguments(problem, method, friction, lam, max_steps)
-    if not isinstance(momentum, bool):
-        raise InputTypeError(f"momentum: expected True or False, got {momentum!r}")
-    if momentum and (network is None or method != "discrete"):
-        raise InputError("momentum: runs with method 'discrete' on a network set up from the envelope (give network)")
+    if momentum is not None and not isinstance(momentum, bool):
+        raise InputTypeError(f"momentum: expected True, False or None, got {momentum!r}")
+    if momentum is not None and method != "discrete":
+        raise InputError(f"momentum: runs with method 'discrete', not {method!r}")
     if progress is not None and not callable(progress):
         raise InputTypeError(
             f"progress: expected a function (seconds, residual) or None, got {type(progress).__name__}"
@@ -210,7 +212,7 @@ class _Options:
     lam: float
     max_steps: int | None
     network: str | None
-    momentum: bool
+    momentum: bool | None
     progress: Callable[[float, float], None] | None
 
 
@@ -271,6 +273,32 @@ def _plain_network(problem, options):
 
 
 def _discrete(problem, options):
+    """The default of method 'discrete': for the pyramid and the paraboloid, the improved network's
+    map with momentum (unless switched off) where the envelope setup exists; otherwise the paper's
+    network with the step rule tuned at the reference optimum, saying why (the cone's map has no
+    step rule from the envelope that converges: its curvature y / |t| has no bound)."""
+    from circuit.friction import Paraboloid, Pyramid
+
+    made, refused = None, "friction: the cone's map has no step rule from the envelope"
+    if isinstance(problem.friction, (Paraboloid, Pyramid)):
+        try:
+            made = _design(problem, "improved")
+        except ProblemError as err:
+            refused = str(err)
+    if made is not None:
+        return _map_of_design(made, options)
+    if options.momentum:
+        raise ProblemError(f"momentum: needs the improved network, which is refused: {refused}")
+    status, x, details = _tuned_discrete(problem, options)
+    details["network"], details["network_refused"] = "paper", refused
+    details["message"] += (
+        "; the paper's network with steps tuned at the reference optimum (the improved network's setup was "
+        f"refused: {refused.split(':')[0]})"
+    )
+    return status, x, details
+
+
+def _tuned_discrete(problem, options):
     from circuit.discrete import run_discrete, stable_scheme
     from circuit.network import split_state
     from circuit.reference import reference_solve
@@ -286,7 +314,7 @@ def _discrete(problem, options):
         "scheme": {name: np.asarray(getattr(scheme, name)).tolist() for name in ("step_x", "step_y", "step_z")},
     }
     x, _, _ = split_state(problem, result.u)
-    return ("solved" if result.success else "not_settled"), x, details
+    return _map_outcome(result), _unless_diverged(result, x), details
 
 
 def _fixed(problem, options):
@@ -338,23 +366,34 @@ def _settle_design(made, options):
 
 
 def _designed_discrete(problem, options):
-    """The float map of the network made from the data and the envelope (no solver), with momentum
-    on its dual integrators if asked."""
+    return _map_of_design(_design(problem, options.network), options)
+
+
+def _map_of_design(made, options):
+    """The float map of a network made from the data and the envelope (no solver), with momentum on
+    its dual integrators if asked, or by default where the friction model allows it."""
     from circuit.acceleration import accelerated
     from circuit.discrete import run_discrete
+    from circuit.friction import Paraboloid, Pyramid
     from circuit.network import split_state
 
-    made = _design(problem, options.network)
-    scheme = accelerated(made) if options.momentum else made.scheme()
+    momentum = options.momentum
+    if momentum is None:
+        momentum = isinstance(made.problem.friction, (Paraboloid, Pyramid))
+    scheme = accelerated(made) if momentum else made.scheme()
     result = run_discrete(made.problem, scheme, max_steps=options.max_steps or 100_000)
     x = made.preconditioner.forces(split_state(made.problem, result.u)[0])
-    details = {
-        "message": result.message,
-        "steps": int(result.time),
-        "network": options.network,
-        "momentum": options.momentum,
-    }
-    return ("solved" if result.success else "not_settled"), x, details
+    details = {"message": result.message, "steps": int(result.time), "network": made.network, "momentum": momentum}
+    return _map_outcome(result), _unless_diverged(result, x), details
+
+
+def _map_outcome(result) -> str:
+    return "solved" if result.success else "not_settled"
+
+
+def _unless_diverged(result, x):
+    """The forces of a map's run, None when it diverged (its last finite state is no answer)."""
+    return x if np.isfinite(result.residual) else None
 
 
 def _designed_fixed(problem, options):

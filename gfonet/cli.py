@@ -325,14 +325,16 @@ def build_parser():
         default=None,
         help="--method network, discrete or fixed: set the network up from the data and the envelope alone "
         "(no solver; 'improved' whitens G and gives each contact its own force unit); default: network "
-        "runs the improved network where its setup exists (else the problem as given), discrete and fixed "
-        "tune their steps at the reference optimum",
+        "and discrete run the improved network where its setup exists (else network runs the problem as "
+        "given and discrete tunes its steps at the reference optimum), fixed tunes its steps at the "
+        "reference optimum",
     )
     solve.add_argument(
         "--momentum",
-        action="store_true",
-        help="--method discrete with --network: momentum and restart on the dual integrators (same "
-        "equilibria, fewer steps)",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="--method discrete: momentum and restart on the dual integrators (same equilibria, fewer "
+        "steps); default: on for the improved or designed network with the pyramid or paraboloid",
     )
     solve.add_argument("--json", action="store_true", help="print exactly one strict JSON object, errors too")
     solve.set_defaults(run=cmd_solve)

@@ -172,10 +172,10 @@ def test_momentum_refuses_the_cone_by_name():
         gfonet.solve(problem, method="discrete", network="improved", momentum=True)
 
 
-def test_solve_refuses_momentum_without_a_designed_network():
+def test_solve_refuses_momentum_for_other_methods_by_name():
     problem, _, _ = _designed_grasp("pyramid:20", seed=11)
     with pytest.raises(InputError, match="momentum"):
-        gfonet.solve(problem, method="discrete", momentum=True)
+        gfonet.solve(problem, method="network", momentum=True)
     with pytest.raises(InputTypeError, match="momentum"):
         gfonet.solve(problem, method="discrete", network="improved", momentum="yes")
 
@@ -185,7 +185,7 @@ def test_solve_discrete_with_momentum_matches_the_reference():
     result = gfonet.solve(problem, method="discrete", network="improved", momentum=True)
     assert result.status == "solved", result.message
     assert result.diagnostics["momentum"] is True
-    plain = gfonet.solve(problem, method="discrete", network="improved")
+    plain = gfonet.solve(problem, method="discrete", network="improved", momentum=False)
     assert result.diagnostics["steps"] < plain.diagnostics["steps"]
     assert np.linalg.norm(np.ravel(result.forces) - ref.x) <= 1e-5 * np.linalg.norm(ref.x)
 

@@ -117,15 +117,32 @@ def test_solve_network_with_the_improved_network_settles_where_the_paper_network
         assert result.diagnostics["network"] == "improved"
 
 
-def test_solve_network_runs_the_paper_weights_where_the_envelope_setup_is_refused():
+@pytest.mark.parametrize("method", ["network", "discrete"])
+def test_solve_runs_the_paper_network_where_the_envelope_setup_is_refused(method):
     # a load no internal force can squeeze past: the improved setup is refused, the paper's runs
+    # (for 'discrete' with the step rule tuned at the reference optimum)
     contacts = (Contact.make([0, 1, 0], [0, -1, 0], 0.6), Contact.make([0, -1, 0], [0, 1, 0], 0.6))
     problem = GraspProblem(contacts, [0, 0, 0.1, 0, 0, 0], "pyramid:4")
     with pytest.raises(ProblemError):
         design(problem)
-    result = gfonet.solve(problem, method="network")
+    result = gfonet.solve(problem, method=method)
     assert result.diagnostics["network"] == "paper" and "setup was refused" in result.message
     assert result.diagnostics["network_refused"].startswith(("contacts:", "envelope:"))
+    with pytest.raises(ProblemError, match="momentum"):
+        gfonet.solve(problem, method="discrete", momentum=True)
+
+
+def test_solve_discrete_runs_the_improved_network_with_momentum_by_default(request):
+    problem, _ = _pyramid_grasp()
+    ref = reference_solve(problem)
+    request.getfixturevalue("no_solver")
+    result = gfonet.solve(problem, method="discrete")
+    assert result.status == "solved", result.message
+    assert result.diagnostics["network"] == "improved" and result.diagnostics["momentum"] is True
+    plain = gfonet.solve(problem, method="discrete", momentum=False)
+    assert plain.diagnostics["momentum"] is False and result.diagnostics["steps"] < plain.diagnostics["steps"]
+    for answer in (result, plain):
+        assert np.linalg.norm(answer.forces.ravel() - ref.x) <= 1e-5 * np.linalg.norm(ref.x)
 
 
 def test_solve_refuses_a_network_for_other_methods():
