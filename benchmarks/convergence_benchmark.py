@@ -15,19 +15,24 @@ brackets those of them whose 36 probe loads the reference holds:
   (circuit.preconditioning.design, no solver), and ``improved + momentum``, the improved
   network's map with momentum and restart on its dual integrators (circuit.acceleration);
 - the float map's steps until the relative force error is <= 1e-6 (cold start, cap MAX_STEPS),
-  setup time of each rule, the C core (tuned setup, Q7.24) time per cold solve and its error;
+  setup time of each rule, the C core (Q7.24; tuned at the optimum, and improved from the
+  envelope alone) time per cold solve and its error;
 - Clarabel, ECOS (both models) and OSQP (pyramid) times and relative force errors against the
-  refined reference.
+  refined reference;
+- ``gfonet.solve(problem, 'network')`` as a user runs it (continuous time, default weights) on the
+  first NETWORK_GRASPS grasps of each cell: solved within 1e-5 of the reference or not, its time.
 
-The control-loop part runs the C core (tuned setup) on a slowly rotating load with jumps x3 and
-x1/3 (inside the envelope): steps per tick until converged, errors, divergences (error > 1e-2)
-and saturated ticks. The tables are written into the performance document between markers. Times
-depend on the machine; nothing here is a test.
+The control-loop part runs the C core in each setup on the first LOOP_GRASPS m = 4 grasps it
+accepts, on a slowly rotating load with jumps x3 and x1/3 (inside the envelope): steps per tick
+until within LOOP_TOL, errors, divergences (error > 1e-2) and saturated ticks. The tables are
+written into the performance document between markers. Times depend on the machine; nothing here
+is a test.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import sys
 import time
 from pathlib import Path
@@ -192,8 +197,7 @@ def holds_envelope(problem: GraspProblem) -> bool:
         return False
 
 
-def grasp_row(problem: GraspProblem, ref) -> dict:
-    from fixedpoint.core import FixedPointSolver
+def grasp_row(problem: GraspProblem, ref, index: int = 0) -> dict:
 
     row = {"holdable": holds_envelope(problem)}
     t_ref, _ = timed(reference_solve, problem)
@@ -216,12 +220,9 @@ def grasp_row(problem: GraspProblem, ref) -> dict:
             t_momentum, fast = timed(accelerated, made, repeats=3)
             row["setup_momentum"] = t + t_momentum
             row["momentum"] = steps_to_tolerance(made.problem, fast, ref.x, made.preconditioner.forces)
-    try:
-        solver = FixedPointSolver(problem, u_star=ref.state)
-        t, result = timed(solver.solve, repeats=3)
-        row["core_time"], row["core_error"], row["core_ok"] = t, relative(result.forces, ref.x), result.success
-    except ValueError:  # no tuned scheme, or no format holds it
-        row["core_time"], row["core_error"], row["core_ok"] = np.nan, np.nan, False
+    for setup in CORE_SETUPS:
+        row.update(core_row(problem, ref, setup))
+    row.update(network_method_row(problem, ref) if index < NETWORK_GRASPS else {"network_method": None})
     for name, peer in (("clarabel", clarabel_forces), ("ecos", ecos_forces), ("osqp", osqp_forces)):
         if name == "osqp" and isinstance(problem.friction, Paraboloid):
             continue
@@ -232,6 +233,37 @@ def grasp_row(problem: GraspProblem, ref) -> dict:
             row[f"{name}_time"], row[f"{name}_error"] = np.nan, np.nan
             print(f"  {name} failed: {err}", file=sys.stderr)
     return row
+
+
+CORE_SETUPS = ("tuned", "improved")
+NETWORK_GRASPS = 5  # per cell: the continuous-time method runs on the first five (seconds each)
+LOOP_GRASPS = 3  # per setup: the first m = 4 grasps the setup accepts
+
+
+def core_row(problem: GraspProblem, ref, setup: str) -> dict:
+    """One cold solve of the C core (Q7.24) in ``setup``: its time, its error against the reference
+    and whether it converged; nan and False where the setup is refused."""
+    key = "core" if setup == "tuned" else f"core_{setup}"
+    try:
+        solver = _loop_solver(problem, ref, setup)
+        t, result = timed(solver.solve, repeats=3)
+        return {f"{key}_time": t, f"{key}_error": relative(result.forces, ref.x), f"{key}_ok": result.success}
+    except ValueError:  # no tuned scheme, no design from the envelope, or no format holds it
+        return {f"{key}_time": np.nan, f"{key}_error": np.nan, f"{key}_ok": False}
+
+
+def network_method_row(problem: GraspProblem, ref) -> dict:
+    """``gfonet.solve(problem, 'network')`` as a user runs it (its default weights): whether it
+    solved to 1e-6 of the reference, which weights ran and its time; nothing where the problem is
+    beyond the continuous-time simulator's size."""
+    import gfonet
+    from circuit.limits import MAX_NETWORK_STATE
+
+    if problem.state_size > MAX_NETWORK_STATE:
+        return {"network_method": None}
+    t, result = timed(gfonet.solve, problem, "network")
+    solved = result.solved and relative(result.forces, ref.x) <= 1e-5
+    return {"network_method": (solved, result.diagnostics.get("network"), t)}
 
 
 def _stats(values):
@@ -278,21 +310,40 @@ def _summary(rows, key, reduce):
 
 def peer_table(rows_by_cell) -> list[str]:
     lines = [
-        "| model | m | C core (tuned) us | core error max | core converged | Clarabel us | ECOS us | OSQP us |"
+        "| model | m | C core setup | core us | core error max | core converged | Clarabel us | ECOS us | OSQP us |"
         " Clarabel err | ECOS err | OSQP err | core / Clarabel |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for (friction, m), (rows, _) in rows_by_cell.items():
         med, worst = (
             (lambda key, rows=rows: _summary(rows, key, np.median)),
             (lambda key, rows=rows: _summary(rows, key, max)),
         )
-        ok = sum(r["core_ok"] for r in rows)
+        for setup in CORE_SETUPS:
+            key = "core" if setup == "tuned" else f"core_{setup}"
+            ok = sum(r[f"{key}_ok"] for r in rows)
+            tried = sum(np.isfinite(r[f"{key}_time"]) for r in rows)
+            lines.append(
+                f"| {friction} | {m} | {setup} | {med(f'{key}_time') * 1e6:.0f} | {worst(f'{key}_error'):.1e} | "
+                f"{ok}/{tried} | {med('clarabel_time') * 1e6:.0f} | {med('ecos_time') * 1e6:.0f} | "
+                f"{med('osqp_time') * 1e6:.0f} | {worst('clarabel_error'):.1e} | {worst('ecos_error'):.1e} | "
+                f"{worst('osqp_error'):.1e} | {med(f'{key}_time') / med('clarabel_time'):.2f} |"
+            )
+    return lines
+
+
+def network_method_table(rows_by_cell) -> list[str]:
+    lines = [
+        "| model | m | grasps run | within the simulator's size | solved | on the improved weights | seconds median / max |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for (friction, m), (rows, _) in rows_by_cell.items():
+        runs = [r["network_method"] for r in rows if r["network_method"] is not None]
+        times = [t for _, _, t in runs]
+        spread = f"{np.median(times):.2f} / {max(times):.2f}" if times else "-"
         lines.append(
-            f"| {friction} | {m} | {med('core_time') * 1e6:.0f} | {worst('core_error'):.1e} | {ok}/{len(rows)} | "
-            f"{med('clarabel_time') * 1e6:.0f} | {med('ecos_time') * 1e6:.0f} | {med('osqp_time') * 1e6:.0f} | "
-            f"{worst('clarabel_error'):.1e} | {worst('ecos_error'):.1e} | {worst('osqp_error'):.1e} | "
-            f"{med('core_time') / med('clarabel_time'):.2f} |"
+            f"| {friction} | {m} | {min(len(rows), NETWORK_GRASPS)} | {len(runs)} | {sum(ok for ok, _, _ in runs)}/{len(runs)} | "
+            f"{sum(net == 'improved' for _, net, _ in runs)} | {spread} |"
         )
     return lines
 
@@ -300,6 +351,7 @@ def peer_table(rows_by_cell) -> list[str]:
 LOOP_TOL = 1e-4  # a control tick is done when the forces are this close (relative) to the new optimum
 LOOP_STEP_CAP = 5_000  # steps a tick may take before it counts as diverged (error > 1e-2) or slow
 SETUPS = ("tuned", "improved")
+LOOP_GRASPS = 3  # per setup: the first m = 4 grasps the setup accepts
 
 
 def _loop_solver(problem: GraspProblem, ref, setup: str):
@@ -397,13 +449,13 @@ def main(argv=None) -> int:
             loops[(friction, setup)] = []
         for m in m_values:
             grasps, drawn = draw_grasps(rng, friction, m, per_cell)
-            rows = [grasp_row(problem, ref) for problem, ref in grasps]
+            rows = [grasp_row(problem, ref, i) for i, (problem, ref) in enumerate(grasps)]
             cells[(friction, m)] = (rows, drawn)
             print(f"{friction} m={m}: {len(rows)} grasps, {time.perf_counter() - started:.0f} s", file=sys.stderr)
             if m == 4 and grasps:
                 for setup in SETUPS:
-                    runs = (control_loop(p, r, 12 if args.quick else 60, setup) for p, r in grasps[:3])
-                    loops[(friction, setup)] += [run for run in runs if run is not None]
+                    runs = (control_loop(p, r, 12 if args.quick else 60, setup) for p, r in grasps)
+                    loops[(friction, setup)] += list(itertools.islice((run for run in runs if run), LOOP_GRASPS))
     text = "\n".join(
         [
             f"Seed {SEED}, {'quick run' if args.quick else 'full run'}; steps to a relative force error of "
@@ -416,6 +468,10 @@ def main(argv=None) -> int:
             "### The C core beside Clarabel, ECOS and OSQP (cold solves, same run)",
             "",
             *peer_table(cells),
+            "",
+            "### The continuous-time network method (`gfonet.solve(problem, 'network')`, default weights)",
+            "",
+            *network_method_table(cells),
             "",
             "### Control loop (C core; m = 4; tuned at the optimum, or improved from the envelope with rails)",
             "",

@@ -16,14 +16,20 @@ def test_one_grasp_row_and_its_table_rows():
     grasps, drawn = bench.draw_grasps(rng, "pyramid:20", 3, 1)
     assert len(grasps) == 1 and drawn >= 1
     row = bench.grasp_row(*grasps[0])
-    for key in ("tuned", "paper", "improved", "momentum", "core_time", "clarabel_time", "ecos_time", "osqp_time"):
+    for key in ("tuned", "paper", "improved", "momentum", "core_time", "core_improved_time", "clarabel_time"):
         assert key in row
+    for key in ("ecos_time", "osqp_time", "network_method"):
+        assert key in row
+    solved, weights, _ = row["network_method"]  # m = 3 pyramid:20: within the simulator's size
+    assert weights in ("improved", "paper") and solved in (True, False)
     cells = {("pyramid:20", 3): ([row], drawn)}
     steps = bench.grasp_table(cells)
     peers = bench.peer_table(cells)
-    # tuned, paper, improved and improved + momentum
+    network = bench.network_method_table(cells)
+    # tuned, paper, improved and improved + momentum; the core tuned and improved; one network row
     assert len(steps) == 2 + 4 and all(line.count("|") == steps[0].count("|") for line in steps)
-    assert len(peers) == 3 and all(line.count("|") == peers[0].count("|") for line in peers)
+    assert len(peers) == 2 + 2 and all(line.count("|") == peers[0].count("|") for line in peers)
+    assert len(network) == 2 + 1 and all(line.count("|") == network[0].count("|") for line in network)
 
 
 def test_tables_replace_what_is_between_the_markers(tmp_path):
