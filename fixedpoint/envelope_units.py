@@ -69,10 +69,16 @@ def envelope_bounds(envelope: LoadEnvelope, force_unit: float, length_unit: floa
     return raw_envelope((envelope.max_force / force_unit, envelope.max_torque / (force_unit * length_unit)), fmt)
 
 
+# The core sees a load rounded to the nearest LSB in each of its three force (or torque) entries,
+# which moves the part's length by up to sqrt(3) / 2 LSB: the envelope is widened by that much.
+WRENCH_ROUNDING_LSB = math.sqrt(3) / 2
+
+
 def raw_envelope(scaled, fmt: QFormat) -> np.ndarray:
-    """The core's envelope (raw) from the largest scaled |force| and |torque| of its input, rounded
-    up so that every load inside stays inside; FormatError beyond the format's range."""
-    raw = np.array([math.ceil(v * fmt.one) for v in scaled], dtype=np.int64)
+    """The core's envelope (raw) from the largest scaled |force| and |torque| of its input, widened
+    by the rounding of the load's entries and rounded up, so that every load inside stays inside;
+    FormatError beyond the format's range."""
+    raw = np.array([math.ceil(v * fmt.one + WRENCH_ROUNDING_LSB) for v in scaled], dtype=np.int64)
     if raw.max() > Q_MAX:
         raise FormatError(
             f"envelope: the scaled bounds {scaled[0]:.4g}, {scaled[1]:.4g} exceed the range of {fmt.name} "

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -113,9 +113,9 @@ def solve(
     ``max_steps`` the step budget of 'fixed' and 'discrete'. ``network`` ('improved' or 'paper')
     sets 'network', 'discrete' and 'fixed' up from the problem's data and design envelope alone
     (docs/float_model.md, no solver); None runs 'network' and 'discrete' with the improved network
-    where its setup exists (else 'network' on the problem as given and 'discrete' with the step rule
-    tuned at the reference optimum, said in the message) and 'fixed' with the step rule tuned at the
-    reference optimum. ``momentum`` (method 'discrete') adds momentum and restart on the dual
+    where its setup exists (else 'network' on the problem as given, 'discrete' and 'fixed' with the
+    scaling and steps tuned at the reference optimum, said in the message; 'fixed' needs the setup
+    in the compiled format). ``momentum`` (method 'discrete') adds momentum and restart on the dual
     integrators (docs/float_model.md, "Momentum on the dual integrators"; same equilibria, fewer
     steps); None uses it where the friction model allows (pyramid, paraboloid).
     ``progress(seconds, residual)`` is called after every chunk of a 'network' run (simulated time
@@ -318,17 +318,37 @@ def _tuned_discrete(problem, options):
 
 
 def _fixed(problem, options):
-    """The C core in its compiled format (through the binding)."""
-    from circuit.reference import reference_solve
+    """The default of method 'fixed': the C core set up from the data and the envelope (the
+    improved network, rails and envelope test included) where that setup exists in the compiled
+    format, else scaled and stepped at the reference optimum, saying why."""
     from fixedpoint.binding import COMPILED_FRAC_BITS
     from fixedpoint.constants import check_supported
-    from fixedpoint.core import DEFAULT_MAX_STEPS, FixedPointSolver
     from fixedpoint.qformat import FormatError
 
     try:
         check_supported(problem, COMPILED_FRAC_BITS)
     except FormatError as err:
         raise ProblemError(str(err)) from None
+    try:
+        return _designed_fixed(problem, replace(options, network="improved"))
+    except ProblemError as err:
+        refused = err
+    status, x, details = _tuned_fixed(problem, options)
+    details["network"], details["network_refused"] = "paper", str(refused)
+    details["message"] += (
+        f"; the paper's network scaled and stepped at the reference optimum (the improved network's setup was "
+        f"refused: {refused.field})"
+    )
+    return status, x, details
+
+
+def _tuned_fixed(problem, options):
+    """The C core in its compiled format (through the binding), scaled and stepped at the
+    reference optimum."""
+    from circuit.reference import reference_solve
+    from fixedpoint.core import DEFAULT_MAX_STEPS, FixedPointSolver
+    from fixedpoint.qformat import FormatError
+
     ref = reference_solve(problem)
     if ref.status != "optimal":  # the scaling needs the optimum's size
         return ref.status, None, {"message": ref.message}

@@ -204,7 +204,6 @@ def cmd_codegen(args):
     from circuit.certificate import find_certificate
     from circuit.discrete import NoStableScheme
     from circuit.reference import ReferenceSolverError
-    from fixedpoint.codegen import generate
     from fixedpoint.qformat import FormatError
 
     problem = _load(args)
@@ -216,7 +215,7 @@ def cmd_codegen(args):
         return EXIT_NOT_SOLVED
     try:
         with quiet_native():
-            code = generate(problem, args.frac_bits, args.name, network=args.network)
+            code, network, refusal = _generated(problem, args)
     except FormatError as err:
         raise ProblemError(str(err)) from None
     except ReferenceSolverError as err:
@@ -225,14 +224,36 @@ def cmd_codegen(args):
     except NoStableScheme as err:
         print(f"gfonet: codegen: {err}", file=sys.stderr)
         return EXIT_NOT_SOLVED
+    if refusal:
+        print(
+            f"gfonet: codegen: the improved network's setup was refused ({refusal}); generating the paper's "
+            "network scaled and stepped at the reference optimum",
+            file=sys.stderr,
+        )
     out.mkdir(parents=True, exist_ok=True)
     for name, text in code.files.items():
         output.write_file(out / name, text, "--out", args.force)
     print(
         f"wrote {', '.join(str(out / name) for name in code.files)} ({code.fixed.format.name}, "
-        f"{problem.friction.name}, {problem.m} contacts)"
+        f"{problem.friction.name}, {problem.m} contacts, {network})"
     )
     return EXIT_SOLVED
+
+
+def _generated(problem, args):
+    """(the generated code, which network it holds, why the improved one was refused or ""):
+    ``--network`` as given; by default the improved network from the envelope, or, where that
+    setup is refused, the paper's network scaled and stepped at the reference optimum."""
+    from fixedpoint.codegen import generate
+    from fixedpoint.qformat import FormatError
+
+    if args.network is not None:
+        return generate(problem, args.frac_bits, args.name, network=args.network), f"{args.network} network", ""
+    try:
+        return generate(problem, args.frac_bits, args.name, network="improved"), "improved network", ""
+    except FormatError as err:
+        refusal = str(err)
+    return generate(problem, args.frac_bits, args.name), "paper network tuned at the optimum", refusal
 
 
 def _c_name(name: str) -> bool:
@@ -324,10 +345,9 @@ def build_parser():
         choices=("improved", "paper"),
         default=None,
         help="--method network, discrete or fixed: set the network up from the data and the envelope alone "
-        "(no solver; 'improved' whitens G and gives each contact its own force unit); default: network "
-        "and discrete run the improved network where its setup exists (else network runs the problem as "
-        "given and discrete tunes its steps at the reference optimum), fixed tunes its steps at the "
-        "reference optimum",
+        "(no solver; 'improved' whitens G and gives each contact its own force unit); default: network, "
+        "discrete and fixed run the improved network where its setup exists (else network runs the "
+        "problem as given, discrete and fixed tune their steps at the reference optimum)",
     )
     solve.add_argument(
         "--momentum",
@@ -367,7 +387,8 @@ def build_parser():
         choices=("improved", "paper"),
         default=None,
         help="set the core up from the data and the design envelope alone (no solver; rails and the "
-        "envelope test in the header); default: scaled and stepped at the reference optimum",
+        "envelope test in the header); default: the improved network where that setup exists, else the "
+        "paper's network scaled and stepped at the reference optimum",
     )
     codegen.set_defaults(run=cmd_codegen)
 

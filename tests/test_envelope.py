@@ -67,3 +67,14 @@ def test_a_malformed_envelope_is_an_input_error_of_the_product():
 
     with pytest.raises(GfonetError):
         LoadEnvelope(-1.0, 0.0)
+
+
+@pytest.mark.parametrize("friction", ["pyramid:20", "pyramid:4"])
+def test_the_core_holds_the_load_its_default_envelope_is_made_of(friction):
+    # the default envelope is the problem's own load, on its boundary: rounding the load to the
+    # core's LSBs must not put it outside (it did for the paper's example at pyramid:20, by 0.47 LSB)
+    from fixedpoint.core import FixedPointSolver
+
+    problem = paper_example(friction)
+    result = FixedPointSolver(problem, network="improved").solve()
+    assert result.status == "converged", result.message
