@@ -29,6 +29,14 @@ taken points against the momentum, (d+ - d^)'(d+ - d) < 0 with d = (y, z), the c
 0 (the next step has no momentum). It is the sign of a sum of products of differences, an integer
 test in a port; the steps cost one reciprocal per contact (paraboloid) and per dual row and step.
 
+Constant steps (``accelerated(made, constant=True)``, the fixed-point core's momentum): for the
+pyramid the gradients J are constant and the curvature is 0, so hx_i = 1 / sum_j |Q~_ij| is the
+x step at every state and the dual steps taken over all the multiplier rows (not only the moving
+ones) are constants that keep the step condition at every state; the step is then the plain sweep
+with steps (hx, hy, hz) run from (x, y^, z^), which a port runs with the plain map's weights. It
+takes about twice the steps of the state-dependent steps. The paraboloid has no such constants
+that work: see ``constant_steps``.
+
 Fixed points are unchanged: at a fixed point d = d_prev, so d^ = d and the step is a plain step
 with positive steps, whose fixed points are the KKT points (circuit.discrete). y^ >= 0 by the
 clamp, so y+ >= 0 as hy <= 1 (Theorem 1). The cone, whose curvature y / |t| has no bound at its
@@ -42,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from circuit.discrete import MAX_DUAL_STEP
+from circuit.discrete import MAX_DUAL_STEP, DiscreteScheme
 from circuit.friction import Paraboloid, Pyramid
 from circuit.network import sweep
 from circuit.preconditioning import Design
@@ -67,15 +75,26 @@ class AcceleratedScheme:
     """The map with momentum on the dual integrators and the gradient restart (module docstring):
     ``step_x`` the x steps without the friction term, 1 / sum_j |Q~_ij| (3m,); every step divides
     them by 1 + step_x * (the curvature of y^' g at x) and takes the dual steps from the state
-    (``MomentumMap.dual_steps``)."""
+    (``MomentumMap.dual_steps``). With ``dual_steps`` = (hy, hz) given, every step is instead the
+    plain sweep with the constant steps (step_x, hy, hz) (``constant_steps``, the fixed-point
+    core's momentum)."""
 
     step_x: np.ndarray
+    dual_steps: tuple[np.ndarray, np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         value = np.asarray(self.step_x, dtype=float)
         if value.ndim != 1 or not (np.all(np.isfinite(value)) and np.all(value > 0)):
             raise ValueError(f"step_x: expected a 1-D array of finite steps > 0, got {self.step_x!r}")
         object.__setattr__(self, "step_x", value)
+        if self.dual_steps is not None:
+            checked = DiscreteScheme(value, *self.dual_steps)  # finite steps > 0, hy <= 1
+            object.__setattr__(self, "dual_steps", (np.asarray(checked.step_y), np.asarray(checked.step_z)))
+
+    @property
+    def constant(self) -> DiscreteScheme | None:
+        """The constant steps (hx, hy, hz) as a plain scheme, None for the state-dependent ones."""
+        return None if self.dual_steps is None else DiscreteScheme(self.step_x, *self.dual_steps)
 
     def stepper(self, problem: GraspProblem, u0: np.ndarray, wrench=None) -> Callable[[np.ndarray], np.ndarray]:
         """A function u -> u+ that holds the delay elements (the previous duals and the steps since
@@ -98,6 +117,7 @@ class MomentumMap:
         self.problem = problem
         self.wrench = problem.wrench if wrench is None else wrench
         self.step_x = scheme.step_x
+        self.constant = None if scheme.constant is None else scheme.constant.per_integrator(problem)
         self.n_x = 3 * problem.m
         self.dual_prev = np.array(u0[..., self.n_x :], dtype=float)
         self.since_restart = np.zeros(np.shape(u0)[:-1])
@@ -117,21 +137,21 @@ class MomentumMap:
         row sum of |A H A'|, A = [J(x+); G], H = diag(hx), over the multiplier rows that move in this
         step (y^_j > 0 or y^_j + g_j(x+) > 0: the others stay at 0 whatever their step) and each row
         itself; hy capped at 1."""
-        problem, m, k = self.problem, self.problem.m, self.problem.constraints.per_contact
-        xc = x_new.reshape(x_new.shape[:-1] + (m, 3))
-        J = problem.constraints.grad(xc)  # (..., m, k, 3)
-        h = hx.reshape(xc.shape)
-        Gc = problem.G.reshape(6, m, 3)
-        yy = np.abs(np.einsum("...ikc,...ic,...ilc->...ikl", J, h, J))  # within each contact
-        yz = np.abs(np.einsum("...ikc,...ic,ric->...ikr", J, h, Gc))
-        zz = np.abs(np.einsum("ric,...ic,sic->...rs", Gc, h, Gc))
-        moving = ((y_hat > 0) | (y_hat + g_new > 0)).reshape(y_hat.shape[:-1] + (m, k)).astype(float)
-        own = np.diagonal(yy, axis1=-2, axis2=-1)
-        y_sum = np.einsum("...ikl,...il->...ik", yy, moving) + (1 - moving) * own + yz.sum(-1)
-        z_sum = np.einsum("...ikr,...ik->...r", yz, moving) + zz.sum(-1)
-        # a row with (almost) no loop gain, a torque the contacts can hardly produce, gets the step
-        # cap of the step rule, as a large step would only amplify rounding
-        return np.minimum(1.0, 1.0 / y_sum.reshape(y_hat.shape)), 1.0 / np.maximum(z_sum, 1 / MAX_DUAL_STEP)
+        m, k = self.problem.m, self.problem.constraints.per_contact
+        J = self.problem.constraints.grad(x_new.reshape(x_new.shape[:-1] + (m, 3)))  # (..., m, k, 3)
+        moving = (y_hat > 0) | (y_hat + g_new > 0)
+        return gershgorin_steps(self.problem, J, hx, moving.reshape(y_hat.shape[:-1] + (m, k)))
+
+    def _sweep(self, x: np.ndarray, hat: np.ndarray) -> np.ndarray:
+        """The sweep from (x, d^) with the state-dependent steps: the x half first (no dual step
+        yet), then the dual steps from the new x."""
+        n_g = self.problem.n_g
+        y_hat, z_hat = hat[..., :n_g], hat[..., n_g:]
+        hx = self.x_steps(x, y_hat)
+        moved, _, equilibrium, g = sweep(self.problem, np.concatenate([x, hat], axis=-1), hx, 0.0, 0.0, self.wrench)
+        hy, hz = self.dual_steps(moved[..., : self.n_x], hx, y_hat, g)
+        y_new = y_hat + hy * (np.maximum(y_hat + g, 0.0) - y_hat)
+        return np.concatenate([moved[..., : self.n_x], y_new, z_hat - hz * equilibrium], axis=-1)
 
     def step(self, u: np.ndarray) -> np.ndarray:
         n_x, n_g = self.n_x, self.problem.n_g
@@ -139,23 +159,62 @@ class MomentumMap:
         beta = momentum(self.since_restart + 1)[..., None]
         hat = dual + beta * (dual - self.dual_prev)
         hat[..., :n_g] = np.maximum(hat[..., :n_g], 0.0)
-        y_hat, z_hat = hat[..., :n_g], hat[..., n_g:]
-        hx = self.x_steps(u[..., :n_x], y_hat)
-        # the x half of the sweep (no dual step yet), then the dual steps from the new x
-        moved, _, equilibrium, g = sweep(
-            self.problem, np.concatenate([u[..., :n_x], hat], axis=-1), hx, 0.0, 0.0, self.wrench
-        )
-        hy, hz = self.dual_steps(moved[..., :n_x], hx, y_hat, g)
-        y_new = y_hat + hy * (np.maximum(y_hat + g, 0.0) - y_hat)
-        dual_new = np.concatenate([y_new, z_hat - hz * equilibrium], axis=-1)
+        if self.constant is None:
+            moved = self._sweep(u[..., :n_x], hat)
+        else:
+            hx, hy, hz = self.constant
+            moved = sweep(self.problem, np.concatenate([u[..., :n_x], hat], axis=-1), hx, hy, hz, self.wrench)[0]
+        dual_new = moved[..., n_x:]
         against = np.sum((dual_new - hat) * (dual_new - dual), axis=-1) < 0
         self.restarts += int(np.sum(against))
         self.since_restart = np.where(against, 0, self.since_restart + 1)
         self.dual_prev = dual.copy()  # a delay element holds a value, not a view of u
-        return np.concatenate([moved[..., :n_x], dual_new], axis=-1)
+        return moved
 
 
-def accelerated(made: Design) -> AcceleratedScheme:
+def gershgorin_steps(problem: GraspProblem, J: np.ndarray, hx: np.ndarray, moving: np.ndarray):
+    """(hy, hz) = 1 / the Gershgorin row sums of |A H A'|, A = [J; G], H = diag(hx), J the
+    constraint gradients (..., m, k, 3), over the multiplier rows ``moving`` (..., m, k) and each
+    row itself; hy capped at 1."""
+    m, k = problem.m, problem.constraints.per_contact
+    h = hx.reshape(hx.shape[:-1] + (m, 3))
+    Gc = problem.G.reshape(6, m, 3)
+    yy = np.abs(np.einsum("...ikc,...ic,...ilc->...ikl", J, h, J))  # within each contact
+    yz = np.abs(np.einsum("...ikc,...ic,ric->...ikr", J, h, Gc))
+    zz = np.abs(np.einsum("ric,...ic,sic->...rs", Gc, h, Gc))
+    moving = moving.astype(float)
+    own = np.diagonal(yy, axis1=-2, axis2=-1)
+    y_sum = np.einsum("...ikl,...il->...ik", yy, moving) + (1 - moving) * own + yz.sum(-1)
+    z_sum = np.einsum("...ikr,...ik->...r", yz, moving) + zz.sum(-1)
+    # a row with (almost) no loop gain, a torque the contacts can hardly produce, gets the step
+    # cap of the step rule, as a large step would only amplify rounding
+    y_shape = y_sum.shape[:-2] + (m * k,)
+    return np.minimum(1.0, 1.0 / y_sum.reshape(y_shape)), 1.0 / np.maximum(z_sum, 1 / MAX_DUAL_STEP)
+
+
+def accelerated(made: Design, constant: bool = False) -> AcceleratedScheme:
     """The accelerated map of a design: x steps 1 / sum_j |Q~_ij| of its equivalent problem (the
-    exact x update for a diagonal Q once the curvature is added); nothing else is set up."""
-    return AcceleratedScheme(1.0 / np.abs(made.problem.Q).sum(axis=1))
+    exact x update for a diagonal Q once the curvature is added); nothing else is set up. With
+    ``constant`` the steps are set once (``constant_steps``), for the pyramid only."""
+    step_x = 1.0 / np.abs(made.problem.Q).sum(axis=1)
+    if not constant:
+        return AcceleratedScheme(step_x)
+    return AcceleratedScheme(step_x, constant_steps(made.problem, step_x))
+
+
+def constant_steps(problem: GraspProblem, step_x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The dual steps (hy, hz) of the constant-step momentum map: the Gershgorin steps over all
+    the multiplier rows, which hold for any set of moving rows. Only the pyramid has them: its
+    gradients are constant and its curvature 0, so step_x is the exact x step at every state and
+    these steps keep the step condition at every state, from the data alone. The paraboloid's
+    x steps would need the envelope's curvature bound 2 y_max, and with it (and the gradients
+    bounded by the envelope's tangential forces) the map did not settle in 10,000 steps on any of
+    five designed benchmark grasps (docs/float_model.md, "Momentum on the dual integrators")."""
+    if not isinstance(problem.friction, Pyramid):
+        raise ProblemError(
+            f"friction: constant-step momentum needs the pyramid (constant gradients, no curvature), not "
+            f"{problem.friction.name!r}"
+        )
+    m, k = problem.m, problem.constraints.per_contact
+    J = problem.constraints.grad(np.zeros((m, 3)))
+    return gershgorin_steps(problem, J, step_x, np.ones((m, k), bool))

@@ -20,6 +20,7 @@ from circuit.acceleration import (
     AcceleratedScheme,
     MomentumMap,
     accelerated,
+    constant_steps,
     momentum,
 )
 from circuit.discrete import DiscreteScheme, discrete_step, run_discrete
@@ -200,3 +201,70 @@ def test_the_command_runs_the_map_with_momentum(capsys, tmp_path):
     assert report["status"] == "solved"
     forces = np.concatenate([f["local"] for f in report["forces"]])
     assert np.linalg.norm(forces - ref.x) <= 1e-5 * np.linalg.norm(ref.x)
+
+
+# --- the constant-step momentum map (the fixed-point core's) -----------------------------------
+
+
+def _constant(problem):
+    step_x = 1.0 / np.abs(problem.Q).sum(axis=1)
+    return AcceleratedScheme(step_x, constant_steps(problem, step_x))
+
+
+@settings(max_examples=examples(10), deadline=None)
+@given(data=st.data())
+def test_the_constant_step_map_has_the_kkt_points_as_fixed_points(data):
+    problem = data.draw(resistible_grasps(min_contacts=2, max_contacts=5, frictions=MODELS["pyramid"]))
+    ref = reference_solve(problem)
+    assert ref.success
+    scheme = _constant(problem)
+    stepper = MomentumMap(problem, scheme, ref.state)
+    stepper.since_restart = np.float64(data.draw(st.integers(1, 2 * MOMENTUM_STEPS)))  # a momentum near 1
+    after = stepper.step(ref.state.copy())
+    size = max(1.0, float(np.abs(ref.state).max()))
+    # with the delay elements holding the state the step is the plain step with the same steps ...
+    np.testing.assert_allclose(after, discrete_step(problem, ref.state, scheme.constant), rtol=1e-12, atol=1e-12 * size)
+    # ... which leaves the optimum where it is (to the reference's accuracy)
+    np.testing.assert_allclose(after, ref.state, rtol=1e-6, atol=1e-6 * size)
+    moved = ref.state.copy()
+    moved[: 3 * problem.m] += 0.1 * problem.force_scale
+    assert np.abs(MomentumMap(problem, scheme, moved).step(moved) - moved).max() > 1e-6 * problem.force_scale
+
+
+def test_the_constant_dual_steps_keep_the_whole_scaled_dual_hessian_at_most_one():
+    # all rows at once: D^1/2 A H A' D^1/2 <= 1 with A = [J; G], so it holds for any rows in play
+    _, made, _ = _designed_grasp("pyramid:20", seed=11)
+    eq = made.problem
+    scheme = accelerated(made, constant=True)
+    hx, hy, hz = scheme.constant.per_integrator(eq)
+    np.testing.assert_allclose(hx, 1 / np.diag(eq.Q))  # the exact x step (Q~ diagonal, no curvature)
+    A = np.vstack([dense_gradient(eq.constraints.grad(np.zeros((eq.m, 3)))).T, eq.G])
+    d = np.sqrt(np.concatenate([hy, hz]))
+    assert np.linalg.eigvalsh(d[:, None] * ((A * hx) @ A.T) * d[None, :]).max() <= 1 + 1e-9
+
+
+@pytest.mark.parametrize("seed", [11, 5])
+def test_the_constant_step_map_settles_from_the_cold_start_to_the_reference(seed):
+    problem, made, ref = _designed_grasp("pyramid:20", seed)
+    result = run_discrete(made.problem, accelerated(made, constant=True), max_steps=60_000, tol=1e-10)
+    assert result.success, result.message
+    assert np.linalg.norm(_forces(made, result.u) - ref.x) <= FORCE_TOL * np.linalg.norm(ref.x)
+
+
+def test_the_constant_step_map_settles_from_random_starts_inside_the_bounds():
+    problem, made, ref = _designed_grasp("pyramid:20", seed=8)
+    rng = np.random.default_rng(9)
+    for _ in range(3):
+        result = run_discrete(
+            made.problem, accelerated(made, constant=True), max_steps=80_000, u0=random_start(made, rng), tol=1e-10
+        )
+        assert result.success, result.message
+        assert np.linalg.norm(_forces(made, result.u) - ref.x) <= 10 * FORCE_TOL * np.linalg.norm(ref.x)
+
+
+def test_constant_step_momentum_refuses_the_paraboloid_by_name():
+    _, made, _ = _designed_grasp("paraboloid", seed=11)
+    with pytest.raises(ProblemError, match="friction.*paraboloid"):
+        accelerated(made, constant=True)
+    with pytest.raises(ValueError, match="step_y"):
+        AcceleratedScheme(np.ones(3), (np.full(3, 2.0), np.ones(6)))
