@@ -22,13 +22,15 @@ typedef enum { GFO_PARABOLOID, GFO_PYRAMID, ... } gfo_model;
 #define GFO_Q_MAX ...
 #define GFO_CYCLE_FACTOR ...
 #define GFO_ACC_LIMIT ...
+#define GFO_MOMENTUM_STEPS ...
+#define GFO_RESTART_CLIP ...
 typedef struct {
     gfo_model model; int32_t contacts; int32_t facets; int32_t q_diagonal;
     const gfo_q *weight_xx; const gfo_q *q; const gfo_q *weight_xz; const gfo_q *weight_zx; const gfo_q *mu;
     const gfo_q *step_mu;
     const gfo_q *facet_cos; const gfo_q *facet_sin;
     const gfo_q *step_x; const gfo_q *step_y; const gfo_q *step_z;
-    const gfo_q *rail_y; const gfo_q *rail_z; const gfo_q *envelope;
+    const gfo_q *rail_y; const gfo_q *rail_z; const gfo_q *envelope; int32_t momentum;
     ...;
 } gfo_problem;
 typedef struct { gfo_status status; uint32_t steps; uint32_t saturations; uint32_t last_residual; uint32_t clamps;

@@ -77,6 +77,7 @@ class CCore:
         self._problem.contacts = fixed.m
         self._problem.facets = fixed.facets
         self._problem.q_diagonal = int(diagonal)
+        self._problem.momentum = int(fixed.momentum)
         for name, buffer in self._buffers.items():
             setattr(self._problem, name, buffer)
         self._solver = ffi.new("gfo_solver *")

@@ -149,6 +149,7 @@ def _header(physical: GraspProblem, setup: ScaledSetup, fixed: FixedPointProblem
                 ("STATE", f"{fixed.state_size}", "length of the state u = (x, y, z)"),
                 ("TOLERANCE", f"{tolerance}", "gfo_run's tolerance in LSBs: the map's deadband"),
                 ("MAX_STEPS", f"{DEFAULT_MAX_STEPS}u", "a step budget for the cold start"),
+                ("MOMENTUM", f"{int(fixed.momentum)}", "1: the core runs momentum with restart (gfo.h)"),
                 *_unit_defines(setup),
             ],
         ),
@@ -168,6 +169,7 @@ def c_problem(prefix: str, fixed: FixedPointProblem, limits: CoreLimits = NO_LIM
     arrays = {**problem_arrays(fixed), **limits.arrays()}
     model = "GFO_PARABOLOID" if fixed.model == PARABOLOID else "GFO_PYRAMID"
     fields = "".join(f"    .{field} = {prefix}_{field},\n" for field in arrays)
+    fields += "    .momentum = 1,\n" if fixed.momentum else ""  # left out: 0
     return [c_array(f"{prefix}_{field}", values) for field, values in arrays.items()] + [
         f"static const gfo_problem {prefix}_problem = {{\n    .model = {model},\n    .contacts = {fixed.m},\n"
         f"    .facets = {fixed.facets},\n    .q_diagonal = {int(fixed.q_diagonal)},\n{fields}}};\n"
@@ -242,6 +244,7 @@ def generate(
     name: str = "grasp",
     u_star=None,
     network: str | None = None,
+    momentum: bool = False,
 ) -> GeneratedCode:
     """The header and the example for ``physical`` in Q(31-F).F, F = ``frac_bits``.
 
@@ -249,15 +252,18 @@ def generate(
     ``network`` ('improved' or 'paper') sets the core up from the data and the design envelope
     alone (``fixedpoint.scaling.design_for_format``: no solver, rails and envelope test included);
     None scales at the optimum, ``u_star`` (the physical optimum as a state) or the reference
-    solver's.
+    solver's. ``momentum`` (with ``network``, the pyramid only) turns the core's momentum on, with
+    the constant-step momentum map's steps (``fixedpoint.scaling.momentum_steps``).
     Raises FormatError when the problem cannot be scaled into the format (the message names a
     format that fits) or ``name`` is not a usable identifier."""
     if not isinstance(name, str) or not _IDENTIFIER.fullmatch(name) or name.startswith("gfo"):
         raise FormatError(f"name: expected a lower-case C identifier not starting with 'gfo', got {name!r}")
+    if momentum and network is None:
+        raise FormatError("momentum: the core's momentum needs a network set up from the envelope (network=...)")
     if network is None:
         setup, fixed = prepare(physical, frac_bits, u_star)
     else:
-        setup, fixed = prepare_from_envelope(physical, frac_bits, network)
+        setup, fixed = prepare_from_envelope(physical, frac_bits, network, momentum)
     tolerance = deadband(fixed)
     files = {
         f"{name}_problem.h": _header(physical, setup, fixed, tolerance, name),

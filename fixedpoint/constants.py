@@ -41,6 +41,7 @@ class FixedPointProblem:
     step_x: np.ndarray  # (n,)
     step_y: np.ndarray  # (n_g,)
     step_z: np.ndarray  # (6,)
+    momentum: bool = False  # gfo_problem.momentum: momentum with restart on the dual integrators (gfo.h)
 
     @property
     def m(self) -> int:
@@ -88,8 +89,12 @@ class FixedPointProblem:
         return bool(np.array_equal(self.Q, np.diag(np.diag(self.Q))))
 
     @classmethod
-    def from_scaled(cls, problem: GraspProblem, scheme: DiscreteScheme, frac_bits: int) -> FixedPointProblem:
-        """Quantise a scaled problem and its steps (round half up); refuse what does not fit."""
+    def from_scaled(
+        cls, problem: GraspProblem, scheme: DiscreteScheme, frac_bits: int, momentum: bool = False
+    ) -> FixedPointProblem:
+        """Quantise a scaled problem and its steps (round half up); refuse what does not fit.
+        ``momentum`` sets the core's momentum (the steps must be a momentum map's: see
+        ``prepare_from_envelope``)."""
         fmt = QFormat(frac_bits)
         model, facets, mu, angles = core_friction(problem)
         hx, hy, hz = scheme.per_integrator(problem)
@@ -106,6 +111,7 @@ class FixedPointProblem:
             fmt.quantise(hx, "step_x"),
             fmt.quantise(hy, "step_y"),
             fmt.quantise(hz, "step_z"),
+            momentum,
         )
         if np.any(fixed.step_x <= 0) or np.any(fixed.step_y <= 0) or np.any(fixed.step_z <= 0):
             raise FormatError(f"steps: a step rounds to zero in {fmt.name}; use more fraction bits")
@@ -165,7 +171,10 @@ def coefficient_sums(p: FixedPointProblem) -> np.ndarray:
             ]
         )
     z_rows = (1 << p.frac_bits) + np.abs(p.weight_zx).sum(axis=1) + np.abs(p.step_z)
-    return np.concatenate([x_rows, z_rows, np.ravel(g_rows)])
+    # the momentum's d + beta (d - d_prev), beta < 1: coefficients 1 + beta and beta, below 3 (the
+    # restart test's sum is bounded by its clip, gfo.h, whatever the constants)
+    extrapolation = [3 << p.frac_bits] if p.momentum else []
+    return np.concatenate([x_rows, z_rows, np.ravel(g_rows), extrapolation])
 
 
 def check_range(p: FixedPointProblem) -> None:
@@ -230,11 +239,12 @@ def prepare(physical: GraspProblem, frac_bits: int, u_star=None) -> tuple[Scaled
 
 
 def prepare_from_envelope(
-    physical: GraspProblem, frac_bits: int, network: str = "improved"
+    physical: GraspProblem, frac_bits: int, network: str = "improved", momentum: bool = False
 ) -> tuple[ScaledSetup, FixedPointProblem]:
     """As ``prepare``, from the problem's data and design envelope alone (no solver): the network
     ``network`` made for the format by ``fixedpoint.scaling.design_for_format``, rails and envelope
-    test in ``setup.limits``."""
+    test in ``setup.limits``; ``momentum``: the core's momentum with the constant-step momentum
+    map's steps (the pyramid only)."""
     check_supported(physical, frac_bits)
-    setup = design_for_format(physical, frac_bits, network)
-    return setup, FixedPointProblem.from_scaled(setup.problem, setup.scheme, frac_bits)
+    setup = design_for_format(physical, frac_bits, network, momentum)
+    return setup, FixedPointProblem.from_scaled(setup.problem, setup.scheme, frac_bits, momentum)

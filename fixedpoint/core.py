@@ -74,6 +74,9 @@ class FixedPointSolver:
     state, from the reference solver when not given). ``tolerance`` (LSBs of the increment, see
     gfo_run) defaults to ``deadband``. The envelope setup's bounds are still loose, which costs
     resolution: see docs/float_model.md ("In fixed point, measured") before relying on it.
+    ``momentum`` runs the core's momentum with restart on the dual integrators, with the
+    constant-step momentum map's steps (docs/fixedpoint.md, "Momentum"); it needs ``network`` and
+    the pyramid.
     """
 
     def __init__(
@@ -83,8 +86,13 @@ class FixedPointSolver:
         u_star=None,
         tolerance: int | None = None,
         network: str | None = None,
+        momentum: bool = False,
     ):
         _check_core_problem(problem)
+        if not isinstance(momentum, bool):
+            raise InputTypeError(f"momentum: expected True or False, got {momentum!r}")
+        if momentum and network is None:
+            raise InputError("momentum: the core's momentum needs a network set up from the envelope (network=...)")
         if tolerance is not None and (
             isinstance(tolerance, bool) or not isinstance(tolerance, (int, np.integer)) or tolerance < 0
         ):
@@ -94,7 +102,7 @@ class FixedPointSolver:
         if network is None:
             self.setup, self.fixed = prepare(problem, frac_bits, u_star)
         else:
-            self.setup, self.fixed = prepare_from_envelope(problem, frac_bits, network)
+            self.setup, self.fixed = prepare_from_envelope(problem, frac_bits, network, momentum)
         self.core = CCore(self.fixed, self.setup.limits)
         self.tolerance = deadband(self.fixed) if tolerance is None else int(tolerance)
         self.set_wrench(problem.wrench)

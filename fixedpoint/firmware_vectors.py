@@ -34,16 +34,19 @@ import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from circuit.envelope import LoadEnvelope
-from circuit.grasps import sphere_grasp
-from circuit.problem import GraspProblem, paper_example, paper_wrench
+from circuit.grasps import real_grasp, sphere_grasp
+from circuit.problem import GraspProblem, ProblemError, paper_example, paper_wrench
 from fixedpoint.codegen import c_array, c_problem
-from fixedpoint.constants import FixedPointProblem, prepare
+from fixedpoint.constants import FixedPointProblem, prepare, prepare_from_envelope
+from fixedpoint.core import deadband
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits, envelope_bounds, rails_from_bounds
 from fixedpoint.model import BitTrueModel
+from fixedpoint.qformat import FormatError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -67,8 +70,8 @@ class Case:
     steps_per_row: int
     final_steps: int
     final_tolerance: int
-    force_unit: float  # the scaling's reference force s (N): physical force = s * raw * 2^-F
-    length_unit: float  # its reference length L (m)
+    force_unit: float  # the scaling's reference force s (N): physical force = s * raw * 2^-F (the
+    length_unit: float  # largest per-contact unit for an envelope setup); its reference length L (m)
     limits: CoreLimits = NO_LIMITS  # rails and envelope (gfo_problem's rail_y, rail_z, envelope)
 
 
@@ -128,6 +131,35 @@ def _case(
         setup.scaling.force,
         setup.scaling.length,
         limits,
+    )
+
+
+def _momentum_case(rng) -> Case:
+    """A seeded 4-contact pyramid:8 grasp set up from its envelope with the core's momentum: the
+    design load, 3 times it, the design load again, then a run to the convergence test."""
+    while True:
+        physical = real_grasp(rng, 4, "pyramid:8", "sphere")
+        try:
+            setup, fixed = prepare_from_envelope(physical, FRAC_BITS, "improved", momentum=True)
+        except (FormatError, ProblemError):
+            continue
+        break
+    rows = fixed.format.quantise(
+        setup.scaling.wrench(np.stack([physical.wrench, 3 * physical.wrench, physical.wrench]))
+    )
+    return Case(
+        "grasp4_momentum",
+        "a seeded 4-contact pyramid:8 grasp with momentum, rails and an envelope (envelope setup): the "
+        "design load, 3 times it, then the design load again",
+        fixed,
+        rows,
+        400,
+        300,
+        3000,
+        deadband(fixed),
+        float(np.max(np.abs(setup.scaling.forces(np.ones(3 * fixed.m))))),  # the largest contact unit
+        physical.length_scale,
+        setup.limits,
     )
 
 
@@ -225,6 +257,7 @@ def build_cases() -> list[Case]:
             with_limits=True,
         )
     )
+    cases.append(_momentum_case(np.random.default_rng(SEED + 1)))  # its own draws: the others stay as they were
     return cases
 
 
@@ -242,6 +275,7 @@ def save_cases(cases, path=JSON_PATH) -> None:
             "model": c.fixed.model,
             "facets": c.fixed.facets,
             **{k: np.asarray(getattr(c.fixed, k)).tolist() for k in _ARRAYS},
+            "momentum": c.fixed.momentum,
             "rows": c.rows.tolist(),
             "first_steps": c.first_steps,
             "steps_per_row": c.steps_per_row,
@@ -259,8 +293,10 @@ def save_cases(cases, path=JSON_PATH) -> None:
 def load_cases(path=JSON_PATH) -> list[Case]:
     cases = []
     for d in json.loads(Path(path).read_text()):
-        arrays = {k: np.asarray(d[k], dtype=np.int64) for k in _ARRAYS}
-        fixed = FixedPointProblem(d["frac_bits"], d["model"], d["facets"], **arrays)
+        arrays: dict[str, Any] = {k: np.asarray(d[k], dtype=np.int64) for k in _ARRAYS}
+        fixed = FixedPointProblem(
+            d["frac_bits"], d["model"], d["facets"], **arrays, momentum=bool(d.get("momentum", False))
+        )
         cases.append(
             Case(
                 d["name"],

@@ -4,7 +4,8 @@ Reproduces the core's state bit for bit after every step, for a batch of problem
 one shape: the same m, friction model and K, and the same format), so that word-length sweeps and
 Monte Carlo runs are fast. Every accumulation is exact in int64 (``check_range`` guarantees no
 overflow), so the order of the sums does not matter and numpy's sums equal the core's loops.
-The rails and the envelope of gfo_problem come as ``fixedpoint.envelope_units.CoreLimits``.
+The rails and the envelope of gfo_problem come as ``fixedpoint.envelope_units.CoreLimits``;
+its momentum (gfo.h) as ``FixedPointProblem.momentum``, one setting for the whole batch.
 """
 
 from __future__ import annotations
@@ -15,7 +16,16 @@ import numpy as np
 
 from circuit.errors import InputError
 from fixedpoint.constants import FixedPointProblem
-from fixedpoint.core_facts import CONVERGED, CYCLE_FACTOR, MAX_STEPS, OUTSIDE_ENVELOPE, PARABOLOID, SATURATED
+from fixedpoint.core_facts import (
+    CONVERGED,
+    CYCLE_FACTOR,
+    MAX_STEPS,
+    MOMENTUM_STEPS,
+    OUTSIDE_ENVELOPE,
+    PARABOLOID,
+    RESTART_CLIP,
+    SATURATED,
+)
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits, check_raw_state
 from fixedpoint.qformat import Q_MAX, round_shift, saturate
 
@@ -46,10 +56,17 @@ class BitTrueModel:
             raise InputError("problems: at least one problem is needed")
         first = problems[0]
         for i, p in enumerate(problems):
-            if (p.m, p.model, p.facets, p.frac_bits) != (first.m, first.model, first.facets, first.frac_bits):
-                raise InputError(f"problems[{i}]: a batch needs one shape (m, model, K) and one format")
+            if (p.m, p.model, p.facets, p.frac_bits, p.momentum) != (
+                first.m,
+                first.model,
+                first.facets,
+                first.frac_bits,
+                first.momentum,
+            ):
+                raise InputError(f"problems[{i}]: a batch needs one shape (m, model, K), one format and one momentum")
         self.problems = problems
         self.frac_bits, self.model, self.m, self.facets = first.frac_bits, first.model, first.m, first.facets
+        self.momentum = first.momentum
 
         def stack(name):
             return np.stack([getattr(p, name) for p in problems]).astype(np.int64)
@@ -73,6 +90,13 @@ class BitTrueModel:
         self.y = np.zeros((batch, self.m * self.facets), np.int64)
         self.z = np.zeros((batch, 6), np.int64)
         self.wrench = np.zeros((batch, 6), np.int64)
+        self._forget_momentum()
+
+    def _forget_momentum(self) -> None:
+        """As the core's gfo_forget_momentum: the delay elements hold the duals, no steps since a
+        restart."""
+        self.dual_prev = np.concatenate([self.y, self.z], axis=1)
+        self.since_restart = np.zeros(self.batch, np.int64)
 
     @property
     def batch(self) -> int:
@@ -92,6 +116,7 @@ class BitTrueModel:
             raise InputError(f"state: expected {self.batch} state(s) of {n + n_g + 6} values, got shape {raw.shape}")
         raw = raw.reshape(self.batch, -1)
         self.x, self.y, self.z = raw[:, :n].copy(), raw[:, n : n + n_g].copy(), raw[:, n + n_g :].copy()
+        self._forget_momentum()
 
     def set_wrench(self, raw) -> None:
         """As gfo_set_wrench: the scaled wrench, and whether it is outside each problem's envelope."""
@@ -102,6 +127,7 @@ class BitTrueModel:
                 for w, lim in zip(self.wrench, self.limits)
             ]
         )
+        self._forget_momentum()
 
     def _narrow(self, acc, clips):
         return saturate(round_shift(acc, self.frac_bits), clips)
@@ -109,13 +135,32 @@ class BitTrueModel:
     def _mul(self, a, b, clips):
         return self._narrow(a * b, clips)
 
+    def _extrapolate(self, clips, clamps):
+        """The momentum's d^ = [d + beta_k (d - d_prev)], y^ in [0, rail_y], z^ in [-rail_z, rail_z]
+        (a clip or a clamp counted), and k, as gfo_momentum_start."""
+        one = np.int64(1) << self.frac_bits
+        k = np.minimum(self.since_restart + 1, MOMENTUM_STEPS)
+        beta = one - (3 * one) // (k + 2)
+        dual = np.concatenate([self.y, self.z], axis=1)
+        rails = np.concatenate([self.rail_y, self.rail_z], axis=1)
+        hat = self._narrow((dual << self.frac_bits) + beta[:, None] * (dual - self.dual_prev), clips)
+        clamps += np.sum(np.abs(hat) > rails, axis=1)
+        hat = np.clip(hat, -rails, rails)
+        n_g = self.y.shape[1]
+        hat[:, :n_g] = np.maximum(hat[:, :n_g], 0)
+        return hat[:, :n_g], hat[:, n_g:], k
+
     def step(self):
         """One step of the map for every problem; returns (saturations, clamps, largest |change| of
-        a signal) per problem, as gfo_step."""
+        a signal) per problem, as gfo_step (with momentum: gfo_momentum_start, gfo_step,
+        gfo_momentum_end)."""
         F = self.frac_bits
         clips = np.zeros(self.batch, np.int64)
         clamps = np.zeros(self.batch, np.int64)
         x, y, z = self.x, self.y, self.z
+        before = np.concatenate([y, z], axis=1)
+        if self.momentum:
+            y, z, k = self._extrapolate(clips, clamps)
         acc = (
             np.einsum("bij,bj->bi", self.weight_xx, x)
             + np.einsum("bir,br->bi", self.weight_xz, z)
@@ -159,7 +204,16 @@ class BitTrueModel:
         clamps += np.sum(np.abs(z_new) > self.rail_z, axis=1)
         z_new = np.clip(z_new, -self.rail_z, self.rail_z)
 
-        changes = np.concatenate([x_new - x, y_new - y, z_new - z], axis=1)
+        dual_new = np.concatenate([y_new, z_new], axis=1)
+        if self.momentum:
+            # the restart test, its differences held within +-RESTART_CLIP (gfo_momentum_end)
+            hat = np.concatenate([y, z], axis=1)
+            terms = np.clip(dual_new - hat, -RESTART_CLIP, RESTART_CLIP) * np.clip(
+                dual_new - before, -RESTART_CLIP, RESTART_CLIP
+            )
+            self.since_restart = np.where(terms.sum(axis=1) < 0, 0, k)
+            self.dual_prev = before
+        changes = np.concatenate([x_new - x, dual_new - before], axis=1)
         self.x, self.y, self.z = x_new, y_new, z_new
         return clips, clamps, np.max(np.abs(changes), axis=1)
 
@@ -178,12 +232,14 @@ class BitTrueModel:
         snapshot = np.zeros_like(self.state)
         held = np.zeros(self.batch, bool)  # a rail held a signal in the last step run
         for _ in range(max_steps):
-            before = (self.x, self.y, self.z)
+            before = (self.x, self.y, self.z, self.dual_prev, self.since_restart[:, None])
             clips, clamps, largest = self.step()
-            # problems that have stopped keep their state
-            self.x, self.y, self.z = (
-                np.where(running[:, None], new, old) for new, old in zip((self.x, self.y, self.z), before)
+            # problems that have stopped keep their state and their momentum
+            after = (self.x, self.y, self.z, self.dual_prev, self.since_restart[:, None])
+            self.x, self.y, self.z, self.dual_prev, since = (
+                np.where(running[:, None], new, old) for new, old in zip(after, before)
             )
+            self.since_restart = since[:, 0]
             steps += running
             saturations += np.where(running, clips, 0)
             clamp_count += np.where(running, clamps, 0)

@@ -32,10 +32,10 @@ import numpy as np
 from circuit.discrete import DiscreteScheme, NoStableScheme, choose_scheme
 from circuit.envelope import LoadEnvelope
 from circuit.errors import InputError
-from circuit.friction import Paraboloid
+from circuit.friction import Paraboloid, Pyramid
 from circuit.network import join_state, split_state
 from circuit.preconditioning import Preconditioner
-from circuit.problem import Contact, GraspProblem
+from circuit.problem import Contact, GraspProblem, ProblemError
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits, rails_from_bounds, raw_envelope
 from fixedpoint.qformat import FormatError, QFormat, suggest_format
 
@@ -174,7 +174,9 @@ def scale_for_format(physical: GraspProblem, frac_bits: int, u_star=None, transi
 DESIGN_SHARE = 1 / 4  # the envelope's bound on every optimum signal, as a share of the range
 
 
-def design_for_format(physical: GraspProblem, frac_bits: int, network: str = "improved") -> ScaledSetup:
+def design_for_format(
+    physical: GraspProblem, frac_bits: int, network: str = "improved", momentum: bool = False
+) -> ScaledSetup:
     """The network ``network`` ('improved' or 'paper', ``circuit.preconditioning.design``) made for
     the 32-bit format with ``frac_bits`` fraction bits and every load of the problem's design
     envelope, without a solver: the global force unit puts the envelope's bounds on the optimum's
@@ -183,9 +185,15 @@ def design_for_format(physical: GraspProblem, frac_bits: int, network: str = "im
     so they do not set the unit: a multiplier that reaches the rail is clipped and counted by the
     core as a saturation, which the result reports. The setup's ``scaling`` is the
     ``Preconditioner`` (its ``wrench`` and ``forces`` convert to and from the core's units) and
-    its ``u_star`` is None. Raises FormatError when the bounds cannot be placed in range."""
+    its ``u_star`` is None. With ``momentum`` the steps are the constant-step momentum map's
+    (``circuit.acceleration.accelerated(made, constant=True)``, the pyramid only: ProblemError
+    for other models). Raises FormatError when the bounds cannot be placed in range."""
     from circuit.preconditioning import design
 
+    if momentum and not isinstance(physical.friction, Pyramid):
+        raise ProblemError(
+            f"friction: the core's momentum has constant steps for the pyramid only, not {physical.friction.name!r}"
+        )
     fmt = QFormat(frac_bits)
     try:
         first = design(physical, network)
@@ -204,7 +212,17 @@ def design_for_format(physical: GraspProblem, frac_bits: int, network: str = "im
             f"{fmt.name}{suggest_format(peak / DESIGN_SHARE)}"
         )
     limits = design_limits(chosen, physical.design_envelope, fmt)
-    return ScaledSetup(physical, chosen.preconditioner, chosen.problem, chosen.scheme(), None, peak, limits)
+    scheme = momentum_steps(chosen) if momentum else chosen.scheme()
+    return ScaledSetup(physical, chosen.preconditioner, chosen.problem, scheme, None, peak, limits)
+
+
+def momentum_steps(made) -> DiscreteScheme:
+    """The constant steps (hx, hy, hz) of a design's momentum map, as the core runs them."""
+    from circuit.acceleration import accelerated
+
+    steps = accelerated(made, constant=True).constant
+    assert steps is not None  # constant=True always sets them
+    return steps
 
 
 RAIL_FACTOR = 2.0  # rails at this multiple of the envelope's bounds on the optimum's y and |z|

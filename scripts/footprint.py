@@ -19,7 +19,8 @@ What it measures, per target (fixedpoint/targets.py), for the -Os build and for 
   known length (2 instructions per iteration) run in the same firmware;
 - the libgcc helpers the core calls on each target and their code size in the firmware;
 - a cold solve and a warm control tick of a real grasp (4 fingertips on a 5 cm sphere holding
-  1 kg, paraboloid and pyramid:20) on Cortex-M4 and RV32: solve_bench.elf, with the constants
+  1 kg; paraboloid and pyramid:20 with the steps tuned at the optimum, and pyramid:20 set up from
+  the envelope without and with the core's momentum) on Cortex-M4 and RV32: solve_bench.elf, with the constants
   fixedpoint.constants.prepare chooses, the steps of the warm tick from the bit-true model.
 """
 
@@ -38,7 +39,7 @@ from circuit.problem import Contact, GraspProblem
 from circuit.reference import reference_solve
 from fixedpoint import targets
 from fixedpoint.codegen import c_array, c_problem
-from fixedpoint.constants import prepare
+from fixedpoint.constants import prepare, prepare_from_envelope
 from fixedpoint.core import deadband
 from fixedpoint.model import BitTrueModel
 
@@ -52,7 +53,15 @@ WARNINGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror")
 # the footprint budget (Cortex-M4, m = 3): 4 kB of core text, 1 kB of RAM, 1500 instructions per step
 TARGET_TEXT, TARGET_RAM, TARGET_INSTRUCTIONS = 4096, 1024, 1500
 # the real grasp: targets for a cold solve and a warm tick on Cortex-M4
-REAL_FRICTIONS, REAL_TARGETS = ("paraboloid", "pyramid:20"), ("m4", "rv32")
+# (friction, network, momentum): network None is `prepare` (steps tuned at the optimum), a network
+# name the envelope setup `prepare_from_envelope` (rails included), with or without the core's momentum
+REAL_SETUPS = (
+    ("paraboloid", None, False),
+    ("pyramid:20", None, False),
+    ("pyramid:20", "improved", False),
+    ("pyramid:20", "improved", True),
+)
+REAL_TARGETS = ("m4", "rv32")
 REAL_SEED, REAL_MU, REAL_RADIUS, REAL_MASS, GRAVITY = 20261215, 0.6, 0.05, 1.0, 9.81
 TICK_DEGREES, TICK_ERROR, WARM_CAP, COLD_CAP = 1.0, 1e-4, 20_000, 100_000
 TARGET_COLD, TARGET_WARM = 200_000, 20_000
@@ -224,15 +233,23 @@ def tick_wrench(wrench: np.ndarray) -> np.ndarray:
     return np.concatenate([turn @ wrench[:3], wrench[3:]])
 
 
-def real_case(friction: str) -> dict:
+def real_label(friction: str, network: str | None, momentum: bool) -> str:
+    """The setup's name in the tables and in solve_bench's output (no spaces)."""
+    return friction + ("" if network is None else f"/{network}") + ("+momentum" if momentum else "")
+
+
+def real_case(friction: str, network: str | None = None, momentum: bool = False) -> dict:
     """The grasp's constants and schedule, and what the bit-true model says of it: the cold
     solve's steps, and the steps a warm tick needs to bring the forces within TICK_ERROR
     (relative, largest component) of the new load's optimum."""
     physical = real_grasp(friction)
-    setup, fixed = prepare(physical, FRAC_BITS)
+    if network is None:
+        setup, fixed = prepare(physical, FRAC_BITS)
+    else:
+        setup, fixed = prepare_from_envelope(physical, FRAC_BITS, network, momentum)
     fmt, scaling = fixed.format, setup.scaling
     cold, warm = (fmt.quantise(scaling.wrench(w)) for w in (physical.wrench, tick_wrench(physical.wrench)))
-    model = BitTrueModel(fixed)
+    model = BitTrueModel(fixed, setup.limits)
     model.set_wrench(cold)
     info = model.run(COLD_CAP, deadband(fixed))
     target = np.asarray(reference_solve(physical.with_wrench(tick_wrench(physical.wrench))).x)
@@ -245,8 +262,9 @@ def real_case(friction: str) -> dict:
         if np.abs(forces - target).max() <= TICK_ERROR * np.abs(target).max():
             break
     return {
-        "friction": friction,
+        "friction": real_label(friction, network, momentum),
         "fixed": fixed,
+        "limits": setup.limits,
         "cold": cold,
         "warm": warm,
         "tolerance": deadband(fixed),
@@ -263,7 +281,7 @@ def real_header(cases) -> str:
         prefix = f"fw_real{i}"
         out.append(c_array(f"{prefix}_cold", case["cold"]))
         out.append(c_array(f"{prefix}_warm", case["warm"]))
-        out += c_problem(prefix, case["fixed"])
+        out += c_problem(prefix, case["fixed"], case["limits"])
         rows.append(
             f'    {{"{case["friction"]}", &{prefix}_problem, {prefix}_cold, {prefix}_warm, {COLD_CAP}u, '
             f"{case['tolerance']}, {case['warm_steps']}u}},"
@@ -323,7 +341,7 @@ def measure(names) -> dict:
                 (m, k): solver_bytes(target, arch, m, k, work) for m in SOLVER_CONTACTS for k in SOLVER_FACETS
             }
             results[name] = entry
-        cases = [real_case(friction) for friction in REAL_FRICTIONS]
+        cases = [real_case(*setup) for setup in REAL_SETUPS]
         results["real"] = {
             "cases": cases,
             "counts": {n: real_counts(n, cases, work) for n in REAL_TARGETS if n in names},
@@ -497,6 +515,8 @@ def render_real(real) -> list[str]:
         "",
         f"4 fingertips on a {REAL_RADIUS * 100:.0f} cm sphere (seeded, mu = {REAL_MU}) holding {REAL_MASS:g} kg "
         "against gravity, m = 4, with the constants and steps `fixedpoint.constants.prepare` chooses",
+        "(model name alone), or set up from the design envelope alone (`prepare_from_envelope`, rails",
+        "included: `/improved`), with the core's momentum (`+momentum`, docs/fixedpoint.md)",
         "(Q7.24). Cold: one gfo_run from the cold start to the convergence test (tolerance = `deadband`), at",
         f"most {COLD_CAP} steps. Warm tick: the load turned by {TICK_DEGREES:g} degree, from the converged state,",
         f"as many steps as the bit-true model needs to bring the forces within {TICK_ERROR:g} (relative,",

@@ -39,6 +39,21 @@
  * (its own weight 1 - hx Q_ii), bounded by the format's range. A clamp at a rail below the format's
  * range is counted in gfo_info.clamps, a clip at the format's range in gfo_info.saturations.
  *
+ * Momentum (gfo_problem.momentum nonzero; firmware_c/README.md): every dual integrator gets a delay
+ * element holding its value of the previous step, d_prev (d = y, z), and each step runs the map
+ * above from the extrapolated duals instead of d:
+ *
+ *     d^ = [ d + beta_k (d - d_prev) ],  y^ held in [0, rail_y], z^ in [-rail_z, rail_z]
+ *     beta_k = GFO_Q_ONE - floor(3 GFO_Q_ONE / (k + 2)),  k = min(steps since the restart + 1, GFO_MOMENTUM_STEPS)
+ *
+ * ([.] as above: exact in 64 bits, one rounding; a clip or a rail counted as in the step), then the
+ * restart test: when sum_j c(d+_j - d^_j) c(d+_j - d_j) < 0, with c() holding a difference within
+ * +-GFO_RESTART_CLIP LSBs so that the sum cannot overflow, the next step has k = 1 (beta = 0).
+ * gfo_init, gfo_reset, gfo_set_state and gfo_set_wrench forget the momentum: d_prev = d, k = 1 next.
+ * A change (gfo_run) is still measured from the state before the step, d, not from d^. The steps
+ * and weights are the plain map's; fixedpoint sets them for momentum (constant steps, see
+ * docs/fixedpoint.md).
+ *
  * Friction models: GFO_PARABOLOID, g_i = x_i1^2 + x_i2^2 - mu_i x_i3 (mu is the scaled mu/s), and
  * GFO_PYRAMID, g_ij = cos_j x_i1 + sin_j x_i2 - c_i x_i3 with c_i = mu_i cos(pi/K). The smoothed
  * cone is not offered: see firmware_c/README.md.
@@ -73,6 +88,11 @@ typedef int32_t gfo_q;
 #define GFO_Q_ONE ((gfo_q)1 << GFO_FRAC_BITS)
 #define GFO_STATE_MAX (3 * GFO_MAX_CONTACTS + GFO_MAX_CONTACTS * GFO_MAX_FACETS + 6)
 #define GFO_CYCLE_FACTOR 4 /* the convergence test's cycle rule (b): see gfo_run */
+#define GFO_MOMENTUM_STEPS 4096u /* momentum: beta_k is held from this k on */
+#define GFO_RESTART_CLIP ((int64_t)1 << 25) /* momentum: the restart test's differences, in LSBs */
+#if GFO_MAX_CONTACTS * GFO_MAX_FACETS + 6 > 8192
+#error "the restart test's sum holds at most 8192 terms of 2^50 each"
+#endif
 /* gfo_init's overflow bound: every accumulation's coefficient magnitudes sum to at most this. */
 #define GFO_ACC_LIMIT ((int64_t)1 << 31)
 
@@ -128,6 +148,7 @@ typedef struct {
     const gfo_q *rail_z;    /* 6: |z_r| <= rail_z[r], each > 0; rail_y and rail_z both given or both NULL */
     const gfo_q *envelope;  /* 2: the largest |f_ext force| and |f_ext torque| the design holds, scaled
                                units (each >= 0); NULL: no envelope (the status never says outside) */
+    int32_t momentum;       /* nonzero: momentum with restart on the dual integrators (see above) */
 } gfo_problem;
 
 /* What the last gfo_run did. */
@@ -156,19 +177,24 @@ typedef struct {
     uint32_t z_low[6], z_span[6];          /* 2^31 - rail_z and 2 rail_z: the z rows' one-test range */
     int32_t outside;                       /* nonzero: the wrench is outside the envelope */
     gfo_q snapshot[GFO_STATE_MAX];         /* the state two steps back, for the cycle test */
+    gfo_q dual_prev[GFO_MAX_CONTACTS * GFO_MAX_FACETS + 6]; /* momentum: (y, z) before the step, n_g + 6 */
+    gfo_q dual_hat[GFO_MAX_CONTACTS * GFO_MAX_FACETS + 6];  /* momentum: (y^, z^) of the step */
+    uint32_t since_restart;                /* momentum: steps since the restart, at most GFO_MOMENTUM_STEPS */
+    uint32_t x_change;                     /* the last step's largest |change| of an x */
 } gfo_solver;
 
 /* Check the problem (sizes, steps, rails, envelope, and that every accumulation fits 64 bits for
  * any signal values) and start cold: x = y = z = 0, wrench = 0. */
 gfo_error gfo_init(gfo_solver *solver, const gfo_problem *problem);
 
-/* Back to the cold start (state zero), keeping the problem and the wrench. */
+/* Back to the cold start (state zero, no momentum), keeping the problem and the wrench. */
 gfo_error gfo_reset(gfo_solver *solver);
 
 /* Set the scaled external wrench f_ext (6 values: force, then torque / reference length). With an
  * envelope, a wrench whose force part has f1^2 + f2^2 + f3^2 > envelope[0]^2 or whose torque part
  * has t1^2 + t2^2 + t3^2 > envelope[1]^2 (exact in 64 bits) is outside: it is still set and run,
- * and every gfo_run ends GFO_OUTSIDE_ENVELOPE until a wrench inside is set. */
+ * and every gfo_run ends GFO_OUTSIDE_ENVELOPE until a wrench inside is set. Forgets the momentum
+ * (a new load starts without it). */
 gfo_error gfo_set_wrench(gfo_solver *solver, const gfo_q wrench[6]);
 
 /* Run up to max_steps steps, stopping at the first step that passes the convergence test
@@ -193,7 +219,7 @@ gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo
 gfo_error gfo_get_forces(const gfo_solver *solver, gfo_q *forces, size_t length);
 
 /* The whole state u = (x, y, z), length 3m + n_g + 6; setting it checks y >= 0, no value is -2^31,
- * and y and z within their rails. */
+ * and y and z within their rails; it forgets the momentum (d_prev = the new duals). */
 gfo_error gfo_get_state(const gfo_solver *solver, gfo_q *state, size_t length);
 gfo_error gfo_set_state(gfo_solver *solver, const gfo_q *state, size_t length);
 

@@ -348,6 +348,7 @@ static uint32_t gfo_step(gfo_solver *s, uint32_t *clips)
             s->x[i] = s->work[i];
         }
     }
+    s->x_change = largest;
 
     /* y from the new x */
     for (contact = 0; contact < m; ++contact) {
@@ -393,6 +394,86 @@ static uint32_t gfo_step(gfo_solver *s, uint32_t *clips)
         s->z[r] = after;
     }
     return largest;
+}
+
+/* ---- momentum (gfo.h) ------------------------------------------------------------------------ */
+
+/* Dual j of the state, the multipliers y first (j < n_g), then z; and its rail. dual_prev and
+ * dual_hat hold the duals in the same order. */
+GFO_INLINE gfo_q *gfo_dual(gfo_solver *s, int32_t j, int32_t n_g)
+{
+    return j < n_g ? &s->y[j] : &s->z[j - n_g];
+}
+
+GFO_INLINE gfo_q gfo_dual_rail(const gfo_solver *s, int32_t j, int32_t n_g)
+{
+    return j < n_g ? s->rail_y[j * s->rail_stride] : s->rail_z[(j - n_g) * s->rail_stride];
+}
+
+/* Before a momentum step: d^ = [d + beta (d - d_prev)] = [(1 + beta) d - beta d_prev] for every
+ * dual, held within [-rail, rail] (gfo_hold_z: a clip or a clamp counted) and the multipliers' at
+ * 0 and above; the sum is below 2^61 + 2^60 as beta < 2^29. d_prev takes d, and d and dual_hat take
+ * d^ (the step runs from it); the counter counts this step. */
+static void gfo_momentum_start(gfo_solver *s, uint32_t *counts)
+{
+    const int32_t n_g = s->problem->contacts * s->problem->facets;
+    const uint32_t k = s->since_restart < GFO_MOMENTUM_STEPS ? s->since_restart + 1 : GFO_MOMENTUM_STEPS;
+    const gfo_q beta = GFO_Q_ONE - (gfo_q)((3u * (uint32_t)GFO_Q_ONE) / (k + 2u)); /* fits: F <= 29 */
+    int32_t j;
+    s->since_restart = k;
+    for (j = 0; j < n_g + 6; ++j) {
+        gfo_q *d = gfo_dual(s, j, n_g);
+        const gfo_q now = *d;
+        const int64_t value = (int64_t)(GFO_Q_ONE + beta) * now - (int64_t)beta * s->dual_prev[j];
+        gfo_q hat = gfo_hold_z((uint64_t)value + GFO_OFFSET(GFO_FRAC_BITS), gfo_dual_rail(s, j, n_g), counts);
+        if (j < n_g && hat < 0) {
+            hat = 0;
+        }
+        s->dual_prev[j] = now;
+        s->dual_hat[j] = hat;
+        *d = hat;
+    }
+}
+
+/* a - b held within +-GFO_RESTART_CLIP */
+static int32_t gfo_restart_difference(gfo_q a, gfo_q b)
+{
+    const int64_t difference = (int64_t)a - b;
+    if (difference > GFO_RESTART_CLIP) {
+        return (int32_t)GFO_RESTART_CLIP;
+    }
+    return difference < -GFO_RESTART_CLIP ? -(int32_t)GFO_RESTART_CLIP : (int32_t)difference;
+}
+
+/* After a momentum step: the restart test, sum_j (d+_j - d^_j)(d+_j - d_j) < 0 with both
+ * differences held within +-2^25 (each term below 2^50, at most 8192 terms: no overflow); returns
+ * the step's largest |change| from the state before it (x_change for the forces). */
+static uint32_t gfo_momentum_end(gfo_solver *s)
+{
+    const int32_t n_g = s->problem->contacts * s->problem->facets;
+    int64_t sum = 0;
+    uint32_t largest = s->x_change;
+    int32_t j;
+    for (j = 0; j < n_g + 6; ++j) {
+        const gfo_q after = *gfo_dual(s, j, n_g);
+        sum += (int64_t)gfo_restart_difference(after, s->dual_hat[j]) * gfo_restart_difference(after, s->dual_prev[j]);
+        largest = gfo_larger_change(largest, s->dual_prev[j], after);
+    }
+    if (sum < 0) {
+        s->since_restart = 0;
+    }
+    return largest;
+}
+
+/* No momentum: d_prev = d, and the next step is the first after a restart. */
+static void gfo_forget_momentum(gfo_solver *s)
+{
+    const int32_t n_g = s->problem->contacts * s->problem->facets;
+    int32_t j;
+    for (j = 0; j < n_g + 6; ++j) {
+        s->dual_prev[j] = *gfo_dual(s, j, n_g);
+    }
+    s->since_restart = 0;
 }
 
 /* ---- public API ----------------------------------------------------------------------------- */
@@ -465,6 +546,7 @@ gfo_error gfo_init(gfo_solver *solver, const gfo_problem *problem)
         solver->x_bias[i] = gfo_bias(problem->step_x[i], problem->q[i]);
     }
     gfo_store_wrench(solver, no_wrench);
+    gfo_forget_momentum(solver);
     solver->ready = GFO_READY;
     return GFO_OK;
 }
@@ -474,6 +556,7 @@ gfo_error gfo_reset(gfo_solver *solver)
     gfo_error e = gfo_check_solver(solver);
     if (e == GFO_OK) {
         gfo_zero_state(solver);
+        gfo_forget_momentum(solver);
     }
     return e;
 }
@@ -488,6 +571,7 @@ gfo_error gfo_set_wrench(gfo_solver *solver, const gfo_q wrench[6])
         return GFO_ERR_NULL;
     }
     gfo_store_wrench(solver, wrench);
+    gfo_forget_momentum(solver);
     return GFO_OK;
 }
 
@@ -532,9 +616,11 @@ gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo
                                                                   : UINT32_MAX;
     uint32_t steps = 0, counts[2] = {0, 0}, residual = 0, age = 0, clamps_before = 0;
     gfo_status status = GFO_MAX_STEPS;
+    int32_t momentum;
     if (e != GFO_OK) {
         return e;
     }
+    momentum = solver->problem->momentum;
     if (max_steps < 1) {
         return GFO_ERR_MAX_STEPS;
     }
@@ -544,7 +630,13 @@ gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo
     /* age: steps since the snapshot (0: none); see gfo_run's rule (b) in gfo.h */
     while (steps < max_steps) {
         clamps_before = counts[1];
+        if (momentum) {
+            gfo_momentum_start(solver, counts);
+        }
         residual = gfo_step(solver, counts);
+        if (momentum) {
+            residual = gfo_momentum_end(solver);
+        }
         ++steps;
         if (residual <= tol) {
             status = GFO_CONVERGED;
@@ -653,6 +745,7 @@ gfo_error gfo_set_state(gfo_solver *solver, const gfo_q *state, size_t length)
     for (i = 0; i < 6; ++i) {
         solver->z[i] = state[n + n_g + i];
     }
+    gfo_forget_momentum(solver);
     return GFO_OK;
 }
 

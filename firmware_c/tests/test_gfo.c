@@ -116,6 +116,7 @@ static void single_contact_setup(single_contact *c, gfo_model model)
     c->problem.contacts = 1;
     c->problem.facets = model == GFO_PYRAMID ? 4 : 1;
     c->problem.q_diagonal = 1;
+    c->problem.momentum = 0;
     c->problem.weight_xx = c->weight_xx;
     c->problem.q = c->q;
     c->problem.weight_xz = c->weight_xz;
@@ -430,6 +431,50 @@ static void test_saturation_is_counted(void)
     CHECK(info.saturations > 0);
 }
 
+/* Momentum at the ends of the range (run under the sanitizers by `make sanitize`: no overflow, no
+ * undefined behaviour): states that jump between +-GFO_Q_MAX extrapolate past the range, which is
+ * clipped and counted, y^ stays >= 0, and the setters forget the momentum. */
+static void test_momentum_at_the_range_ends(gfo_model model)
+{
+    static single_contact c;
+    static gfo_solver solver, plain;
+    gfo_info info;
+    gfo_q state[GFO_STATE_MAX], other[GFO_STATE_MAX];
+    const gfo_q wrench[6] = {GFO_Q_MAX, -GFO_Q_MAX, GFO_Q_MAX, -GFO_Q_MAX, GFO_Q_MAX, -GFO_Q_MAX};
+    const int32_t n_g = model == GFO_PYRAMID ? 4 : 1;
+    const size_t size = (size_t)(3 + n_g + 6);
+    size_t i;
+    int round;
+    single_contact_setup(&c, model);
+    c.problem.momentum = 1;
+    CHECK(gfo_init(&solver, &c.problem) == GFO_OK);
+    CHECK(gfo_set_wrench(&solver, wrench) == GFO_OK);
+    for (round = 0; round < 4; ++round) {
+        for (i = 0; i < size; ++i) { /* every signal at an end of the range, the ends swapped each round */
+            const int negative = ((int)i + round) % 2 == 1 && (i < 3 || i >= (size_t)(3 + n_g));
+            state[i] = negative ? -GFO_Q_MAX : GFO_Q_MAX;
+        }
+        CHECK(gfo_set_state(&solver, state, size) == GFO_OK);
+        CHECK(gfo_run(&solver, 3, 0, &info) == GFO_OK);
+        CHECK(info.saturations > 0);
+        CHECK(gfo_get_state(&solver, state, size) == GFO_OK);
+        for (i = 3; i < (size_t)(3 + n_g); ++i) {
+            CHECK(state[i] >= 0);
+        }
+    }
+    /* after gfo_set_state the first step is the plain map's */
+    c.problem.momentum = 0;
+    CHECK(gfo_init(&plain, &c.problem) == GFO_OK);
+    c.problem.momentum = 1;
+    CHECK(gfo_set_wrench(&plain, wrench) == GFO_OK);
+    CHECK(gfo_set_state(&solver, state, size) == GFO_OK && gfo_set_state(&plain, state, size) == GFO_OK);
+    CHECK(gfo_run(&solver, 1, 0, &info) == GFO_OK && gfo_run(&plain, 1, 0, &info) == GFO_OK);
+    CHECK(gfo_get_state(&solver, state, size) == GFO_OK && gfo_get_state(&plain, other, size) == GFO_OK);
+    for (i = 0; i < size; ++i) {
+        CHECK(state[i] == other[i]);
+    }
+}
+
 int main(void)
 {
     test_round_narrow();
@@ -443,6 +488,8 @@ int main(void)
     test_rails();
     test_envelope();
     test_cycle_rule();
+    test_momentum_at_the_range_ends(GFO_PARABOLOID);
+    test_momentum_at_the_range_ends(GFO_PYRAMID);
     printf("gfo unit tests (GFO_FRAC_BITS=%d): %d checks, %d failures\n", GFO_FRAC_BITS, checks, failures);
     return failures == 0 ? 0 : 1;
 }
