@@ -423,9 +423,18 @@ static void gfo_momentum_start(gfo_solver *s, uint32_t *counts)
     s->since_restart = k;
     for (j = 0; j < n_g + 6; ++j) {
         gfo_q *d = gfo_dual(s, j, n_g);
-        const gfo_q now = *d;
-        const int64_t value = (int64_t)(GFO_Q_ONE + beta) * now - (int64_t)beta * s->dual_prev[j];
-        gfo_q hat = gfo_hold_z((uint64_t)value + GFO_OFFSET(GFO_FRAC_BITS), gfo_dual_rail(s, j, n_g), counts);
+        const gfo_q now = *d, rail = gfo_dual_rail(s, j, n_g);
+        const uint64_t t = (uint64_t)((int64_t)(GFO_Q_ONE + beta) * now - (int64_t)beta * s->dual_prev[j]) +
+                           GFO_OFFSET(GFO_FRAC_BITS);
+        const uint32_t w = (uint32_t)(t >> GFO_FRAC_BITS);
+        gfo_q hat;
+        /* within the range and the rail: the z rows' one test (gfo_step) */
+        if ((uint32_t)(t >> 32) < ((uint32_t)1 << GFO_FRAC_BITS) &&
+            w - (((uint32_t)1 << 31) - (uint32_t)rail) <= 2u * (uint32_t)rail) {
+            hat = (gfo_q)((int64_t)w - ((int64_t)1 << 31));
+        } else {
+            hat = gfo_hold_z(t, rail, counts);
+        }
         if (j < n_g && hat < 0) {
             hat = 0;
         }
@@ -436,13 +445,13 @@ static void gfo_momentum_start(gfo_solver *s, uint32_t *counts)
 }
 
 /* a - b held within +-GFO_RESTART_CLIP */
-static int32_t gfo_restart_difference(gfo_q a, gfo_q b)
+GFO_INLINE int32_t gfo_restart_difference(gfo_q a, gfo_q b)
 {
     const int64_t difference = (int64_t)a - b;
-    if (difference > GFO_RESTART_CLIP) {
-        return (int32_t)GFO_RESTART_CLIP;
+    if ((uint64_t)(difference + GFO_RESTART_CLIP) <= (uint64_t)(2 * GFO_RESTART_CLIP)) {
+        return (int32_t)difference;
     }
-    return difference < -GFO_RESTART_CLIP ? -(int32_t)GFO_RESTART_CLIP : (int32_t)difference;
+    return difference > 0 ? (int32_t)GFO_RESTART_CLIP : -(int32_t)GFO_RESTART_CLIP;
 }
 
 /* After a momentum step: the restart test, sum_j (d+_j - d^_j)(d+_j - d_j) < 0 with both
