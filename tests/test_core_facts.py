@@ -27,6 +27,9 @@ def test_the_facts_equal_the_header():
     for name in ("CONVERGED", "MAX_STEPS", "SATURATED", "OUTSIDE_ENVELOPE"):
         assert getattr(core_facts, name) == enum_value(f"GFO_{name}")
     assert core_facts.CYCLE_FACTOR == int(re.search(r"#define GFO_CYCLE_FACTOR (\d+)", HEADER).group(1))
+    assert core_facts.MOMENTUM_STEPS == int(re.search(r"#define GFO_MOMENTUM_STEPS (\d+)u", HEADER).group(1))
+    clip = int(re.search(r"#define GFO_RESTART_CLIP \(\(int64_t\)1 << (\d+)\)", HEADER).group(1))
+    assert core_facts.RESTART_CLIP == 2**clip
     shift = int(re.search(r"#define GFO_ACC_LIMIT \(\(int64_t\)1 << (\d+)\)", HEADER).group(1))
     assert core_facts.ACC_LIMIT == 2**shift
     statuses = re.search(r"typedef enum \{([^{}]*)\} gfo_status;", HEADER).group(1)

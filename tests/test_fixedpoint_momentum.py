@@ -13,9 +13,10 @@ import pytest
 from test_cli import compile_and_run
 from test_fixedpoint_bitexact import assert_lockstep, paper_fixed_problem
 
-from circuit.acceleration import MOMENTUM_STEPS
+from circuit.acceleration import MOMENTUM_STEPS, AcceleratedScheme
 from circuit.errors import InputError
 from circuit.grasps import real_grasp
+from circuit.network import initial_state
 from circuit.reference import reference_solve
 from fixedpoint import core_facts
 from fixedpoint.binding import COMPILED_FRAC_BITS, CCore
@@ -170,3 +171,23 @@ def test_generated_code_with_momentum_compiles_runs_and_matches_the_core(tmp_pat
     result = solver.solve()
     assert f"after {result.steps} steps" in stdout  # the same core, the same run
     assert np.linalg.norm(x - ref.x) <= 1e-4 * np.linalg.norm(ref.x)
+
+
+def test_the_core_runs_the_float_constant_step_map_to_rounding():
+    """Step by step from the cold start, the bit-true model with momentum follows the float
+    constant-step momentum map (circuit.acceleration) of the same scaled problem and steps, to the
+    accumulated rounding of the format."""
+    _, _, setup, fixed = _real_pyramid(3)
+    eq = setup.problem
+    scheme = AcceleratedScheme(setup.scheme.step_x, (setup.scheme.step_y, setup.scheme.step_z))
+    u = initial_state(eq)
+    advance = scheme.stepper(eq, u)
+    model = BitTrueModel(fixed, setup.limits)
+    model.set_wrench(fixed.format.quantise(eq.wrench))
+    lsb = 2.0**-F
+    for k in range(150):
+        u = advance(u)
+        model.step()
+        gap = np.abs(model.state[0] * lsb - u).max()
+        assert gap <= 1e-4 * max(1.0, np.abs(u).max()), f"step {k + 1}: {gap:.3g}"
+    assert np.abs(u).max() > 1000 * lsb  # it has moved far from the cold start
