@@ -3,7 +3,7 @@
  * UndefinedBehaviorSanitizer (make -C firmware_c fuzz).
  *
  * Each input is read as a small problem (1 to 4 contacts, paraboloid or pyramid with 3 to 8
- * facets, dense or diagonal Q, rails and envelope or not), every constant a 32-bit word of a
+ * facets, dense or diagonal Q, rails and envelope or not, momentum or not), every constant a 32-bit word of a
  * magnitude the input also chooses, a state, a wrench, a tolerance and a number of steps. The
  * harness calls gfo_init (which may refuse: every error must be a gfo_error code), then runs the
  * core one step at a time and checks each step bit for bit against a model written here from
@@ -77,12 +77,11 @@ typedef struct {
     wide x[FZ_N], y[FZ_NG], z[6];
 } fz_state;
 
-/* One step as gfo.h states it; returns the largest |change|. */
-static wide fz_step(const gfo_problem *p, const gfo_q wrench[6], fz_state *s, fz_counts *c)
+/* One step of the plain map as gfo.h states it. */
+static void fz_step(const gfo_problem *p, const gfo_q wrench[6], fz_state *s, fz_counts *c)
 {
     const int m = p->contacts, k = p->facets, n = 3 * m, n_g = m * k, F = GFO_FRAC_BITS;
     fz_state next;
-    wide largest = 0;
     int i, j, r;
     for (i = 0; i < n; ++i) {
         const int contact = i / 3, row = i % 3;
@@ -151,13 +150,77 @@ static wide fz_step(const gfo_problem *p, const gfo_q wrench[6], fz_state *s, fz
             next.z[r] = next.z[r] > 0 ? rail : -rail;
         }
     }
+    *s = next;
+}
+
+/* Momentum (gfo.h): the delay elements, the counter, and the extrapolated duals of the step. */
+typedef struct {
+    wide prev[FZ_NG + 6], hat[FZ_NG + 6];
+    uint32_t since_restart;
+} fz_momentum;
+
+static wide *fz_dual(fz_state *s, int j, int n_g)
+{
+    return j < n_g ? &s->y[j] : &s->z[j - n_g];
+}
+
+/* d^ = [d + beta (d - d_prev)] within [-rail, rail] (and y^ >= 0); d_prev takes d, d takes d^. */
+static void fz_extrapolate(const gfo_problem *p, fz_state *s, fz_momentum *mo, fz_counts *c)
+{
+    const int n_g = p->contacts * p->facets;
+    const wide one = (wide)1 << GFO_FRAC_BITS;
+    const uint32_t k = mo->since_restart + 1 < GFO_MOMENTUM_STEPS ? mo->since_restart + 1 : GFO_MOMENTUM_STEPS;
+    const wide beta = one - (3 * one) / (k + 2); /* both positive: the quotient is the floor */
+    int j;
+    mo->since_restart = k;
+    for (j = 0; j < n_g + 6; ++j) {
+        wide *d = fz_dual(s, j, n_g);
+        const wide rail = j < n_g ? (p->rail_y != NULL ? p->rail_y[j] : GFO_Q_MAX)
+                                  : (p->rail_z != NULL ? p->rail_z[j - n_g] : GFO_Q_MAX);
+        wide hat = fz_narrow(*d * one + beta * (*d - mo->prev[j]), GFO_FRAC_BITS, c);
+        if (hat > rail || hat < -rail) {
+            ++c->clamps;
+            hat = hat > 0 ? rail : -rail;
+        }
+        hat = j < n_g && hat < 0 ? 0 : hat;
+        mo->prev[j] = *d;
+        mo->hat[j] = hat;
+        *d = hat;
+    }
+}
+
+static wide fz_clip(wide difference)
+{
+    const wide clip = GFO_RESTART_CLIP;
+    return difference > clip ? clip : (difference < -clip ? -clip : difference);
+}
+
+/* The restart test after the step: sum_j c(d+ - d^) c(d+ - d) < 0 sets the counter to 0. */
+static void fz_restart(const gfo_problem *p, fz_state *s, fz_momentum *mo)
+{
+    const int n_g = p->contacts * p->facets;
+    wide sum = 0;
+    int j;
+    for (j = 0; j < n_g + 6; ++j) {
+        const wide after = *fz_dual(s, j, n_g);
+        sum += fz_clip(after - mo->hat[j]) * fz_clip(after - mo->prev[j]);
+    }
+    if (sum < 0) {
+        mo->since_restart = 0;
+    }
+}
+
+/* The largest |change| of a signal between two states. */
+static wide fz_change(const fz_state *before, const fz_state *after, int n, int n_g)
+{
+    wide largest = 0;
+    int i;
     for (i = 0; i < n + n_g + 6; ++i) {
-        const wide before = i < n ? s->x[i] : i < n + n_g ? s->y[i - n] : s->z[i - n - n_g];
-        const wide after = i < n ? next.x[i] : i < n + n_g ? next.y[i - n] : next.z[i - n - n_g];
-        const wide change = after > before ? after - before : before - after;
+        const wide b = i < n ? before->x[i] : i < n + n_g ? before->y[i - n] : before->z[i - n - n_g];
+        const wide a = i < n ? after->x[i] : i < n + n_g ? after->y[i - n] : after->z[i - n - n_g];
+        const wide change = a > b ? a - b : b - a;
         largest = change > largest ? change : largest;
     }
-    *s = next;
     return largest;
 }
 
@@ -187,7 +250,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fz_reader r = {data, size};
     gfo_problem p;
     gfo_q state[GFO_STATE_MAX], wrench[6], got[GFO_STATE_MAX];
-    fz_state model;
+    fz_state model, before;
+    fz_momentum memory;
     const uint32_t flags = fz_byte(&r);
     int i, n, n_g, steps, outside;
     int32_t tolerance;
@@ -235,6 +299,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     p.rail_y = (flags & 4u) ? rail_y : NULL;
     p.rail_z = (flags & 4u) ? rail_z : NULL;
     p.envelope = (flags & 8u) ? envelope : NULL;
+    p.momentum = (flags & 16u) != 0;
 
     e = gfo_init(&solver, &p);
     if (e != GFO_OK) {
@@ -267,14 +332,28 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     for (i = 0; i < 6; ++i) {
         model.z[i] = state[n + n_g + i];
     }
+    for (i = 0; i < n_g + 6; ++i) { /* gfo_set_state forgets the momentum */
+        memory.prev[i] = state[n + i];
+    }
+    memory.since_restart = 0;
     outside = p.envelope != NULL && (fz_outside(wrench, envelope[0]) || fz_outside(&wrench[3], envelope[1]));
     tolerance = (int32_t)(fz_byte(&r) % 8u);
-    steps = 1 + (int)(fz_byte(&r) % 16u);
+    steps = 2 + (int)(fz_byte(&r) % 15u); /* two at least: the second step extrapolates */
     for (; steps > 0; --steps) {
         fz_counts counts = {0, 0};
         gfo_info info;
-        const wide residual = fz_step(&p, wrench, &model, &counts);
-        gfo_status status = residual <= tolerance ? GFO_CONVERGED : GFO_MAX_STEPS;
+        wide residual;
+        gfo_status status;
+        before = model;
+        if (p.momentum) {
+            fz_extrapolate(&p, &model, &memory, &counts);
+        }
+        fz_step(&p, wrench, &model, &counts);
+        if (p.momentum) {
+            fz_restart(&p, &model, &memory);
+        }
+        residual = fz_change(&before, &model, n, n_g); /* from the state before the step, not d^ */
+        status = residual <= tolerance ? GFO_CONVERGED : GFO_MAX_STEPS;
         if (counts.clips > 0 || counts.clamps > 0) {
             status = GFO_SATURATED;
         }
