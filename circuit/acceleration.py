@@ -30,11 +30,14 @@ taken points against the momentum, (d+ - d^)'(d+ - d) < 0 with d = (y, z), the c
 test in a port; the steps cost one reciprocal per contact (paraboloid) and per dual row and step.
 
 Constant steps (``accelerated(made, constant=True)``, the fixed-point core's momentum): for the
-pyramid the gradients J are constant and the curvature is 0, so hx_i = 1 / sum_j |Q~_ij| is the
-x step at every state and the dual steps taken over all the multiplier rows (not only the moving
-ones) are constants that keep the step condition at every state; the step is then the plain sweep
-with steps (hx, hy, hz) run from (x, y^, z^), which a port runs with the plain map's weights. It
-takes about twice the steps of the state-dependent steps. The paraboloid has no such constants
+pyramid the gradients J are constant and the curvature is 0, so the x steps need no state, and
+the dual steps taken over all the multiplier rows (not only the moving ones) for the x steps used
+are constants that keep D^1/2 A H A' D^1/2 <= 1 at every state; the step is then the plain sweep
+with steps (hx, hy, hz) run from (x, y^, z^), which a port runs with the plain map's weights. The x
+steps are CONSTANT_X_FACTOR times the exact ones 1 / sum_j |Q~_ij|: each step moves x half-way to
+the minimiser of the Lagrangian, and the dual steps (computed for these x steps) double. This has
+no proof of the accelerated rate (the exact x step has: Nesterov on the dual function), but it is
+what measured best (docs/float_model.md, "Constant steps"). The paraboloid has no such constants
 that work: see ``constant_steps``.
 
 Fixed points are unchanged: at a fixed point d = d_prev, so d^ = d and the step is a plain step
@@ -61,6 +64,12 @@ from circuit.problem import GraspProblem, ProblemError
 # after 20,000 steps, where 4,096 and no hold at all settle them in 8,000 to 11,500 (the others do
 # not change). A port can hold beta_k in a coarse table: it changes slowly once k is large.
 MOMENTUM_STEPS = 4096
+
+# The constant-step map's x steps as a share of the exact ones 1 / sum_j |Q~_ij|. On the 24
+# pyramid:20 benchmark grasps of docs/float_model.md (seed 2026, m = 4, 8, 16) half the exact step
+# takes 15 to 35 % fewer float steps than the exact one on every grasp, and in Q7.24 it ends 3 to 8
+# times nearer the optimum (median force errors); a quarter diverges on some.
+CONSTANT_X_FACTOR = 0.5
 
 
 def momentum(k: np.ndarray) -> np.ndarray:
@@ -195,18 +204,20 @@ def gershgorin_steps(problem: GraspProblem, J: np.ndarray, hx: np.ndarray, movin
 def accelerated(made: Design, constant: bool = False) -> AcceleratedScheme:
     """The accelerated map of a design: x steps 1 / sum_j |Q~_ij| of its equivalent problem (the
     exact x update for a diagonal Q once the curvature is added); nothing else is set up. With
-    ``constant`` the steps are set once (``constant_steps``), for the pyramid only."""
-    step_x = 1.0 / np.abs(made.problem.Q).sum(axis=1)
+    ``constant`` the steps are set once, for the pyramid only: CONSTANT_X_FACTOR times those x
+    steps and the dual steps of ``constant_steps`` for them."""
+    exact = 1.0 / np.abs(made.problem.Q).sum(axis=1)
     if not constant:
-        return AcceleratedScheme(step_x)
+        return AcceleratedScheme(exact)
+    step_x = CONSTANT_X_FACTOR * exact
     return AcceleratedScheme(step_x, constant_steps(made.problem, step_x))
 
 
 def constant_steps(problem: GraspProblem, step_x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The dual steps (hy, hz) of the constant-step momentum map: the Gershgorin steps over all
-    the multiplier rows, which hold for any set of moving rows. Only the pyramid has them: its
-    gradients are constant and its curvature 0, so step_x is the exact x step at every state and
-    these steps keep the step condition at every state, from the data alone. The paraboloid's
+    the multiplier rows for the x steps ``step_x``, which hold for any set of moving rows. Only the
+    pyramid has them: its gradients are constant and its curvature 0, so these steps keep
+    D^1/2 A H A' D^1/2 <= 1 at every state, from the data alone. The paraboloid's
     x steps would need the envelope's curvature bound 2 y_max, and with it (and the gradients
     bounded by the envelope's tangential forces) the map did not settle in 10,000 steps on any of
     five designed benchmark grasps (docs/float_model.md, "Momentum on the dual integrators")."""

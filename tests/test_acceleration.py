@@ -16,6 +16,7 @@ from support import examples, random_start
 
 import gfonet
 from circuit.acceleration import (
+    CONSTANT_X_FACTOR,
     MOMENTUM_STEPS,
     AcceleratedScheme,
     MomentumMap,
@@ -237,7 +238,7 @@ def test_the_constant_dual_steps_keep_the_whole_scaled_dual_hessian_at_most_one(
     eq = made.problem
     scheme = accelerated(made, constant=True)
     hx, hy, hz = scheme.constant.per_integrator(eq)
-    np.testing.assert_allclose(hx, 1 / np.diag(eq.Q))  # the exact x step (Q~ diagonal, no curvature)
+    np.testing.assert_allclose(hx, CONSTANT_X_FACTOR / np.diag(eq.Q))  # a share of the exact x step
     A = np.vstack([dense_gradient(eq.constraints.grad(np.zeros((eq.m, 3)))).T, eq.G])
     d = np.sqrt(np.concatenate([hy, hz]))
     assert np.linalg.eigvalsh(d[:, None] * ((A * hx) @ A.T) * d[None, :]).max() <= 1 + 1e-9

@@ -13,7 +13,7 @@ import pytest
 from test_cli import compile_and_run
 from test_fixedpoint_bitexact import assert_lockstep, paper_fixed_problem
 
-from circuit.acceleration import MOMENTUM_STEPS, AcceleratedScheme
+from circuit.acceleration import CONSTANT_X_FACTOR, MOMENTUM_STEPS, AcceleratedScheme
 from circuit.errors import InputError
 from circuit.grasps import real_grasp
 from circuit.network import initial_state
@@ -48,7 +48,9 @@ def test_the_hold_equals_the_float_map():
 def test_a_real_grasp_every_step_with_rails_and_restarts():
     _, _, setup, fixed = _real_pyramid(3)
     wrench = fixed.format.quantise(setup.problem.wrench)
-    assert fixed.momentum and np.all(np.abs(fixed.weight_xx.diagonal()) <= 1)  # the exact x step, to an LSB
+    # x moves CONSTANT_X_FACTOR of the way to the minimiser: its own weight is 1 - CONSTANT_X_FACTOR
+    own = (1 - CONSTANT_X_FACTOR) * fixed.format.one
+    assert fixed.momentum and np.all(np.abs(fixed.weight_xx.diagonal() - own) <= 1)
     assert_lockstep(fixed, wrench, 700, limits=setup.limits)
     model = BitTrueModel(fixed, setup.limits)
     model.set_wrench(wrench)
