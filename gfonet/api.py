@@ -112,12 +112,15 @@ def solve(
     binding). ``friction`` overrides the problem's model; ``lam`` is the network's gain (1/s);
     ``max_steps`` the step budget of 'fixed' and 'discrete'. ``network`` ('improved' or 'paper')
     sets 'network', 'discrete' and 'fixed' up from the problem's data and design envelope alone
-    (docs/float_model.md, no solver); None runs 'network' and 'discrete' with the improved network
+    (docs/float_model.md, no solver); 'tuned' runs 'discrete' and 'fixed' on the paper's network
+    with the scaling and steps tuned at the reference optimum (a solver first; the finest
+    resolution at this one load, docs/fixedpoint.md); None runs 'network' and 'discrete' with the improved network
     where its setup exists (else 'network' on the problem as given, 'discrete' and 'fixed' with the
     scaling and steps tuned at the reference optimum, said in the message; 'fixed' needs the setup
-    in the compiled format). ``momentum`` (method 'discrete') adds momentum and restart on the dual
-    integrators (docs/float_model.md, "Momentum on the dual integrators"; same equilibria, fewer
-    steps); None uses it where the friction model allows (pyramid, paraboloid).
+    in the compiled format). ``momentum`` (methods 'discrete' and 'fixed', on a network set up from
+    the envelope) adds momentum and restart on the dual integrators (docs/float_model.md, "Momentum
+    on the dual integrators", and docs/fixedpoint.md; same equilibria, fewer steps); None uses it
+    where the friction model allows it (the float map: pyramid and paraboloid; the C core: pyramid).
     ``progress(seconds, residual)`` is called after every chunk of a 'network' run (simulated time
     and natural residual).
 
@@ -128,17 +131,13 @@ def solve(
     problem, lam, max_steps = _checked_arguments(problem, method, friction, lam, max_steps)
     if momentum is not None and not isinstance(momentum, bool):
         raise InputTypeError(f"momentum: expected True, False or None, got {momentum!r}")
-    if momentum is not None and method != "discrete":
-        raise InputError(f"momentum: runs with method 'discrete', not {method!r}")
+    if momentum is not None and method not in ("discrete", "fixed"):
+        raise InputError(f"momentum: runs with method 'discrete' or 'fixed', not {method!r}")
     if progress is not None and not callable(progress):
         raise InputTypeError(
             f"progress: expected a function (seconds, residual) or None, got {type(progress).__name__}"
         )
-    if network is not None and method not in _DESIGNED_RUNNERS:
-        raise InputError(
-            f"network: a network set up from the envelope runs with method 'network', 'discrete' or 'fixed', "
-            f"not {method!r}"
-        )
+    _check_network_choice(network, method, momentum)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         certificate = _certificate(problem)
@@ -199,6 +198,24 @@ def _checked_arguments(problem, method, friction, lam, max_steps):
     return problem, lam, max_steps
 
 
+NETWORK_CHOICES = ("improved", "paper", "tuned")
+
+
+def _check_network_choice(network, method: str, momentum) -> None:
+    """``network`` of ``solve``: None, 'improved' or 'paper' (set up from the envelope: methods
+    'network', 'discrete', 'fixed') or 'tuned' (the paper's network with the scaling and steps
+    tuned at the reference optimum: 'discrete' and 'fixed', without momentum)."""
+    if network is None:
+        return
+    if network not in NETWORK_CHOICES:
+        raise InputError(f"network: expected one of {', '.join(NETWORK_CHOICES)}, got {network!r}"[:300])
+    runners = _TUNED_RUNNERS if network == "tuned" else _DESIGNED_RUNNERS
+    if method not in runners:
+        raise InputError(f"network: {network!r} runs with method {' or '.join(map(repr, runners))}, not {method!r}")
+    if network == "tuned" and momentum:
+        raise InputError("momentum: runs on a network set up from the envelope, not on 'tuned'")
+
+
 def _certificate(problem):
     from circuit.certificate import find_certificate
 
@@ -223,7 +240,7 @@ def _run(problem, method, options: _Options):
     from circuit.reference import ReferenceSolverError
 
     try:
-        runners = _RUNNERS if options.network is None else _DESIGNED_RUNNERS
+        runners = {None: _RUNNERS, "tuned": _TUNED_RUNNERS}.get(options.network, _DESIGNED_RUNNERS)
         status, x, details = runners[method](problem, options)
     except ReferenceSolverError as err:
         # Clarabel ended neither solved nor provably infeasible (e.g. AlmostPrimalInfeasible)
@@ -290,7 +307,7 @@ def _discrete(problem, options):
     if options.momentum:
         raise ProblemError(f"momentum: needs the improved network, which is refused: {refused}")
     status, x, details = _tuned_discrete(problem, options)
-    details["network"], details["network_refused"] = "paper", refused
+    details["network_refused"] = refused
     details["message"] += (
         "; the paper's network with steps tuned at the reference optimum (the improved network's setup was "
         f"refused: {refused.split(':')[0]})"
@@ -311,6 +328,7 @@ def _tuned_discrete(problem, options):
     details = {
         "message": result.message,
         "steps": int(result.time),
+        "network": "tuned",
         "scheme": {name: np.asarray(getattr(scheme, name)).tolist() for name in ("step_x", "step_y", "step_z")},
     }
     x, _, _ = split_state(problem, result.u)
@@ -333,8 +351,10 @@ def _fixed(problem, options):
         return _designed_fixed(problem, replace(options, network="improved"))
     except ProblemError as err:
         refused = err
+    if options.momentum:
+        raise ProblemError(f"momentum: needs the improved network, which is refused: {refused}")
     status, x, details = _tuned_fixed(problem, options)
-    details["network"], details["network_refused"] = "paper", str(refused)
+    details["network_refused"] = str(refused)
     details["message"] += (
         f"; the paper's network scaled and stepped at the reference optimum (the improved network's setup was "
         f"refused: {refused.field})"
@@ -356,7 +376,8 @@ def _tuned_fixed(problem, options):
         solver = FixedPointSolver(problem, u_star=ref.state)
     except FormatError as err:
         raise ProblemError(str(err)) from None
-    return fixed_outcome(solver, solver.solve(options.max_steps or DEFAULT_MAX_STEPS))
+    status, x, details = fixed_outcome(solver, solver.solve(options.max_steps or DEFAULT_MAX_STEPS))
+    return status, x, {**details, "network": "tuned"}
 
 
 def _design(problem, network):
@@ -419,15 +440,17 @@ def _unless_diverged(result, x):
 def _designed_fixed(problem, options):
     """The C core set up from the data and the envelope (no solver), its rails and envelope test
     included (``fixedpoint.scaling.design_limits``)."""
+    from circuit.friction import Pyramid
     from fixedpoint.core import DEFAULT_MAX_STEPS, FixedPointSolver
     from fixedpoint.qformat import FormatError
 
+    momentum = isinstance(problem.friction, Pyramid) if options.momentum is None else options.momentum
     try:
-        solver = FixedPointSolver(problem, network=options.network)
+        solver = FixedPointSolver(problem, network=options.network, momentum=momentum)
     except FormatError as err:
         raise ProblemError(str(err)) from None
     status, x, details = fixed_outcome(solver, solver.solve(options.max_steps or DEFAULT_MAX_STEPS))
-    return status, x, {**details, "network": options.network}
+    return status, x, {**details, "network": options.network, "momentum": momentum}
 
 
 def fixed_outcome(solver, result):
@@ -458,4 +481,5 @@ def fixed_outcome(solver, result):
 
 
 _DESIGNED_RUNNERS = {"network": _designed_network, "discrete": _designed_discrete, "fixed": _designed_fixed}
+_TUNED_RUNNERS = {"discrete": _tuned_discrete, "fixed": _tuned_fixed}
 _RUNNERS = {"network": _network, "discrete": _discrete, "reference": _reference, "fixed": _fixed}

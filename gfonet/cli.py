@@ -244,14 +244,25 @@ def _generated(problem, args):
     """(the generated code, which network it holds, why the improved one was refused or ""):
     ``--network`` as given; by default the improved network from the envelope, or, where that
     setup is refused, the paper's network scaled and stepped at the reference optimum."""
+    from circuit.friction import Pyramid
     from fixedpoint.codegen import generate
     from fixedpoint.qformat import FormatError
 
+    if args.network == "tuned":
+        if args.momentum:
+            raise FormatError("momentum: runs on a network set up from the envelope, not on 'tuned'")
+        return generate(problem, args.frac_bits, args.name), "paper network tuned at the optimum", ""
+    momentum = isinstance(problem.friction, Pyramid) if args.momentum is None else args.momentum
+    with_momentum = " with momentum" if momentum else ""
     if args.network is not None:
-        return generate(problem, args.frac_bits, args.name, network=args.network), f"{args.network} network", ""
+        code = generate(problem, args.frac_bits, args.name, network=args.network, momentum=momentum)
+        return code, f"{args.network} network{with_momentum}", ""
     try:
-        return generate(problem, args.frac_bits, args.name, network="improved"), "improved network", ""
+        code = generate(problem, args.frac_bits, args.name, network="improved", momentum=momentum)
+        return code, f"improved network{with_momentum}", ""
     except FormatError as err:
+        if args.momentum:
+            raise FormatError(f"momentum: needs a network set up from the envelope, which is refused: {err}") from None
         refusal = str(err)
     return generate(problem, args.frac_bits, args.name), "paper network tuned at the optimum", refusal
 
@@ -342,10 +353,12 @@ def build_parser():
     )
     solve.add_argument(
         "--network",
-        choices=("improved", "paper"),
+        choices=("improved", "paper", "tuned"),
         default=None,
         help="--method network, discrete or fixed: set the network up from the data and the envelope alone "
-        "(no solver; 'improved' whitens G and gives each contact its own force unit); default: network, "
+        "(no solver; 'improved' whitens G and gives each contact its own force unit), or, for discrete and "
+        "fixed, 'tuned': the paper's network scaled and stepped at the reference optimum (a solver first; "
+        "the finest resolution at this one load); default: network, "
         "discrete and fixed run the improved network where its setup exists (else network runs the "
         "problem as given, discrete and fixed tune their steps at the reference optimum)",
     )
@@ -353,8 +366,9 @@ def build_parser():
         "--momentum",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="--method discrete: momentum and restart on the dual integrators (same equilibria, fewer "
-        "steps); default: on for the improved or designed network with the pyramid or paraboloid",
+        help="--method discrete or fixed: momentum and restart on the dual integrators (same equilibria, "
+        "fewer steps); default: on wherever the network is set up from the envelope and the model allows "
+        "it (discrete: pyramid and paraboloid; fixed: pyramid)",
     )
     solve.add_argument("--json", action="store_true", help="print exactly one strict JSON object, errors too")
     solve.set_defaults(run=cmd_solve)
@@ -384,11 +398,19 @@ def build_parser():
     codegen.add_argument("--name", default="grasp", help="prefix of the generated symbols (default grasp)")
     codegen.add_argument(
         "--network",
-        choices=("improved", "paper"),
+        choices=("improved", "paper", "tuned"),
         default=None,
-        help="set the core up from the data and the design envelope alone (no solver; rails and the "
-        "envelope test in the header); default: the improved network where that setup exists, else the "
-        "paper's network scaled and stepped at the reference optimum",
+        help="improved or paper: set the core up from the data and the design envelope alone (no solver; "
+        "rails and the envelope test in the header); tuned: the paper's network scaled and stepped at the "
+        "reference optimum (the finest resolution at this one load, no envelope); default: the improved "
+        "network where that setup exists, else tuned",
+    )
+    codegen.add_argument(
+        "--momentum",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="the core's momentum and restart on its dual integrators (docs/fixedpoint.md; pyramid, on a "
+        "network set up from the envelope); default: on for the pyramid",
     )
     codegen.set_defaults(run=cmd_codegen)
 

@@ -125,7 +125,7 @@ STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 
 @pytest.mark.parametrize("friction", FIXED_FRICTIONS)
 def test_solve_fixed_matches_the_reference(capsys, paper_file, friction):
-    code, report = run_json(capsys, paper_file, "--friction", friction, "--method", "fixed")
+    code, report = run_json(capsys, paper_file, "--friction", friction, "--method", "fixed", "--network", "tuned")
     assert code == 0 and report["status"] == "solved"
     assert report["format"] == "Q7.24" and report["saturations"] == 0 and report["steps"] > 0
     x_ref = reference_solve(paper_example(friction)).x
@@ -204,7 +204,7 @@ def test_codegen_compiles_runs_and_matches_the_optimum(capsys, tmp_path, frictio
     problem = paper_example(friction)
     problem_file = tmp_path / "problem.json"
     problem.save(problem_file)
-    assert codegen(capsys, problem_file, tmp_path / "out", "--frac-bits", frac_bits) == 0
+    assert codegen(capsys, problem_file, tmp_path / "out", "--frac-bits", frac_bits, "--network", "tuned") == 0
     code, stdout, x = compile_and_run(tmp_path / "out", frac_bits)
     assert code == 0, stdout
     assert stdout.startswith("converged") and f"0 saturations (Q{31 - frac_bits}.{frac_bits})" in stdout
@@ -389,6 +389,28 @@ def test_codegen_from_the_envelope_compiles_runs_and_converts_with_integers_only
     raw = integer_units(setup, 24).wrench_to_core(micro)
     want = setup.scaling.wrench(micro * 1e-6) * 2**24
     assert np.all(np.abs(raw - want) <= 6 + 1e-6 * np.abs(want))
+
+
+def test_codegen_defaults_to_the_envelope_setup_with_momentum_and_falls_back_saying_why(capsys, tmp_path, paper_file):
+    from circuit.grasps import real_grasp
+
+    rng = np.random.default_rng(21)
+    problem = real_grasp(rng, 4, "pyramid:20", "box")
+    while not _designed(problem):
+        problem = real_grasp(rng, 4, "pyramid:20", "box")
+    problem_file = tmp_path / "grasp.json"
+    problem.save(problem_file)
+    assert main(["codegen", str(problem_file), "--out", str(tmp_path / "default")]) == 0
+    assert "improved network with momentum" in capsys.readouterr().out
+    header = (tmp_path / "default" / "grasp_problem.h").read_text()
+    assert ".momentum = 1" in header and ".envelope = grasp_envelope" in header
+    assert main(["codegen", str(problem_file), "--out", str(tmp_path / "plain"), "--no-momentum"]) == 0
+    assert ".momentum" not in (tmp_path / "plain" / "grasp_problem.h").read_text()
+    # the paper's paraboloid example cannot hold every load of its default envelope: the tuned setup
+    assert main(["codegen", str(paper_file), "--out", str(tmp_path / "paper")]) == 0
+    out, err = capsys.readouterr()
+    assert "paper network tuned at the optimum" in out and "improved network's setup was refused (envelope" in err
+    assert ".envelope" not in (tmp_path / "paper" / "grasp_problem.h").read_text()
 
 
 def _designed(problem) -> bool:

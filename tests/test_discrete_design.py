@@ -126,10 +126,28 @@ def test_solve_runs_the_paper_network_where_the_envelope_setup_is_refused(method
     with pytest.raises(ProblemError):
         design(problem)
     result = gfonet.solve(problem, method=method)
-    assert result.diagnostics["network"] == "paper" and "setup was refused" in result.message
+    assert result.diagnostics["network"] == {"network": "paper", "discrete": "tuned"}[method]
+    assert "setup was refused" in result.message
     assert result.diagnostics["network_refused"].startswith(("contacts:", "envelope:"))
     with pytest.raises(ProblemError, match="momentum"):
         gfonet.solve(problem, method="discrete", momentum=True)
+
+
+def test_solve_fixed_runs_the_envelope_setup_with_momentum_by_default_on_the_pyramid(request):
+    problem, _ = _pyramid_grasp()
+    ref = reference_solve(problem)
+    request.getfixturevalue("no_solver")
+    result = gfonet.solve(problem, method="fixed")
+    assert result.status == "solved", result.message
+    assert result.diagnostics["network"] == "improved" and result.diagnostics["momentum"] is True
+    plain = gfonet.solve(problem, method="fixed", momentum=False)
+    assert plain.status == "solved" and plain.diagnostics["momentum"] is False
+    for answer in (result, plain):
+        assert np.linalg.norm(answer.forces.ravel() - ref.x) <= CORE_FORCE_TOL * np.linalg.norm(ref.x)
+    with pytest.raises(ProblemError, match="friction"):  # the core's momentum: the pyramid only
+        gfonet.solve(problem.with_friction("paraboloid"), method="fixed", network="improved", momentum=True)
+    with pytest.raises(InputError, match="momentum"):
+        gfonet.solve(problem, method="reference", momentum=True)
 
 
 def test_solve_discrete_runs_the_improved_network_with_momentum_by_default(request):
@@ -149,6 +167,21 @@ def test_solve_refuses_a_network_for_other_methods():
     problem, _ = _pyramid_grasp()
     with pytest.raises(InputError, match="network"):
         gfonet.solve(problem, method="reference", network="improved")
+    with pytest.raises(InputError, match="network.*'tuned'"):
+        gfonet.solve(problem, method="network", network="tuned")
+    with pytest.raises(InputError, match="network"):
+        gfonet.solve(problem, method="fixed", network="best")
+    with pytest.raises(InputError, match="momentum"):
+        gfonet.solve(problem, method="fixed", network="tuned", momentum=True)
+
+
+def test_solve_tuned_runs_the_paper_network_stepped_at_the_optimum():
+    problem, _ = _pyramid_grasp()
+    ref = reference_solve(problem)
+    for method in ("discrete", "fixed"):
+        result = gfonet.solve(problem, method=method, network="tuned")
+        assert result.status == "solved" and result.diagnostics["network"] == "tuned", result.message
+        assert np.linalg.norm(result.forces.ravel() - ref.x) <= 1e-5 * np.linalg.norm(ref.x)
 
 
 def test_core_setup_from_the_envelope_calls_no_solver_and_does_not_saturate(request):
