@@ -15,8 +15,8 @@ brackets those of them whose 36 probe loads the reference holds:
   (circuit.preconditioning.design, no solver), and ``improved + momentum``, the improved
   network's map with momentum and restart on its dual integrators (circuit.acceleration);
 - the float map's steps until the relative force error is <= 1e-6 (cold start, cap MAX_STEPS),
-  setup time of each rule, the C core (Q7.24; tuned at the optimum, and improved from the
-  envelope alone) time per cold solve and its error;
+  setup time of each rule, the C core (Q7.24; tuned at the optimum, improved from the envelope
+  alone, and improved with the core's momentum, the pyramid only) time per cold solve and its error;
 - Clarabel, ECOS (both models) and OSQP (pyramid) times and relative force errors against the
   refined reference;
 - ``gfonet.solve(problem, 'network')`` as a user runs it (continuous time, default weights) on the
@@ -235,15 +235,19 @@ def grasp_row(problem: GraspProblem, ref, index: int = 0) -> dict:
     return row
 
 
-CORE_SETUPS = ("tuned", "improved")
+CORE_SETUPS = ("tuned", "improved", "improved + momentum")
 NETWORK_GRASPS = 5  # per cell: the continuous-time method runs on the first five (seconds each)
 LOOP_GRASPS = 3  # per setup: the first m = 4 grasps the setup accepts
+
+
+def _core_key(setup: str) -> str:
+    return {"tuned": "core", "improved": "core_improved", "improved + momentum": "core_momentum"}[setup]
 
 
 def core_row(problem: GraspProblem, ref, setup: str) -> dict:
     """One cold solve of the C core (Q7.24) in ``setup``: its time, its error against the reference
     and whether it converged; nan and False where the setup is refused."""
-    key = "core" if setup == "tuned" else f"core_{setup}"
+    key = _core_key(setup)
     try:
         solver = _loop_solver(problem, ref, setup)
         t, result = timed(solver.solve, repeats=3)
@@ -320,7 +324,7 @@ def peer_table(rows_by_cell) -> list[str]:
             (lambda key, rows=rows: _summary(rows, key, max)),
         )
         for setup in CORE_SETUPS:
-            key = "core" if setup == "tuned" else f"core_{setup}"
+            key = _core_key(setup)
             ok = sum(r[f"{key}_ok"] for r in rows)
             tried = sum(np.isfinite(r[f"{key}_time"]) for r in rows)
             lines.append(
@@ -350,7 +354,7 @@ def network_method_table(rows_by_cell) -> list[str]:
 
 LOOP_TOL = 1e-4  # a control tick is done when the forces are this close (relative) to the new optimum
 LOOP_STEP_CAP = 5_000  # steps a tick may take before it counts as diverged (error > 1e-2) or slow
-SETUPS = ("tuned", "improved")
+SETUPS = CORE_SETUPS
 LOOP_GRASPS = 3  # per setup: the first m = 4 grasps the setup accepts
 
 
@@ -359,7 +363,7 @@ def _loop_solver(problem: GraspProblem, ref, setup: str):
 
     if setup == "tuned":
         return FixedPointSolver(problem, u_star=ref.state)
-    return FixedPointSolver(problem, network=setup)
+    return FixedPointSolver(problem, network="improved", momentum=setup == "improved + momentum")
 
 
 def _tick(solver, truth) -> tuple[int, float, bool]:
@@ -473,7 +477,8 @@ def main(argv=None) -> int:
             "",
             *network_method_table(cells),
             "",
-            "### Control loop (C core; m = 4; tuned at the optimum, or improved from the envelope with rails)",
+            "### Control loop (C core; m = 4; tuned at the optimum, or improved from the envelope with rails, "
+            "without and with the core's momentum)",
             "",
             *loop_table({k: v for k, v in loops.items() if v}),
         ]
