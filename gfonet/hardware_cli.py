@@ -47,6 +47,13 @@ def _add_scaling(parser):
     )
     parser.add_argument("--series", default="E96", help="resistor E-series: E12, E24, E48, E96 (default E96)")
     parser.add_argument("--friction", help="override the problem's model: paraboloid, cone or pyramid:K")
+    parser.add_argument(
+        "--network",
+        default="auto",
+        choices=["auto", "improved", "paper"],
+        help="improved: the improved network's weights where its envelope setup exists, else the paper's "
+        "(said in a note); paper: the paper's weights; auto (default): paper for the paraboloid, improved else",
+    )
 
 
 def _answering_cannot_hold(command):
@@ -88,7 +95,7 @@ def _design(args, strict=True):
     # the circuit commands bound the size by their contacts (below), not by the integrators
     limits.check_simulated(problem.state_size, problem.mu, "problem", max_state=None)
     limits.check_size(problem.m, limits.MAX_CIRCUIT_CONTACTS, "contacts", "contacts (for the circuit commands)")
-    d = design(problem, scaling, args.series, strict=strict)
+    d = design(problem, scaling, args.series, strict=strict, network=args.network)
     print(design_report(d), file=sys.stderr if getattr(args, "json", False) else sys.stdout)
     return d
 
@@ -148,7 +155,7 @@ def cmd_netlist(args):
     except SpiceError as err:
         print(f"gfonet: ngspice: {err}", file=sys.stderr)
         return EXIT_FAILED
-    x = result.final[: 3 * d.problem.m]
+    x = d.forces(result.final[: 3 * d.problem.m])
     print(f"ngspice ran in {result.seconds:.2f} s, {len(result.t)} time points; final forces (N):")
     print(" ".join(f"{v:.9f}" for v in x))
     if comparison is None:

@@ -26,22 +26,31 @@ from circuit.reference import reference_solve
 from gfonet.cli import main
 
 GRASPS = [g for g in real_grasps(12, seed=3) if reference_solve(g).status == "optimal"][:3]
+# pyramid:20 grasps of the sweep's generator (seed 12) that the improved network builds: m = 4 and 5
+PYRAMID_GRASPS = [real_grasps(3, seed=12, friction="pyramid:20")[k] for k in (1, 2)]
 
 
-@pytest.mark.parametrize("grasp", GRASPS + [sphere_1kg_4_contacts("pyramid:20")], ids=lambda g: f"m{g.m}")
+@pytest.mark.parametrize(
+    "grasp",
+    GRASPS + PYRAMID_GRASPS + [sphere_1kg_4_contacts("pyramid:20")],
+    ids=lambda g: f"{g.friction.name}-m{g.m}",
+)
 def test_real_part_netlist_settles_at_the_optimum(grasp):
     d = design(grasp, Scaling(friction_margin=0.1))  # no other flags: every value chosen for the grasp
+    assert d.network_name == ("paper" if grasp.friction.name == "paraboloid" else "improved")
     text = netlist(d, "opamp")
     assert "opamp vos=" in text and "ad633" in text.lower() and "D1N4148" in text
     comparison = against_optimum(d, run(d, text))
     # the real parts' own error (diode leakage, finite gain) is far inside the Monte Carlo's budget
-    assert comparison.force_error < 2e-3, comparison.text()
-    assert 0 < comparison.settle_seconds < 0.6 * 600 / d.scaling.lam
+    # (a few per cent); a pyramid:20 grasp has the leakage of 20 rectifiers per contact (measured:
+    # 2.2e-3 at m = 4, 9.8e-3 at m = 5; its Monte Carlo's 99th percentile is 6e-2 at m = 4)
+    assert comparison.force_error < (2e-3 if grasp.friction.name == "paraboloid" else 2e-2), comparison.text()
+    assert comparison.settled and comparison.settle_seconds > 0, comparison.text()  # within 80 % of the run
 
 
 def test_bom_covers_every_weight_and_processor():
-    for p in (paper_example(), paper_example("pyramid:20"), sphere_1kg_4_contacts()):
-        d = design(p)
+    for p in (paper_example(), paper_example("pyramid:20"), sphere_1kg_4_contacts(), sphere_1kg_4_contacts("cone")):
+        d = design(p)  # the paper's weights for the paraboloid, the improved network's for the others
         lines = bill_of_materials(d)
         resistors = sum(line.quantity for line in lines if line.category == "resistor")
         stages = {"paraboloid": 3, "cone": 3}.get(p.friction.name, 3 + p.friction.per_contact) * p.m
@@ -52,6 +61,29 @@ def test_bom_covers_every_weight_and_processor():
         assert all(line.part and line.quantity > 0 for line in lines)
         header = bom_csv(d).splitlines()[0]
         assert header.startswith("Line,Quantity,Manufacturer,Manufacturer Part Number")
+
+
+def test_the_improved_network_is_built_by_default_and_the_paper_weights_on_request():
+    pyramid = paper_example("pyramid:20")
+    d = design(pyramid)
+    assert d.network_name == "improved" and not d.notes
+    # the whitening is on the DAC side: the load inputs are L^-1 f_ext, the z weights L^-1 G S
+    pre = d.network.preconditioner
+    np.testing.assert_allclose(d.load_map() @ pyramid.wrench, d.problem.wrench, atol=1e-12)
+    in_units = components.circuit_problem_of(pyramid, 0.0)  # lengths in the circuit's unit, G as given
+    np.testing.assert_allclose(pre.whitening @ d.problem.G, in_units.G * np.repeat(pre.contact_scale, 3), atol=1e-12)
+    np.testing.assert_allclose(pre.whitening @ d.problem.wrench, in_units.wrench, atol=1e-12)
+    dac = next(line for line in bill_of_materials(d) if line.category == "DAC")
+    assert "L^-1 f_ext" in dac.role
+    assert design(pyramid, network="paper").network_name == "paper"
+    # the paraboloid: the paper's weights by default; asked for the improved network, which the
+    # envelope setup refuses on the paper's example, it says so and builds the paper's
+    assert design(paper_example()).network_name == "paper"
+    refused = design(paper_example(), network="improved")
+    assert refused.network_name == "paper"
+    assert refused.notes == ["network: the paper's weights (the improved network's setup was refused: envelope)"]
+    with pytest.raises(ProblemError, match="network: expected one of auto, improved, paper"):
+        design(pyramid, network="fast")
 
 
 def test_an_unresistible_grasp_is_refused_as_such():

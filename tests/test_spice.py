@@ -21,6 +21,7 @@ from circuit.simulate import settle, simulate
 from circuit.testing import resistible_grasps
 
 TARGET = 1e-6  # relative force error of the behavioural netlist (docs/hardware.md)
+TRANSIENT_AGREEMENT = 5e-5  # ngspice's transient against circuit.simulate, relative to the largest state
 
 
 def generated_grasp(seed, m, friction):
@@ -52,11 +53,11 @@ def test_behavioural_paper_example_settles_to_the_optimum():
 
 
 def settles_in_ngspice_to_the_optimum(p):
-    settled = settle(p, lam=1.0, tol=1e-9)  # only to know how long to run ngspice
+    d = design(p, strict=False)  # the improved network where its setup exists, else the paper's
+    settled = settle(d.problem, lam=1.0, tol=1e-9)  # only to know how long to run ngspice
     assert settled.success
-    d = design(p, strict=False)
     result = simulate_spice(d, t_end=1.5 * settled.time / d.scaling.lam)
-    assert relative_error(result.final[: 3 * p.m], reference_solve(p).x) <= TARGET
+    assert relative_error(d.forces(result.final[: 3 * p.m]), reference_solve(p).x) <= TARGET
 
 
 @pytest.mark.parametrize("seed, m, friction", [(3, 10, "paraboloid")])
@@ -73,29 +74,37 @@ def test_behavioural_grasps_of_the_testing_kit_settle_to_the_optimum(p):
 def test_behavioural_cone_settles_to_the_float_models_equilibrium():
     # the reference solves the exact cone; the network (float and netlist) the smoothed one
     p = generated_grasp(2, 7, "cone")
-    settled = settle(p, lam=1.0, tol=1e-11)
     d = design(p, strict=False)
+    settled = settle(d.problem, lam=1.0, tol=1e-11)
     result = simulate_spice(d, t_end=1.5 * settled.time / d.scaling.lam)
-    assert relative_error(result.final[:21], settled.u[:21]) <= TARGET
+    assert relative_error(d.forces(result.final[:21]), d.forces(settled.u[:21])) <= TARGET
 
 
 def test_transient_agrees_with_the_continuous_simulation():
-    p = paper_example()
-    d = design(p)
-    result = simulate_spice(d, t_end=0.1)  # 100 time constants of the start-up from zero
-    reference = simulate(p, (0.0, 0.1), lam=d.scaling.lam).sol(result.t).T
-    assert result.t[-1] == pytest.approx(0.1)
-    assert np.abs(result.states - reference).max() <= 2e-5 * p.force_scale
+    for p in (paper_example(), paper_example("pyramid:6")):  # the paper's weights, the improved network's
+        d = design(p)
+        result = simulate_spice(d, t_end=0.1)  # 100 time constants of the start-up from zero
+        reference = simulate(d.problem, (0.0, 0.1), lam=d.scaling.lam).sol(result.t).T
+        assert result.t[-1] == pytest.approx(0.1)
+        # ngspice switches the rectifiers at slightly other times than the float model: 5e-5 of the largest state
+        assert np.abs(result.states - reference).max() <= TRANSIENT_AGREEMENT * np.abs(reference).max()
+
+
+def circuit_load(d):
+    """The paper's moving load as the circuit's load inputs (the improved network's are L^-1 f_ext)."""
+    to_inputs = d.load_map()
+    return lambda t: to_inputs @ paper_wrench(paper_theta(t))
 
 
 def test_moving_load_transient_agrees_with_the_continuous_simulation():
-    p = paper_example()
-    d = design(p)
-    result = simulate_spice(d, t_end=2.0, load="paper")
-    reference = simulate(p, (0.0, 2.0), lam=d.scaling.lam, wrench=lambda t: paper_wrench(paper_theta(t)))
-    assert np.abs(result.states - reference.sol(result.t).T).max() <= 2e-5 * p.force_scale
-    # the load moved: the final forces differ from the static optimum at theta = 0
-    assert relative_error(result.final[:9], reference_solve(p).x) > 1e-3
+    for p in (paper_example(), paper_example("pyramid:6")):  # the paper's weights, the improved network's
+        d = design(p)
+        result = simulate_spice(d, t_end=2.0, load="paper")
+        reference = simulate(d.problem, (0.0, 2.0), lam=d.scaling.lam, wrench=circuit_load(d))
+        expected = reference.sol(result.t).T
+        assert np.abs(result.states - expected).max() <= TRANSIENT_AGREEMENT * np.abs(expected).max()
+        # the load moved: the final forces differ from the static optimum at theta = 0
+        assert relative_error(d.forces(result.final[:9]), reference_solve(p).x) > 1e-3
 
 
 def predicted_equilibrium(d, parts):

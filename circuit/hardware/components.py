@@ -50,6 +50,9 @@ import numpy as np
 from circuit.blocks import NonIdeal
 from circuit.diagram import fig1_diagram, inventory, nonzero_weights
 from circuit.envelope import LoadEnvelope
+from circuit.preconditioning import Design as NetworkDesign
+from circuit.preconditioning import design as network_design
+from circuit.preconditioning import envelope_vertices
 from circuit.problem import GraspProblem, ProblemError
 
 # --- E-series ----------------------------------------------------------------------------------
@@ -265,6 +268,33 @@ class Design:
     dropped: list[tuple[str, str, float]] = field(default_factory=list)  # (integrator, source, weight)
     notes: list[str] = field(default_factory=list)
     rail_report: RailReport | None = None  # the automatic design's rail check under the problem's load
+    # the improved network's change of variables (circuit.preconditioning), None for the paper's weights
+    network: NetworkDesign | None = None
+
+    @property
+    def network_name(self) -> str:
+        return "paper" if self.network is None else self.network.network
+
+    def forces(self, x) -> np.ndarray:
+        """The circuit's x outputs (..., 3m) in newtons: x = S x~ for the improved network (the
+        per-contact units are the output scaling of the ADC side), as they are for the paper's."""
+        x = np.asarray(x, dtype=float)
+        return x if self.network is None else self.network.preconditioner.forces(x)
+
+    def load_map(self) -> np.ndarray:
+        """The 6 x 6 matrix from a physical load f_ext (N, N m) to the circuit's load inputs (the
+        DAC side): torques in N per length unit, then the whitening L^-1 of the improved network."""
+        unit = length_unit(self.grasp)
+        to_units = np.diag([1.0, 1.0, 1.0, 1.0 / unit, 1.0 / unit, 1.0 / unit])
+        if self.network is None:
+            return to_units
+        return np.linalg.solve(self.network.preconditioner.whitening, to_units)
+
+    def optimum_forces(self) -> np.ndarray:
+        """The reference optimum of the circuit's problem in newtons (a check only)."""
+        from circuit.reference import reference_solve
+
+        return self.forces(reference_solve(self.problem).x)
 
     @property
     def volts_per_newton(self) -> float:
@@ -306,10 +336,30 @@ def peak_estimate(problem: GraspProblem) -> float:
     return max(friction * z_bound.max(), friction * x_bound.max(), env.max_force, env.max_torque)
 
 
-def automatic_volts_per_newton(problem: GraspProblem, rail: float) -> float:
+def automatic_volts_per_newton(problem: GraspProblem, rail: float, network: NetworkDesign | None = None) -> float:
     """The largest 'round' V/N (1, 2, 5 per decade, rounded down) that keeps PEAK_SAFETY times
-    ``peak_estimate`` within HEADROOM of the rails: as large as fits, so that offsets matter least."""
-    return _round_down_125(HEADROOM * rail / (PEAK_SAFETY * peak_estimate(problem)))
+    the peak estimate within HEADROOM of the rails: as large as fits, so that offsets matter least.
+    The paper's weights take ``peak_estimate``; the improved network its design's bounds on x~ and
+    g~ over the whole envelope and its largest load input, which bound the optimum's signals and so
+    need no safety factor (its bounds on y~ and z~ are loose by orders of magnitude: the rail
+    check measures those, and the transients)."""
+    if network is None:
+        peak = PEAK_SAFETY * peak_estimate(problem)
+    else:  # bounds, not an estimate: no safety factor (the rail check lowers a for a transient)
+        peak = improved_peak_estimate(network, problem.design_envelope)
+    return _round_down_125(HEADROOM * rail / peak)
+
+
+def improved_peak_estimate(network: NetworkDesign, envelope: LoadEnvelope) -> float:
+    """The improved network's largest x~ and g~ at an optimum of any envelope load (its
+    ``signal_bound``) and its largest load input L^-1 f over the envelope's vertices."""
+    x_max, _, _, g_max = network.signal_bound
+    return max(x_max, g_max, load_input_bound(network, envelope))
+
+
+def load_input_bound(network: NetworkDesign, envelope: LoadEnvelope) -> float:
+    """The largest |L^-1 f| component over the vertices of a polytope containing the envelope."""
+    return float(np.abs(network.preconditioner.wrench(envelope_vertices(envelope))).max())
 
 
 def _weight_magnitudes(problem: GraspProblem) -> np.ndarray:
@@ -377,8 +427,19 @@ def check_holdable(problem: GraspProblem) -> None:
         )
 
 
-def design(problem: GraspProblem, scaling: Scaling | None = None, series: str = "E96", strict: bool = True) -> Design:
+def design(
+    problem: GraspProblem,
+    scaling: Scaling | None = None,
+    series: str = "E96",
+    strict: bool = True,
+    network: str = "auto",
+) -> Design:
     """Every component of the op-amp circuit for ``problem``; refuses impossible choices.
+
+    ``network`` 'improved' builds the improved network of docs/float_model.md (the same circuit
+    with other weights, ``circuit.preconditioning.design``) where its envelope setup exists, else
+    the paper's weights with a note saying why; 'paper' builds the paper's weights; 'auto' (the
+    default) is 'paper' for the paraboloid and 'improved' else (HARDWARE_NETWORKS).
 
     Volts per newton and C are chosen for the grasp and its load envelope unless ``scaling`` sets
     them; an automatic volts per newton is then checked by ``rail_check`` (the float circuit from
@@ -391,14 +452,15 @@ def design(problem: GraspProblem, scaling: Scaling | None = None, series: str = 
     if not isinstance(problem, GraspProblem):
         raise ProblemError(f"problem: expected a GraspProblem, got {type(problem).__name__}")
     scaling = (scaling or Scaling()).checked()
-    d = _design(problem, scaling, series, strict)
+    check_hardware_network(network)
+    d = _design(problem, scaling, series, strict, network)
     if scaling.volts_per_newton is not None or scaling.volts_per_multiplier is not None:
         return d
     d.rail_report = report = rail_check(d)
     if report.ok:
         return d
     fitting = _round_down_125(report.best_volts_per_newton)
-    lowered = _design(problem, replace(scaling, volts_per_newton=fitting), series, strict)
+    lowered = _design(problem, replace(scaling, volts_per_newton=fitting), series, strict, network)
     lowered.rail_report = report.rescaled(fitting)
     lowered.notes.append(
         f"volts per newton: {d.volts_per_newton:g} V/N (from the load envelope) would put nodes near the rails "
@@ -413,7 +475,32 @@ def _round_down_125(value: float) -> float:
     return max(step * decade for step in (1.0, 2.0, 5.0) if step * decade <= value * (1 + 1e-12))
 
 
-def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool) -> Design:
+# What ``design`` builds by default: 'auto' is the improved network for the pyramid and the cone and
+# the paper's weights for the paraboloid. In continuous time (one RC for every integrator) the improved
+# paraboloid network settled slower than the paper's on every seeded real grasp where its setup exists
+# (docs/hardware.md, "Which network"); on the pyramid it settles faster.
+HARDWARE_NETWORKS = ("auto", "improved", "paper")
+
+
+def check_hardware_network(network: str) -> str:
+    if network not in HARDWARE_NETWORKS:
+        raise ProblemError(f"network: expected one of {', '.join(HARDWARE_NETWORKS)}, got {network!r}")
+    return network
+
+
+def built_network(circuit_problem: GraspProblem, network: str) -> tuple[NetworkDesign | None, str | None]:
+    """The improved network's design for the circuit's problem, or (None, why) when it is refused
+    (or not asked for): the circuit then takes the paper's weights."""
+    if network == "paper" or (network == "auto" and circuit_problem.friction.name == "paraboloid"):
+        return None, None
+    try:
+        return network_design(circuit_problem, "improved"), None
+    except ValueError as err:  # the envelope's bounds could not be built (named by field)
+        field_name = getattr(err, "field", "envelope")
+        return None, f"network: the paper's weights (the improved network's setup was refused: {field_name})"
+
+
+def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool, network: str = "auto") -> Design:
     """``design`` with the volts per newton from the load envelope (or the designer's)."""
     if series not in E_SERIES:
         raise ProblemError(f"series: expected one of {', '.join(E_SERIES)}, got {series!r}")
@@ -433,8 +520,14 @@ def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool) 
             f"{margin:.2%}: this grasp needs nearly all its friction and the built circuit may slip"
         )
         scaling = replace(scaling, friction_margin=margin)
+    made, refused = built_network(circuit_problem, network)
+    if refused:
+        notes.append(refused)
+    envelope = circuit_problem.design_envelope
+    if made is not None:  # the same circuit with the improved network's weights
+        circuit_problem = made.problem
     if scaling.volts_per_newton is None:
-        scaling = replace(scaling, volts_per_newton=automatic_volts_per_newton(circuit_problem, scaling.rail))
+        scaling = replace(scaling, volts_per_newton=automatic_volts_per_newton(circuit_problem, scaling.rail, made))
     capacitor = _choose_capacitor(scaling, circuit_problem)
     scaling = replace(scaling, capacitor=capacitor)
     r0 = 1.0 / (scaling.lam * capacitor)
@@ -444,7 +537,8 @@ def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool) 
             f"{R_MIN:g}..{R_MAX:g} ohm; choose another capacitor or lam"
         )
     a = float(scaling.volts_per_newton)  # type: ignore[arg-type]
-    load = a * max(np.abs(circuit_problem.wrench).max(), circuit_problem.design_envelope.max_force)
+    largest_load = envelope.max_force if made is None else load_input_bound(made, envelope)
+    load = a * max(np.abs(circuit_problem.wrench).max(), largest_load)
     if load >= scaling.rail:
         raise ProblemError(
             f"volts_per_newton: the load alone needs {load:.3g} V (|f_ext| at {a:g} V/N) but the rails are "
@@ -504,7 +598,18 @@ def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool) 
         )
     per_contact = {"paraboloid": 4, "cone": 5}.get(circuit_problem.friction.name, 0)
     return Design(
-        circuit_problem, scaling, capacitor, r0, resistors, inverted, series, per_contact, problem, dropped, notes
+        circuit_problem,
+        scaling,
+        capacitor,
+        r0,
+        resistors,
+        inverted,
+        series,
+        per_contact,
+        problem,
+        dropped,
+        notes,
+        network=made,
     )
 
 
@@ -771,6 +876,9 @@ def rail_check(d: Design, wrench=None, t_end: float | None = None, samples: int 
     t_end = 600.0 / lam if t_end is None else float(t_end)
     t = np.linspace(0.0, t_end, samples)
     # peaks to a few digits: a loose tolerance (the default 1e-10 is for settled forces) is 10 times faster
+    if wrench is not None:  # a physical load in time: the circuit's load inputs (``Design.load_map``)
+        physical_wrench, to_inputs = wrench, d.load_map()
+        wrench = lambda s: to_inputs @ physical_wrench(s)  # noqa: E731
     sol = simulate(p, (0.0, t_end), lam, wrench=wrench, t_eval=t, rtol=RAIL_RTOL, atol=RAIL_RTOL * p.force_scale)
     u = sol.y.T
     wrench_of_t = (lambda s: p.wrench) if wrench is None else wrench
@@ -903,7 +1011,8 @@ def bill_of_materials(d: Design) -> list[BomLine]:
             "16 bit +-10 V",
             "-",
             catalogue.packages(n_sources, catalogue.DAC_CHANNELS),
-            f"the load inputs a f_ext (6) and a q ({n_sources - 6})",
+            f"the load inputs a f_ext (6) and a q ({n_sources - 6})"
+            + ("" if d.network is None else "; f_ext whitened, L^-1 f_ext, by the controller before the DACs"),
             catalogue.DAC.maker,
         ),
         BomLine(
@@ -921,7 +1030,8 @@ def bill_of_materials(d: Design) -> list[BomLine]:
             "16 bit +-10.24 V",
             "-",
             catalogue.packages(3 * m, catalogue.ADC_CHANNELS),
-            f"reads the {3 * m} force outputs x",
+            f"reads the {3 * m} force outputs x"
+            + ("" if d.network is None else " (newtons: contact i's volts times s_i / a, its force unit)"),
             catalogue.ADC.maker,
         ),
         BomLine("power", catalogue.SUPPLY.part, "+-15 V", "-", 1, "analog rails", catalogue.SUPPLY.maker),
@@ -965,7 +1075,8 @@ def bom_table(d: Design) -> str:
     out = [
         f"Bill of materials: m = {d.problem.m}, friction {d.problem.friction.name}; lam = {s.lam:g} 1/s, "
         f"C = {_si(d.capacitor, 'F')}, R0 = {_si(d.r0, 'ohm')}, {d.volts_per_newton:g} V/N, rails +-{s.rail:g} V, "
-        f"friction margin {s.friction_margin:.0%} (forces designed for mu * {1 - s.friction_margin:g})"
+        f"friction margin {s.friction_margin:.0%} (forces designed for mu * {1 - s.friction_margin:g})",
+        network_line(d),
     ]
     out += ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in [header] + rows]
     out.append("")
@@ -974,6 +1085,18 @@ def bom_table(d: Design) -> str:
         out.append(f"  {item:<52} paper {paper:<16} built {ours}")
     out += [f"note: {n}" for n in d.notes]
     return "\n".join(out)
+
+
+def network_line(d: Design) -> str:
+    """Which weights the circuit builds, and the units of its signals."""
+    if d.network is None:
+        return f"network: the paper's weights (equation (4) as given); x and z in volts at {d.volts_per_newton:g} V/N"
+    units = ", ".join(f"{s:.3g}" for s in d.network.preconditioner.contact_scale)
+    return (
+        "network: improved (docs/float_model.md): the same circuit with whitened equilibrium rows L^-1 G S "
+        f"(weights of the z integrators; the load inputs are L^-1 f_ext) and per-contact force units s = [{units}] N "
+        f"(weights of the x integrators; a force is s_i X / a at the outputs), a = {d.volts_per_newton:g} V per unit"
+    )
 
 
 CSV_HEADER = ["Line", "Quantity", "Manufacturer", "Manufacturer Part Number", "Value", "Tolerance", "Category", "Role"]

@@ -117,13 +117,23 @@ def _load_lines(d: Design, load) -> list[str]:
     if load == "constant":
         lines += [f"Vf{r + 1} f{r + 1} 0 DC {_num(a * p.wrench[r])}" for r in range(6)]
     elif load == "paper":
+        # f_ext = (0, fc sin wt, m g + fc cos wt, 0, 0, 0), through the circuit's load map (the
+        # improved network's whitening mixes it into every channel)
         fc, rate = PAPER_CENTRIPETAL_FORCE, PAPER_ANGULAR_RATE
-        lines += [
-            "Vf1 f1 0 DC 0",
-            f"Bf2 f2 0 V={_num(a * fc)}*sin({_num(rate)}*time)",
-            f"Bf3 f3 0 V={_num(a * PAPER_MASS * PAPER_GRAVITY)}+{_num(a * fc)}*cos({_num(rate)}*time)",
-        ]
-        lines += [f"Vf{r} f{r} 0 DC 0" for r in (4, 5, 6)]
+        to_inputs = d.load_map()
+        steady, sine, cosine = (
+            a * to_inputs[:, 2] * PAPER_MASS * PAPER_GRAVITY,
+            a * to_inputs[:, 1] * fc,
+            a * to_inputs[:, 2] * fc,
+        )
+        for r in range(6):
+            if sine[r] == 0 and cosine[r] == 0:
+                lines.append(f"Vf{r + 1} f{r + 1} 0 DC {_num(steady[r])}")
+                continue
+            lines.append(
+                f"Bf{r + 1} f{r + 1} 0 V={_num(steady[r])}+{_num(sine[r])}*sin({_num(rate)}*time)"
+                f"+{_num(cosine[r])}*cos({_num(rate)}*time)"
+            )
     else:
         raise ProblemError(f"load: expected 'constant' or 'paper', got {load!r}")
     return lines
@@ -397,11 +407,10 @@ class OptimumComparison:
 
 
 def against_optimum(d: Design, result: SpiceResult) -> OptimumComparison:
-    from circuit.reference import reference_solve
-
+    """The run's forces in newtons (``Design.forces``) against the optimum's."""
     n_x = 3 * d.problem.m
-    x_star = np.asarray(reference_solve(d.problem).x, dtype=float)  # design() checked it exists
-    x = result.states[:, :n_x]
+    x_star = d.optimum_forces()  # design() checked it exists
+    x = d.forces(result.states[:, :n_x])
     final = x[-1]
     away = np.linalg.norm(x - final, axis=1) > SETTLE_SHARE * np.linalg.norm(final)
     last_away = int(np.nonzero(away)[0].max()) + 1 if away.any() else 0

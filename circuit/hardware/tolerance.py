@@ -29,7 +29,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from circuit.diagram import fig1_diagram
-from circuit.hardware.components import Design, Parts, length_unit, nominal_parts, opamp_nonideal
+from circuit.hardware.components import Design, Parts, length_unit, network_line, nominal_parts, opamp_nonideal
 from circuit.hardware.parts import AD633, OPA4192
 from circuit.network import network_rhs
 from circuit.problem import ProblemError
@@ -453,10 +453,11 @@ def monte_carlo(
     p = d.problem
     parts = sample_parts(d, tol, int(samples), np.random.default_rng(seed), resistors_in)
     u, settled, settle_time, diverged, h = run_batch(d, parts, settle_tol, max_time, progress)
-    x = u[:, : 3 * p.m]
-    x_star = _optimum(p)
+    x = d.forces(u[:, : 3 * p.m])  # newtons, whichever network the circuit builds
+    x_star = d.forces(_optimum(p))
     force_error = np.linalg.norm(x - x_star, axis=1) / np.linalg.norm(x_star)
-    equilibrium = np.linalg.norm(x @ p.G.T + p.wrench, axis=1) / p.force_scale
+    grasp = d.grasp
+    equilibrium = np.linalg.norm(x @ grasp.G.T + grasp.wrench, axis=1) / grasp.force_scale
     at_rail = saturated(d, parts, np.where(diverged[:, None], 0.0, u))
     return MonteCarloResult(
         int(samples),
@@ -584,8 +585,8 @@ def dropped_weight_effect(d: Design) -> str:
         return f"could not be simulated ({err})"
     if not settled[0]:
         return f"unknown: the circuit with exact parts did not settle within {DEFAULT_MAX_TIME:g} RC"
-    x_star = _optimum(p)
-    return f"{np.linalg.norm(u[0, : 3 * p.m] - x_star) / np.linalg.norm(x_star):.3g} (relative, exact parts)"
+    x, x_star = d.forces(u[0, : 3 * p.m]), d.forces(_optimum(p))
+    return f"{np.linalg.norm(x - x_star) / np.linalg.norm(x_star):.3g} (relative, exact parts)"
 
 
 def _batched(parts: Parts) -> Parts:
@@ -596,8 +597,7 @@ def _batched(parts: Parts) -> Parts:
 def coulomb_warning(d: Design) -> str | None:
     """A sentence when the optimum of the circuit's friction model slips under Coulomb's law with
     the grasp's own mu (the paraboloid does for small forces), else None."""
-    x_star = reference_solve(d.problem).x
-    ratios = d.grasp.coulomb_ratio(x_star, unloaded=IDLE_SHARE)
+    ratios = d.grasp.coulomb_ratio(d.optimum_forces(), unloaded=IDLE_SHARE)
     worst = int(np.argmax(ratios))
     if ratios[worst] <= 1.0:
         return None
@@ -613,7 +613,8 @@ def design_report(d: Design) -> str:
     lines = [
         f"design: {d.volts_per_newton:g} V/N, C = {d.capacitor:g} F, R0 = {d.r0:.4g} ohm, rails +-{s.rail:g} V, "
         f"lengths in units of {length_unit(d.grasp):g} m, "
-        f"friction margin {s.friction_margin:.1%}"
+        f"friction margin {s.friction_margin:.1%}",
+        network_line(d),
     ]
     lines += [f"note: {n}" for n in d.notes]
     if d.dropped:
