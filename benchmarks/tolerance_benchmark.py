@@ -1,61 +1,111 @@
-"""Benchmark: Monte Carlo of 10,000 circuits of the paper's example (the budget: < 60 s).
+"""Benchmark: Monte Carlo of 10,000 circuits, the paper's example (budget < 60 s) and m = 8 real
+grasps (budget < 120 s), with the default tolerances (``Tolerances()``: 1 % resistors, 5 %
+capacitors, each op-amp its own DC gain 1e6..1e7 and offset, multipliers' gain and offset) and
+the commands' design (friction margin, automatic components, the network ``design`` builds).
 
-1 % resistors, 5 % capacitors, op-amps with DC gain 1e5..1e6 (log-uniform) and +-75 uV input
-offset, multipliers with +-1 % gain error and +-5 mV output offset (``Tolerances()``).
+    PYTHONPATH=. python3 benchmarks/tolerance_benchmark.py [--cases paper m8-paraboloid m8-pyramid]
+        [--samples N] [--old-samples N] [--png FILE] [--sensitivity N]
 
-    PYTHONPATH=. python3 benchmarks/tolerance_benchmark.py [--grasp paper|m8] [--samples N] [--png FILE] [--sensitivity N]
-
-``--grasp m8``: the first resistible 8-contact grasp of ``circuit.hardware.real_grasps`` (pyramid:20),
-whose budget is 120 s. Both are designed as the commands design them (friction margin included).
+Prints one row per case: the network built, the time for ``--samples`` circuits against the
+budget, the share settled, the 99th-percentile force error and the share holding under Coulomb.
+``--old-samples N`` (default 1000; 0 skips it) also times N circuits through the generic block
+diagram (``fig1_diagram(...).compile()``, the Monte Carlo's right-hand side before
+``BatchedCircuit``) and N through ``BatchedCircuit``, and prints the ratio.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+import time
 
+import numpy as np
+
+from circuit.diagram import fig1_diagram
+from circuit.hardware import tolerance
 from circuit.hardware.components import FRICTION_MARGIN, Scaling, design, holdable
 from circuit.hardware.real_grasps import real_grasps
 from circuit.hardware.tolerance import TARGET_SECONDS, Tolerances, histogram_png, monte_carlo, sensitivity
 from circuit.problem import paper_example
 
-BUDGET = {"paper": TARGET_SECONDS, "m8": 2 * TARGET_SECONDS}
+BUDGET = {"paper": TARGET_SECONDS, "m8-paraboloid": 2 * TARGET_SECONDS, "m8-pyramid": 2 * TARGET_SECONDS}
 
 
 def benchmark_problem(name: str):
+    """The paper's example, or the first resistible 8-contact grasp of real_grasps(50, seed=12)."""
     if name == "paper":
         return paper_example()
-    return next(g for g in real_grasps(50, friction="pyramid:20") if g.m == 8 and holdable(g))
+    friction = "paraboloid" if name == "m8-paraboloid" else "pyramid:20"
+    return next(g for g in real_grasps(50, seed=12, friction=friction) if g.m == 8 and holdable(g))
+
+
+class GenericCircuit:
+    """The old right-hand side: the generic compiled block diagram, its rates held within the slew."""
+
+    def __init__(self, problem, nonideal, slew):
+        self.circuit, self.slew = fig1_diagram(problem, lam=1.0, nonideal=nonideal).compile(), slew
+
+    def rhs(self, u):
+        return np.clip(self.circuit.rhs(u), -self.slew, self.slew)
+
+
+def seconds_with(circuit_class, d, samples: int, seed: int) -> float:
+    """Monte Carlo time of ``samples`` circuits with the right-hand side ``circuit_class``."""
+    kept = tolerance.BatchedCircuit
+    tolerance.BatchedCircuit = circuit_class  # the one name _integrate builds its circuits with
+    try:
+        start = time.process_time()
+        monte_carlo(d, Tolerances(), samples, seed=seed)
+        return time.process_time() - start
+    finally:
+        tolerance.BatchedCircuit = kept
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--grasp", choices=sorted(BUDGET), default="paper")
+    parser.add_argument("--cases", nargs="+", choices=sorted(BUDGET), default=list(BUDGET))
     parser.add_argument("--samples", type=int, default=10_000)
+    parser.add_argument("--old-samples", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--png", help="write the histograms here")
+    parser.add_argument("--png", help="write the first case's histograms here")
     parser.add_argument("--sensitivity", type=int, default=0, metavar="N", help="also rank the groups, N circuits each")
-    parser.add_argument("--json", help="write the summary here")
     args = parser.parse_args(argv)
-    d = design(benchmark_problem(args.grasp), Scaling(friction_margin=FRICTION_MARGIN))
-    budget = BUDGET[args.grasp]
-    result = monte_carlo(
-        d, Tolerances(), args.samples, seed=args.seed, progress=lambda m: print(m, file=sys.stderr, flush=True)
+    rows, ratios, over = [], [], False
+    for name in args.cases:
+        d = design(benchmark_problem(name), Scaling(friction_margin=FRICTION_MARGIN))
+        start = time.process_time()
+        result = monte_carlo(d, Tolerances(), args.samples, seed=args.seed)
+        cpu = time.process_time() - start
+        s = result.summary()
+        budget = BUDGET[name]
+        over |= cpu >= budget
+        p99 = s["force_error"]["p99"]
+        rows.append(
+            f"| {name} | {d.problem.m} | {d.network_name} | {args.samples} | {result.seconds:.1f} | {cpu:.1f} | "
+            f"{budget:g} | {'yes' if cpu < budget else 'NO'} | {s['settled_share']:.2%} | "
+            f"{'-' if p99 is None else f'{p99:.3g}'} | {s['holding_share']:.2%} |"
+        )
+        print(result.text(), file=sys.stderr, flush=True)
+        if args.png and name == args.cases[0]:
+            histogram_png(result, args.png)
+        if args.sensitivity:
+            print(sensitivity(d, Tolerances(), samples=args.sensitivity, seed=args.seed).text())
+        if args.old_samples:
+            old = seconds_with(GenericCircuit, d, args.old_samples, args.seed)
+            new = seconds_with(tolerance.BatchedCircuit, d, args.old_samples, args.seed)
+            ratios.append(f"| {name} | {args.old_samples} | {old:.1f} | {new:.1f} | {old / new:.1f}x |")
+    print(
+        "| case | m | network | circuits | wall s | CPU s | budget s | within | settled | force error p99 "
+        "| holding (Coulomb) |"
     )
-    seconds = result.seconds
-    print(result.text())
-    verdict = "within" if seconds < budget else "OVER"
-    print(f"time: {seconds:.1f} s for {args.samples} circuits ({verdict} the {budget:g} s target for 10,000)")
-    if args.png:
-        histogram_png(result, args.png)
-        print(f"wrote {args.png}")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(result.summary(), f, indent=2)
-    if args.sensitivity:
-        print(sensitivity(d, Tolerances(), samples=args.sensitivity, seed=args.seed).text())
-    return 0 if seconds < budget else 1
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("\n".join(rows))
+    if ratios:
+        print()
+        print("| case | circuits | generic diagram CPU s | BatchedCircuit CPU s | speed-up |")
+        print("|---|---|---|---|---|")
+        print("\n".join(ratios))
+    return 1 if over else 0
 
 
 if __name__ == "__main__":

@@ -136,3 +136,20 @@ def test_a_node_at_the_rail_is_reported(paper_design):
     assert result.saturated.all() and result.summary()["saturated_share"] == 1.0
     assert result.force_error.min() > 1e-3  # held at the rail, it cannot reach the optimum
     assert not monte_carlo(paper_design, IDEAL_PARTS, samples=2).saturated.any()
+
+
+@pytest.mark.parametrize("friction", ["paraboloid", "pyramid:6", "cone"])
+def test_the_batched_circuit_is_the_block_diagram(friction):
+    # the Monte Carlo's own right-hand side against the generic compiled Fig. 1 diagram, on drawn
+    # parts with the rails on, at states inside and past the rails (paper's weights and improved)
+    d = design(paper_example(friction))
+    parts = sample_parts(d, Tolerances(), 16, np.random.default_rng(5))
+    nonideal = opamp_nonideal(d, parts, rails=True)
+    slew = tolerance.slew_limit(d)
+    generic = fig1_diagram(d.problem, lam=1.0, nonideal=nonideal).compile()
+    batched = tolerance.BatchedCircuit(d.problem, nonideal, slew)
+    rail = d.scaling.rail / d.state_scale()
+    u = np.random.default_rng(6).uniform(-1.2, 1.2, size=(16, d.problem.state_size)) * rail
+    u[:8] *= 0.05  # half of them well inside the rails
+    expected = np.clip(generic.rhs(u), -slew, slew)
+    np.testing.assert_allclose(batched.rhs(u), expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
