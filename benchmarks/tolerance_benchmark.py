@@ -52,13 +52,13 @@ class GenericCircuit:
 def seconds_with(circuit_class, d, samples: int, seed: int) -> float:
     """Monte Carlo time of ``samples`` circuits with the right-hand side ``circuit_class``."""
     kept = tolerance.BatchedCircuit
-    tolerance.BatchedCircuit = circuit_class  # the one name _integrate builds its circuits with
+    tolerance.BatchedCircuit = circuit_class  # type: ignore[misc]  # the one name _integrate builds with
     try:
         start = time.process_time()
         monte_carlo(d, Tolerances(), samples, seed=seed)
         return time.process_time() - start
     finally:
-        tolerance.BatchedCircuit = kept
+        tolerance.BatchedCircuit = kept  # type: ignore[misc]
 
 
 def main(argv=None):

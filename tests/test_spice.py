@@ -173,3 +173,16 @@ def test_netlist_text_is_deterministic_and_names_the_parts():
     assert ".tran" in text and " uic" in text and "wrdata" in text
     for r in d.resistors:  # every designed resistor is in the netlist with its E96 value
         assert f"\n{r.ref} " in text and f"{r.rounded:.17g}" in text
+
+
+def test_a_slow_mode_is_not_taken_for_rest():
+    from circuit.hardware.spice import SETTLE_SHARE, remaining_motion
+
+    t = np.linspace(0.0, 1.0, 2001)
+    final = np.array([1.0, 2.0, 2.0])  # |final| = 3
+    fast = final + 0.5 * np.exp(-t / 0.01)[:, None]  # at rest long before the end
+    slow = final + np.outer(np.exp(-t / 2.0), [0.3, 0.0, 0.0])  # moves 1.4 % per window, half of 0.3 still to go
+    assert remaining_motion(t, fast) == 0.0
+    left = float(np.linalg.norm(slow[-1] - final) / np.linalg.norm(slow[-1]))
+    assert remaining_motion(t, slow) == pytest.approx(left, rel=0.02) and left > SETTLE_SHARE
+    assert remaining_motion(t, final + np.outer(t, [0.01, 0, 0])) == np.inf  # a drift that does not slow down

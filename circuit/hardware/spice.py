@@ -383,27 +383,57 @@ SETTLED_BEFORE = 0.8  # ... from this share of the run on (a run still moving in
 class OptimumComparison:
     """An ngspice run against the optimum of the circuit's problem (from the reference solver,
     a check only): relative force error, the settling time (s) to SETTLE_SHARE of the final
-    forces, the run's length (s), and whether it settled (before SETTLED_BEFORE of the run)."""
+    forces, the run's length (s), and ``remaining``, the estimated relative distance the forces
+    still have to go after the run (``remaining_motion``). It settled when it was within
+    SETTLE_SHARE of its final forces before SETTLED_BEFORE of the run and less than SETTLE_SHARE
+    remains: a slow mode moves little in the last part of a run but has far to go."""
 
     force_error: float
     settle_seconds: float
     run_seconds: float
+    remaining: float = 0.0
 
     @property
     def settled(self) -> bool:
-        return self.settle_seconds <= SETTLED_BEFORE * self.run_seconds
+        return self.settle_seconds <= SETTLED_BEFORE * self.run_seconds and self.remaining <= SETTLE_SHARE
 
     def text(self) -> str:
-        if not self.settled:
+        if self.settle_seconds > SETTLED_BEFORE * self.run_seconds:
             return (
                 f"not settled: the forces still move by more than {SETTLE_SHARE:g} of their final value in the last "
                 f"{1 - SETTLED_BEFORE:.0%} of the {self.run_seconds * 1e6:.0f} us run (force error against the optimum "
                 f"at its end {self.force_error:.3e})"
             )
+        if not self.settled:
+            return (
+                f"not settled: a slow mode is still moving the forces; extrapolated from the last {2 * WINDOW:.0%} of "
+                f"the {self.run_seconds * 1e6:.0f} us run they have {self.remaining:.3g} of their size left to go "
+                f"(force error against the optimum at its end {self.force_error:.3e})"
+            )
         return (
             f"force error against the optimum |x - x*|/|x*| = {self.force_error:.3e}; settling time to "
             f"{SETTLE_SHARE:g} of the final forces: {self.settle_seconds * 1e6:.1f} us"
         )
+
+
+WINDOW = 0.1  # share of the run in each of the two last windows ``remaining_motion`` compares
+REST = SETTLE_SHARE / 100  # a move this small over a window is rest, whatever its trend
+
+
+def remaining_motion(t: np.ndarray, x: np.ndarray) -> float:
+    """How far the forces x (time points, 3m) still have to go after the run, relative to their
+    size, from the run alone (no optimum): the moves d1 over the last WINDOW of the run and d2
+    over the WINDOW before it. A decaying mode moves by a geometric series, so r = d1 / d2 < 1
+    leaves d1 r / (1 - r) to go; a move that does not shrink (r >= 1) has an unknown way to go
+    (inf). Moves below REST of the forces are rest (ngspice's own tolerance is 1e-6 relative)."""
+    size = float(np.linalg.norm(x[-1]))
+    marks = [np.interp(t[-1] * (1 - k * WINDOW), t, np.arange(len(t))) for k in (2, 1, 0)]
+    points = [x[int(round(i))] for i in marks]
+    d2, d1 = float(np.linalg.norm(points[1] - points[0])), float(np.linalg.norm(points[2] - points[1]))
+    if d1 <= REST * size:
+        return 0.0
+    ratio = d1 / d2 if d2 > 0 else math.inf
+    return d1 * ratio / (1 - ratio) / size if ratio < 1 else math.inf
 
 
 def against_optimum(d: Design, result: SpiceResult) -> OptimumComparison:
@@ -416,5 +446,8 @@ def against_optimum(d: Design, result: SpiceResult) -> OptimumComparison:
     last_away = int(np.nonzero(away)[0].max()) + 1 if away.any() else 0
     settle = float(result.t[min(last_away, len(result.t) - 1)])
     return OptimumComparison(
-        float(np.linalg.norm(final - x_star) / np.linalg.norm(x_star)), settle, float(result.t[-1])
+        float(np.linalg.norm(final - x_star) / np.linalg.norm(x_star)),
+        settle,
+        float(result.t[-1]),
+        remaining_motion(result.t, x),
     )
