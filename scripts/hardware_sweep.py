@@ -51,12 +51,17 @@ class Run:
 
 
 def classify(code: int, out: str, err: str) -> tuple[str, str]:
-    """(outcome, the line that explains it)."""
+    """(outcome, the line that explains it): ok, cannot hold, not settled (the command ran and
+    reports circuits that have not settled: ngspice's run, or some of the Monte Carlo's
+    circuits), refused (the design refused, exit 1 or 2), internal (exit 3)."""
     text = out + err
     if code == 0:
         return "ok", ""
     if CANNOT_HOLD in text:
         return "cannot hold", ""
+    if code == 1 and ("Monte Carlo:" in out or "not settled:" in out):
+        line = next(line for line in out.splitlines() if "Monte Carlo:" in line or "not settled:" in line)
+        return "not settled", line.strip()[:200]
     lines = [line for line in err.splitlines() + out.splitlines() if line.strip()]
     explaining = [line for line in lines if line.startswith(("gfonet:", "error", "rail check")) or "FLAG" in line]
     message = (explaining or lines or ["(no output)"])[-1]
@@ -113,14 +118,20 @@ def sweep(count: int, seed: int, frictions: list[str], commands: list[str], work
 
 
 def report(runs: list[Run], frictions: list[str], commands: list[str]) -> str:
-    lines = ["", "| model | command | ok | cannot hold | refused | internal | median s | max s |", "|---" * 8 + "|"]
+    lines = [
+        "",
+        "| model | command | ok | cannot hold | not settled | refused | internal | median s | max s |",
+        "|---" * 9 + "|",
+    ]
     for friction in frictions:
         for command in commands:
             mine = [r for r in runs if r.command == command and r.grasp.startswith(friction + " ")]
-            counts = {k: sum(r.outcome == k for r in mine) for k in ("ok", "cannot hold", "refused", "internal")}
+            kinds = ("ok", "cannot hold", "not settled", "refused", "internal")
+            counts = {k: sum(r.outcome == k for r in mine) for k in kinds}
             times = sorted(r.seconds for r in mine) or [0.0]
             lines.append(
-                f"| {friction} | {command} | {counts['ok']} | {counts['cannot hold']} | {counts['refused']} | "
+                f"| {friction} | {command} | {counts['ok']} | {counts['cannot hold']} | {counts['not settled']} | "
+                f"{counts['refused']} | "
                 f"{counts['internal']} | {times[len(times) // 2]:.1f} | {times[-1]:.1f} |"
             )
     lines += ["", "ngspice against the Monte Carlo (grasps where both ran):"]
@@ -137,7 +148,7 @@ def report(runs: list[Run], frictions: list[str], commands: list[str]) -> str:
             f"{worst:.3g}); settling {settle[0]:.0f} .. {settle[-1]:.0f} us; MC holding under Coulomb: min "
             f"{min(holding, default=float('nan')):.2%}, >= 99% on {sum(h >= 0.99 for h in holding)}/{len(holding)}"
         )
-    failures = [r for r in runs if r.outcome in ("refused", "internal")]
+    failures = [r for r in runs if r.outcome in ("not settled", "refused", "internal")]
     if failures:
         lines += ["", "failures:"] + [f"  {r.grasp} {r.command}: {r.outcome}: {r.message}" for r in failures]
     return "\n".join(lines)

@@ -405,8 +405,9 @@ class BatchedCircuit:
     (tests/test_tolerance.py compares them) with the integrators' rates held within ``slew``.
 
     Fewer and larger numpy operations than the generic block diagram: the weights Q, G' and G
-    of every circuit in one (B, 3m+6, 3m+6) matrix on (x, z), the pyramid's processors as two
-    matrix products shared by the batch, the paraboloid's written out, and no signal dictionary."""
+    of every circuit in one (B, 3m+6, 3m+6) matrix on (x, z), the processors written out with
+    elementwise products (no BLAS call for them: its threads fight over a loaded machine), and
+    no signal dictionary."""
 
     def __init__(self, problem, nonideal: dict, slew: np.ndarray) -> None:
         self.n_x, self.n_g = 3 * problem.m, problem.n_g
@@ -447,16 +448,13 @@ class BatchedCircuit:
             for name in ("g", "grad_g", "sum_y", "limiter")
         }
         friction = problem.friction
-        # the pyramid's processors are linear: g = J x and grad_g y = J' y, J (n_g, 3m) block diagonal
-        self.facets = None
         self.paraboloid, self.mu = friction.name == "paraboloid", problem.mu
+        # the pyramid's processors are linear in x and y, with facet normals shared by the contacts
+        # but for the normal component -mu_i cos(pi/K): (cos a_j (k,), sin a_j (k,), that (m, 1))
+        self.facets = None
         if friction.name.startswith("pyramid"):
             normals = self.constraints.grad(np.zeros((problem.m, 3)))  # (m, k, 3)
-            k = friction.per_contact
-            jacobian = np.zeros((self.n_g, n_x))
-            for i in range(problem.m):
-                jacobian[i * k : (i + 1) * k, 3 * i : 3 * i + 3] = normals[i]
-            self.facets = jacobian
+            self.facets = (normals[0, :, 0], normals[0, :, 1], normals[:, :1, 2])
 
     def _stage(self, name: str, v: np.ndarray) -> np.ndarray:
         gain, offset, low, high = self.stages[name]
@@ -468,8 +466,12 @@ class BatchedCircuit:
         x, y = out[:, :n_x], out[:, n_x : n_x + n_g]
         xz = np.concatenate([x, out[:, n_x + n_g :]], axis=1)
         linear = np.matmul(self.weights, xz[:, :, None])[:, :, 0] + self.constant
-        if self.facets is not None:
-            g, pull = x @ self.facets.T, y @ self.facets
+        if self.facets is not None:  # facet j of contact i: (cos a_j, sin a_j, -mu_i cos(pi/K)) . x_i
+            xc, yc = x.reshape(len(x), -1, 3, 1), y.reshape(len(y), len(self.mu), -1)
+            cos, sin, normal = self.facets
+            g = (xc[:, :, 0] * cos + xc[:, :, 1] * sin + xc[:, :, 2] * normal).reshape(len(x), -1)
+            pull = np.stack([(yc * cos).sum(axis=2), (yc * sin).sum(axis=2), (yc * normal).sum(axis=2)], axis=2)
+            pull = pull.reshape(x.shape)
         elif self.paraboloid:  # g_i = |t_i|^2 - mu_i n_i, grad_g y = (2 t_i y_i, -mu_i y_i)
             xc = x.reshape(len(x), -1, 3)
             g = xc[:, :, 0] ** 2 + xc[:, :, 1] ** 2 - self.mu * xc[:, :, 2]
