@@ -52,7 +52,7 @@ def row(name: str, grasp, samples: int, margin: float) -> str:
     return (
         f"| {name} | {d.network_name} | {d.scaling.friction_margin:.3g} | {s['settled_share']:.1%} | "
         f"{s['holding_share']:.2%} | {low} | {'-' if p99 is None else f'{p99:.3g}'} | "
-        f"{time.process_time() - start:.0f} |"
+        f"{time.process_time() - start:.1f} |"
     )
 
 
