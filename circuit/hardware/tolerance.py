@@ -2,7 +2,8 @@
 
 Each sample is one op-amp circuit of ``circuit.hardware.components.design`` built from parts drawn at
 random (``Tolerances``), turned into non-ideal Fig. 1 blocks by ``components.opamp_nonideal``
-(with the op-amps' rails, so a node that would leave them saturates) and compiled as ONE batched circuit (per-circuit weights, gains, leaks and offsets). The batch
+(with the op-amps' rails, so a node that would leave them saturates) and run as ONE batched circuit
+(``BatchedCircuit``: per-circuit weights, gains, leaks and offsets). The batch
 is integrated from zero (every capacitor discharged) with classical Runge-Kutta steps in the
 dimensionless time tau = lam t, so what is measured is what the circuit does: it settles or it
 does not. A circuit has settled when its rate |du/dtau| / force_scale is at most ``tol``; the
@@ -29,9 +30,9 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from circuit.diagram import fig1_diagram
-from circuit.hardware.components import Design, Parts, length_unit, nominal_parts, opamp_nonideal
+from circuit.hardware.components import Design, Parts, length_unit, network_line, nominal_parts, opamp_nonideal
 from circuit.hardware.parts import AD633, OPA4192
-from circuit.network import network_rhs
+from circuit.network import constraint_values, multiplier_pull, network_rhs
 from circuit.problem import ProblemError
 from circuit.reference import reference_solve
 
@@ -362,8 +363,7 @@ def _integrate(d: Design, parts: Parts, index: np.ndarray, how: Integration, pro
     ran_away = np.zeros(count, dtype=bool)
 
     def compiled(rows):
-        nonideal = opamp_nonideal(d, _subset(parts, index[rows]), rails=True)
-        return SlewLimited(fig1_diagram(p, lam=1.0, nonideal=nonideal).compile(), slew_limit(d))
+        return BatchedCircuit(p, opamp_nonideal(d, _subset(parts, index[rows]), rails=True), slew_limit(d))
 
     active = np.arange(count)
     circuit = compiled(active)
@@ -398,20 +398,100 @@ def _integrate(d: Design, parts: Parts, index: np.ndarray, how: Integration, pro
     return BatchRun(u, settled, settle_time, ran_away)
 
 
+class BatchedCircuit:
+    """The Fig. 1 circuit of ``problem`` with one set of non-ideal blocks per circuit (the dict of
+    ``components.opamp_nonideal`` for a batch of B circuits), its right-hand side written out for
+    the whole batch: the numbers of ``fig1_diagram(problem, 1.0, nonideal=...).compile().rhs``
+    (tests/test_tolerance.py compares them) with the integrators' rates held within ``slew``.
+
+    Fewer and larger numpy operations than the generic block diagram: the weights Q, G' and G
+    of every circuit in one (B, 3m+6, 3m+6) matrix on (x, z), the processors written out with
+    elementwise products (no BLAS call for them: its threads fight over a loaded machine), and
+    no signal dictionary."""
+
+    def __init__(self, problem, nonideal: dict, slew: np.ndarray) -> None:
+        self.n_x, self.n_g = 3 * problem.m, problem.n_g
+        n_x = self.n_x
+        self.constraints = problem.constraints
+        self.slew = slew
+
+        def value(block: str, name: str) -> np.ndarray:
+            return np.asarray(getattr(nonideal[block], name), dtype=float)
+
+        def gain(block: str) -> np.ndarray:
+            return 1.0 + value(block, "gain_error")
+
+        batch = value("int_x", "gain_error").shape[0]
+
+        def per_circuit(values: np.ndarray, size: int) -> np.ndarray:
+            return np.broadcast_to(values, (batch, size))
+
+        weights = np.zeros((batch, n_x + 6, n_x + 6))  # rows (x, z) of the rates, columns (x, z)
+        weights[:, :n_x, :n_x] = -problem.Q * gain("Q")
+        weights[:, :n_x, n_x:] = problem.G.T * gain("G_T")
+        weights[:, n_x:, :n_x] = -problem.G * gain("G")
+        self.weights = weights
+        # the constant inputs: -q and -f_ext through their sources' gains
+        self.constant = np.concatenate(
+            [per_circuit(-problem.q * gain("q"), n_x), per_circuit(-problem.wrench * gain("f_ext"), 6)], axis=1
+        )
+        banks = (("int_x", n_x), ("int_y", self.n_g), ("int_z", 6))
+
+        def joined(name: str) -> np.ndarray:
+            return np.concatenate([per_circuit(value(bank, name), size) for bank, size in banks], axis=1)
+
+        self.rate_gain = 1.0 + joined("gain_error")
+        self.offset, self.leakage = joined("offset"), joined("leakage")
+        self.low, self.high = joined("rail_low"), joined("rail_high")
+        self.stages = {
+            name: (gain(name), value(name, "offset"), value(name, "rail_low"), value(name, "rail_high"))
+            for name in ("g", "grad_g", "sum_y", "limiter")
+        }
+        friction = problem.friction
+        self.paraboloid, self.mu = friction.name == "paraboloid", problem.mu
+        # the pyramid's processors are linear in x and y, with facet normals shared by the contacts
+        # but for the normal component -mu_i cos(pi/K): (cos a_j (k,), sin a_j (k,), that (m, 1))
+        self.facets = None
+        if friction.name.startswith("pyramid"):
+            normals = self.constraints.grad(np.zeros((problem.m, 3)))  # (m, k, 3)
+            self.facets = (normals[0, :, 0], normals[0, :, 1], normals[:, :1, 2])
+
+    def _stage(self, name: str, v: np.ndarray) -> np.ndarray:
+        gain, offset, low, high = self.stages[name]
+        return np.clip(gain * v + offset, low, high)
+
+    def rhs(self, u: np.ndarray) -> np.ndarray:
+        n_x, n_g = self.n_x, self.n_g
+        out = np.clip(u, self.low, self.high)  # what the integrators' outputs give (at their rails)
+        x, y = out[:, :n_x], out[:, n_x : n_x + n_g]
+        xz = np.concatenate([x, out[:, n_x + n_g :]], axis=1)
+        linear = np.matmul(self.weights, xz[:, :, None])[:, :, 0] + self.constant
+        if self.facets is not None:  # facet j of contact i: (cos a_j, sin a_j, -mu_i cos(pi/K)) . x_i
+            xc, yc = x.reshape(len(x), -1, 3, 1), y.reshape(len(y), len(self.mu), -1)
+            cos, sin, normal = self.facets
+            g = (xc[:, :, 0] * cos + xc[:, :, 1] * sin + xc[:, :, 2] * normal).reshape(len(x), -1)
+            pull = np.stack([(yc * cos).sum(axis=2), (yc * sin).sum(axis=2), (yc * normal).sum(axis=2)], axis=2)
+            pull = pull.reshape(x.shape)
+        elif self.paraboloid:  # g_i = |t_i|^2 - mu_i n_i, grad_g y = (2 t_i y_i, -mu_i y_i)
+            xc = x.reshape(len(x), -1, 3)
+            g = xc[:, :, 0] ** 2 + xc[:, :, 1] ** 2 - self.mu * xc[:, :, 2]
+            pull = np.stack([2 * xc[:, :, 0] * y, 2 * xc[:, :, 1] * y, -self.mu * y], axis=2).reshape(x.shape)
+        else:
+            g, pull = constraint_values(self.constraints, x), multiplier_pull(self.constraints, x, y)
+        linear[:, :n_x] -= self._stage("grad_g", pull)
+        summed = self._stage("sum_y", y + self._stage("g", g))
+        y_in = self._stage("limiter", np.maximum(summed, 0.0)) - y
+        inputs = np.concatenate([linear[:, :n_x], y_in, linear[:, n_x:]], axis=1)
+        rate = self.rate_gain * (inputs + self.offset - self.leakage * u)
+        pushing_out = ((u >= self.high) & (rate > 0)) | ((u <= self.low) & (rate < 0))
+        rate = np.where(pushing_out, 0.0, rate)
+        return np.clip(rate, -self.slew, self.slew)
+
+
 def slew_limit(d: Design) -> np.ndarray:
     """The fastest each integrator's output can move (OPA4192 slew rate), in state units per
     time constant: |dV/dt| <= slew is |du/dtau| <= slew / (lam * volts per unit)."""
     return OPA4192.slew / (d.scaling.lam * d.state_scale())
-
-
-class SlewLimited:
-    """A compiled circuit whose integrators' rates are held within their slew limits."""
-
-    def __init__(self, circuit, limit: np.ndarray):
-        self.circuit, self.limit = circuit, limit
-
-    def rhs(self, u):
-        return np.clip(self.circuit.rhs(u), -self.limit, self.limit)
 
 
 def _rk4_step(circuit, v, h):
@@ -453,10 +533,11 @@ def monte_carlo(
     p = d.problem
     parts = sample_parts(d, tol, int(samples), np.random.default_rng(seed), resistors_in)
     u, settled, settle_time, diverged, h = run_batch(d, parts, settle_tol, max_time, progress)
-    x = u[:, : 3 * p.m]
-    x_star = _optimum(p)
+    x = d.forces(u[:, : 3 * p.m])  # newtons, whichever network the circuit builds
+    x_star = d.forces(_optimum(p))
     force_error = np.linalg.norm(x - x_star, axis=1) / np.linalg.norm(x_star)
-    equilibrium = np.linalg.norm(x @ p.G.T + p.wrench, axis=1) / p.force_scale
+    grasp = d.grasp
+    equilibrium = np.linalg.norm(x @ grasp.G.T + grasp.wrench, axis=1) / grasp.force_scale
     at_rail = saturated(d, parts, np.where(diverged[:, None], 0.0, u))
     return MonteCarloResult(
         int(samples),
@@ -584,8 +665,8 @@ def dropped_weight_effect(d: Design) -> str:
         return f"could not be simulated ({err})"
     if not settled[0]:
         return f"unknown: the circuit with exact parts did not settle within {DEFAULT_MAX_TIME:g} RC"
-    x_star = _optimum(p)
-    return f"{np.linalg.norm(u[0, : 3 * p.m] - x_star) / np.linalg.norm(x_star):.3g} (relative, exact parts)"
+    x, x_star = d.forces(u[0, : 3 * p.m]), d.forces(_optimum(p))
+    return f"{np.linalg.norm(x - x_star) / np.linalg.norm(x_star):.3g} (relative, exact parts)"
 
 
 def _batched(parts: Parts) -> Parts:
@@ -596,8 +677,7 @@ def _batched(parts: Parts) -> Parts:
 def coulomb_warning(d: Design) -> str | None:
     """A sentence when the optimum of the circuit's friction model slips under Coulomb's law with
     the grasp's own mu (the paraboloid does for small forces), else None."""
-    x_star = reference_solve(d.problem).x
-    ratios = d.grasp.coulomb_ratio(x_star, unloaded=IDLE_SHARE)
+    ratios = d.grasp.coulomb_ratio(d.optimum_forces(), unloaded=IDLE_SHARE)
     worst = int(np.argmax(ratios))
     if ratios[worst] <= 1.0:
         return None
@@ -613,7 +693,8 @@ def design_report(d: Design) -> str:
     lines = [
         f"design: {d.volts_per_newton:g} V/N, C = {d.capacitor:g} F, R0 = {d.r0:.4g} ohm, rails +-{s.rail:g} V, "
         f"lengths in units of {length_unit(d.grasp):g} m, "
-        f"friction margin {s.friction_margin:.1%}"
+        f"friction margin {s.friction_margin:.1%}",
+        network_line(d),
     ]
     lines += [f"note: {n}" for n in d.notes]
     if d.dropped:
