@@ -17,12 +17,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from circuit.errors import InputError, InputTypeError
+from circuit.friction import Pyramid
 from circuit.problem import GraspProblem
 from fixedpoint.binding import COMPILED_FRAC_BITS, MAX_CONTACTS, CCore, check_compiled_format, lib
 from fixedpoint.constants import FixedPointProblem, prepare, prepare_from_envelope
 from fixedpoint.scaling import ScaledSetup
 
 DEFAULT_MAX_STEPS = 100_000
+# The core's momentum is on by default for the pyramid up to this many contacts. Measured on the
+# pyramid:20 grasps of benchmarks/convergence_benchmark.py (docs/performance.md): with it the core
+# converges on every grasp of m = 3 to 12, in fewer steps than without; at m = 16 and 30 its integer
+# map ends on 1 and 7 of 15 grasps in an oscillation of 100 to 200 LSBs that the convergence test
+# does not accept, where the float map with the same steps settles (docs/fixedpoint.md, "Momentum").
+MOMENTUM_DEFAULT_CONTACTS = 12
+
+
+def default_momentum(problem: GraspProblem) -> bool:
+    """Whether the envelope setup of ``problem`` runs the core's momentum by default."""
+    return isinstance(problem.friction, Pyramid) and problem.m <= MOMENTUM_DEFAULT_CONTACTS
 
 
 def deadband(fixed: FixedPointProblem) -> int:

@@ -120,7 +120,8 @@ def solve(
     in the compiled format). ``momentum`` (methods 'discrete' and 'fixed', on a network set up from
     the envelope) adds momentum and restart on the dual integrators (docs/float_model.md, "Momentum
     on the dual integrators", and docs/fixedpoint.md; same equilibria, fewer steps); None uses it
-    where the friction model allows it (the float map: pyramid and paraboloid; the C core: pyramid).
+    where the friction model allows it (the float map: pyramid and paraboloid; the C core: the
+    pyramid up to ``fixedpoint.core.MOMENTUM_DEFAULT_CONTACTS`` contacts).
     ``progress(seconds, residual)`` is called after every chunk of a 'network' run (simulated time
     and natural residual).
 
@@ -440,11 +441,10 @@ def _unless_diverged(result, x):
 def _designed_fixed(problem, options):
     """The C core set up from the data and the envelope (no solver), its rails and envelope test
     included (``fixedpoint.scaling.design_limits``)."""
-    from circuit.friction import Pyramid
-    from fixedpoint.core import DEFAULT_MAX_STEPS, FixedPointSolver
+    from fixedpoint.core import DEFAULT_MAX_STEPS, FixedPointSolver, default_momentum
     from fixedpoint.qformat import FormatError
 
-    momentum = isinstance(problem.friction, Pyramid) if options.momentum is None else options.momentum
+    momentum = default_momentum(problem) if options.momentum is None else options.momentum
     try:
         solver = FixedPointSolver(problem, network=options.network, momentum=momentum)
     except FormatError as err:

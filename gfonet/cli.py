@@ -244,15 +244,15 @@ def _generated(problem, args):
     """(the generated code, which network it holds, why the improved one was refused or ""):
     ``--network`` as given; by default the improved network from the envelope, or, where that
     setup is refused, the paper's network scaled and stepped at the reference optimum."""
-    from circuit.friction import Pyramid
     from fixedpoint.codegen import generate
+    from fixedpoint.core import default_momentum
     from fixedpoint.qformat import FormatError
 
     if args.network == "tuned":
         if args.momentum:
             raise FormatError("momentum: runs on a network set up from the envelope, not on 'tuned'")
         return generate(problem, args.frac_bits, args.name), "paper network tuned at the optimum", ""
-    momentum = isinstance(problem.friction, Pyramid) if args.momentum is None else args.momentum
+    momentum = default_momentum(problem) if args.momentum is None else args.momentum
     with_momentum = " with momentum" if momentum else ""
     if args.network is not None:
         code = generate(problem, args.frac_bits, args.name, network=args.network, momentum=momentum)
@@ -368,7 +368,7 @@ def build_parser():
         default=None,
         help="--method discrete or fixed: momentum and restart on the dual integrators (same equilibria, "
         "fewer steps); default: on wherever the network is set up from the envelope and the model allows "
-        "it (discrete: pyramid and paraboloid; fixed: pyramid)",
+        "it (discrete: pyramid and paraboloid; fixed: pyramid up to 12 contacts)",
     )
     solve.add_argument("--json", action="store_true", help="print exactly one strict JSON object, errors too")
     solve.set_defaults(run=cmd_solve)
@@ -410,7 +410,7 @@ def build_parser():
         action=argparse.BooleanOptionalAction,
         default=None,
         help="the core's momentum and restart on its dual integrators (docs/fixedpoint.md; pyramid, on a "
-        "network set up from the envelope); default: on for the pyramid",
+        "network set up from the envelope); default: on for the pyramid up to 12 contacts",
     )
     codegen.set_defaults(run=cmd_codegen)
 
