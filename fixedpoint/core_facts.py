@@ -13,6 +13,7 @@ ACC_LIMIT = int(lib.GFO_ACC_LIMIT)  # largest coefficient magnitude sum of an ac
 CYCLE_FACTOR = int(lib.GFO_CYCLE_FACTOR)  # gfo_run's rule (b): largest change <= CYCLE_FACTOR * tolerance
 MOMENTUM_STEPS = int(lib.GFO_MOMENTUM_STEPS)  # momentum: beta_k held from this k on
 RESTART_CLIP = int(lib.GFO_RESTART_CLIP)  # momentum: the restart test's differences held within +-this
+MOMENTUM_QUIET = int(lib.GFO_MOMENTUM_QUIET)  # momentum: a step with no dual change above this restarts
 CONVERGED = int(lib.GFO_CONVERGED)  # gfo_status
 MAX_STEPS = int(lib.GFO_MAX_STEPS)
 SATURATED = int(lib.GFO_SATURATED)

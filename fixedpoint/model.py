@@ -20,6 +20,7 @@ from fixedpoint.core_facts import (
     CONVERGED,
     CYCLE_FACTOR,
     MAX_STEPS,
+    MOMENTUM_QUIET,
     MOMENTUM_STEPS,
     OUTSIDE_ENVELOPE,
     PARABOLOID,
@@ -206,12 +207,14 @@ class BitTrueModel:
 
         dual_new = np.concatenate([y_new, z_new], axis=1)
         if self.momentum:
-            # the restart test, its differences held within +-RESTART_CLIP (gfo_momentum_end)
+            # the restart test, its differences held within +-RESTART_CLIP, and the quiet rule: no
+            # dual changed by more than MOMENTUM_QUIET (gfo_momentum_end)
             hat = np.concatenate([y, z], axis=1)
             terms = np.clip(dual_new - hat, -RESTART_CLIP, RESTART_CLIP) * np.clip(
                 dual_new - before, -RESTART_CLIP, RESTART_CLIP
             )
-            self.since_restart = np.where(terms.sum(axis=1) < 0, 0, k)
+            quiet = np.max(np.abs(dual_new - before), axis=1) <= MOMENTUM_QUIET
+            self.since_restart = np.where((terms.sum(axis=1) < 0) | quiet, 0, k)
             self.dual_prev = before
         changes = np.concatenate([x_new - x, dual_new - before], axis=1)
         self.x, self.y, self.z = x_new, y_new, z_new

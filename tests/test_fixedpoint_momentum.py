@@ -193,3 +193,27 @@ def test_the_core_runs_the_float_constant_step_map_to_rounding():
         gap = np.abs(model.state[0] * lsb - u).max()
         assert gap <= 1e-4 * max(1.0, np.abs(u).max()), f"step {k + 1}: {gap:.3g}"
     assert np.abs(u).max() > 1000 * lsb  # it has moved far from the cold start
+
+
+def test_a_quiet_step_restarts_the_momentum(monkeypatch):
+    # a seeded 30-contact pyramid:20 sphere grasp (measured): with beta near 1 the integer map ends
+    # in an oscillation of about 70 LSBs that the restart test never catches; a step in which no
+    # dual moves by more than MOMENTUM_QUIET LSBs restarts it, and the core then converges
+    rng = np.random.default_rng(5)
+    while True:
+        problem = real_grasp(rng, 30, "pyramid:20", "sphere")
+        try:
+            solver = FixedPointSolver(problem, network="improved", momentum=True)
+        except ValueError:  # no design for this grasp's envelope: the next one
+            continue
+        ref = reference_solve(problem)
+        if ref.success:
+            break
+    result = solver.solve(20_000)
+    assert result.status == "converged", result.message
+    assert np.linalg.norm(result.forces.ravel() - ref.x) <= 1e-4 * np.linalg.norm(ref.x)
+    model = BitTrueModel(solver.fixed, solver.setup.limits)
+    model.set_wrench(solver.format.quantise(solver.setup.scaling.wrench(problem.wrench), "wrench"))
+    monkeypatch.setattr("fixedpoint.model.MOMENTUM_QUIET", -1)  # the rule off
+    info = model.run(20_000, solver.tolerance)
+    assert info.status[0] == core_facts.MAX_STEPS and info.last_residual[0] > 8 * solver.tolerance

@@ -195,17 +195,20 @@ static wide fz_clip(wide difference)
     return difference > clip ? clip : (difference < -clip ? -clip : difference);
 }
 
-/* The restart test after the step: sum_j c(d+ - d^) c(d+ - d) < 0 sets the counter to 0. */
+/* The restart test after the step: sum_j c(d+ - d^) c(d+ - d) < 0, or no |d+ - d| above
+ * GFO_MOMENTUM_QUIET, sets the counter to 0. */
 static void fz_restart(const gfo_problem *p, fz_state *s, fz_momentum *mo)
 {
     const int n_g = p->contacts * p->facets;
-    wide sum = 0;
+    wide sum = 0, largest = 0;
     int j;
     for (j = 0; j < n_g + 6; ++j) {
         const wide after = *fz_dual(s, j, n_g);
+        const wide moved = after > mo->prev[j] ? after - mo->prev[j] : mo->prev[j] - after;
         sum += fz_clip(after - mo->hat[j]) * fz_clip(after - mo->prev[j]);
+        largest = moved > largest ? moved : largest;
     }
-    if (sum < 0) {
+    if (sum < 0 || largest <= (wide)GFO_MOMENTUM_QUIET) {
         mo->since_restart = 0;
     }
 }

@@ -48,7 +48,10 @@
  *
  * ([.] as above: exact in 64 bits, one rounding; a clip or a rail counted as in the step), then the
  * restart test: when sum_j c(d+_j - d^_j) c(d+_j - d_j) < 0, with c() holding a difference within
- * +-GFO_RESTART_CLIP LSBs so that the sum cannot overflow, the next step has k = 1 (beta = 0).
+ * +-GFO_RESTART_CLIP LSBs so that the sum cannot overflow, the next step has k = 1 (beta = 0); so it
+ * has after a step in which no dual changed by more than GFO_MOMENTUM_QUIET LSBs (the duals are at
+ * their rounding floor, where beta near 1 only amplifies rounding: without this rule the integer map
+ * can end in an oscillation of hundreds of LSBs that the test never restarts).
  * gfo_init, gfo_reset, gfo_set_state and gfo_set_wrench forget the momentum: d_prev = d, k = 1 next.
  * A change (gfo_run) is still measured from the state before the step, d, not from d^. The steps
  * and weights are the plain map's; fixedpoint sets them for momentum (constant steps, see
@@ -90,6 +93,7 @@ typedef int32_t gfo_q;
 #define GFO_CYCLE_FACTOR 4 /* the convergence test's cycle rule (b): see gfo_run */
 #define GFO_MOMENTUM_STEPS 4096u /* momentum: beta_k is held from this k on */
 #define GFO_RESTART_CLIP ((int64_t)1 << 25) /* momentum: the restart test's differences, in LSBs */
+#define GFO_MOMENTUM_QUIET 1u /* momentum: a step with no dual change above this (LSBs) restarts */
 #if GFO_MAX_CONTACTS * GFO_MAX_FACETS + 6 > 8192
 #error "the restart test's sum holds at most 8192 terms of 2^50 each"
 #endif

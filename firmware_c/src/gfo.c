@@ -461,17 +461,17 @@ static uint32_t gfo_momentum_end(gfo_solver *s)
 {
     const int32_t n_g = s->problem->contacts * s->problem->facets;
     int64_t sum = 0;
-    uint32_t largest = s->x_change;
+    uint32_t dual_largest = 0;
     int32_t j;
     for (j = 0; j < n_g + 6; ++j) {
         const gfo_q after = *gfo_dual(s, j, n_g);
         sum += (int64_t)gfo_restart_difference(after, s->dual_hat[j]) * gfo_restart_difference(after, s->dual_prev[j]);
-        largest = gfo_larger_change(largest, s->dual_prev[j], after);
+        dual_largest = gfo_larger_change(dual_largest, s->dual_prev[j], after);
     }
-    if (sum < 0) {
+    if (sum < 0 || dual_largest <= GFO_MOMENTUM_QUIET) {
         s->since_restart = 0;
     }
-    return largest;
+    return dual_largest > s->x_change ? dual_largest : s->x_change;
 }
 
 /* No momentum: d_prev = d, and the next step is the first after a restart. */
