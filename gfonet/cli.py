@@ -62,6 +62,9 @@ def _print_table(report):
     print(f"status   {report['status']}    method {report['method']}    friction {report['friction']}")
     if report.get("message"):
         print(f"         {report['message']}")
+    if report.get("network"):
+        momentum = {True: ", with momentum", False: ", without momentum"}.get(report.get("momentum"), "")
+        print(f"         network {report['network']}{momentum}")
     if report.get("format"):
         print(f"         format {report['format']}   steps {report['steps']}   saturations {report['saturations']}")
     if report["force_norm"] is None:

@@ -421,3 +421,12 @@ def _designed(problem) -> bool:
     except ValueError:
         return False
     return True
+
+
+def test_the_table_says_which_network_ran(capsys, paper_file):
+    # the paper's paraboloid example cannot hold every load of its default envelope: the fixed
+    # method falls back to the tuned network; its pyramid:20 version runs the improved one
+    assert main(["solve", str(paper_file), "--method", "fixed"]) == 0
+    assert "network tuned\n" in capsys.readouterr().out
+    assert main(["solve", str(paper_file), "--method", "fixed", "--friction", "pyramid:20"]) == 0
+    assert "network improved, with momentum\n" in capsys.readouterr().out
