@@ -1067,6 +1067,8 @@ def _si(value: float, unit: str) -> str:
 
 
 def bom_table(d: Design) -> str:
+    """The BOM as a table with the counts beside the paper's (the design's choices, network and notes
+    are in ``tolerance.design_report``, which every hardware command prints first)."""
     lines = bill_of_materials(d)
     header = ("category", "part number", "value", "tol", "qty", "role")
     rows = [(l.category, l.part, l.value, l.tolerance, str(l.quantity), l.role) for l in lines]
@@ -1076,14 +1078,12 @@ def bom_table(d: Design) -> str:
         f"Bill of materials: m = {d.problem.m}, friction {d.problem.friction.name}; lam = {s.lam:g} 1/s, "
         f"C = {_si(d.capacitor, 'F')}, R0 = {_si(d.r0, 'ohm')}, {d.volts_per_newton:g} V/N, rails +-{s.rail:g} V, "
         f"friction margin {s.friction_margin:.0%} (forces designed for mu * {1 - s.friction_margin:g})",
-        network_line(d),
     ]
     out += ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in [header] + rows]
     out.append("")
     out.append("counts: the paper's beside ours")
     for item, paper, ours in count_comparison(d):
         out.append(f"  {item:<52} paper {paper:<16} built {ours}")
-    out += [f"note: {n}" for n in d.notes]
     return "\n".join(out)
 
 
