@@ -26,10 +26,10 @@ from fixedpoint.scaling import ScaledSetup
 DEFAULT_MAX_STEPS = 100_000
 # The core's momentum is on by default for the pyramid up to this many contacts. Measured on the
 # pyramid:20 grasps of benchmarks/convergence_benchmark.py (docs/performance.md): with it the core
-# converges on every grasp of m = 3 to 12, in fewer steps than without; at m = 16 and 30 its integer
-# map ends on 1 and 7 of 15 grasps in an oscillation of 100 to 200 LSBs that the convergence test
-# does not accept, where the float map with the same steps settles (docs/fixedpoint.md, "Momentum").
-MOMENTUM_DEFAULT_CONTACTS = 12
+# converges on every grasp of m = 3 to 16, mostly in less time than without; at m = 30 it ends on
+# 3 of 15 grasps in an oscillation of the integer map that the convergence test does not accept,
+# where the float map with the same steps settles (docs/fixedpoint.md, "Momentum").
+MOMENTUM_DEFAULT_CONTACTS = 16
 
 
 def default_momentum(problem: GraspProblem) -> bool:

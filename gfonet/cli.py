@@ -371,7 +371,7 @@ def build_parser():
         default=None,
         help="--method discrete or fixed: momentum and restart on the dual integrators (same equilibria, "
         "fewer steps); default: on wherever the network is set up from the envelope and the model allows "
-        "it (discrete: pyramid and paraboloid; fixed: pyramid up to 12 contacts)",
+        "it (discrete: pyramid and paraboloid; fixed: pyramid up to 16 contacts)",
     )
     solve.add_argument("--json", action="store_true", help="print exactly one strict JSON object, errors too")
     solve.set_defaults(run=cmd_solve)
@@ -413,7 +413,7 @@ def build_parser():
         action=argparse.BooleanOptionalAction,
         default=None,
         help="the core's momentum and restart on its dual integrators (docs/fixedpoint.md; pyramid, on a "
-        "network set up from the envelope); default: on for the pyramid up to 12 contacts",
+        "network set up from the envelope); default: on for the pyramid up to 16 contacts",
     )
     codegen.set_defaults(run=cmd_codegen)
 
