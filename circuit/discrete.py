@@ -32,6 +32,8 @@ from circuit.network import initial_state, kkt_residuals, natural_residual, spli
 from circuit.problem import GraspProblem
 from circuit.simulate import DEFAULT_TOL, SettleResult
 
+DEFAULT_MAX_STEPS = 100_000  # run_discrete's step budget
+
 if TYPE_CHECKING:
     from circuit.acceleration import AcceleratedScheme
 
@@ -92,7 +94,7 @@ def _check_run_arguments(problem, scheme, max_steps, tol, check_every) -> None:
 def run_discrete(
     problem: GraspProblem,
     scheme: DiscreteScheme | AcceleratedScheme,
-    max_steps: int = 100_000,
+    max_steps: int = DEFAULT_MAX_STEPS,
     u0=None,
     tol: float = DEFAULT_TOL,
     check_every: int = 10,

@@ -538,17 +538,25 @@ def _trial_steps(physical: GraspProblem, pre: Preconditioner, bounds: EnvelopeBo
     return hx, _row_curvatures(physical.friction, pre.scaled_mu(physical), hx, bounds.tangential / pre.contact_scale)
 
 
-def design(physical: GraspProblem, network: str = "improved", envelope: LoadEnvelope | None = None, unit: float = 1.0):
+def design(
+    physical: GraspProblem,
+    network: str = "improved",
+    envelope: LoadEnvelope | None = None,
+    unit: float = 1.0,
+    bounds: EnvelopeBounds | None = None,
+):
     """The network ``network`` ('improved' or 'paper') for every load of ``envelope`` (default the
     problem's design envelope); ``unit`` divides the global force unit (the float map is the same
-    map for every unit: only its numbers scale, see scale invariance in docs/float_model.md).
+    map for every unit: only its numbers scale, see scale invariance in docs/float_model.md);
+    ``bounds`` are the envelope's bounds when already built for this problem and envelope (a
+    design's ``bounds``: they do not depend on the unit), else built here.
 
     'paper' keeps G (torque rows in units of the grasp's size) and one force unit for all contacts;
     'improved' gives each contact its own force unit and whitens G. Both take the step rule:
     hx from ``_x_steps``, hy_j = min(1, b / S_jj) (Jacobi on the constraint rows, the objective unit
     c chosen so that the largest S_jj is 1), hz = b / lambda_max(G~ H G~') (= b once whitened)."""
     check_network(network)
-    bounds = envelope_bounds(physical, envelope)
+    bounds = envelope_bounds(physical, envelope) if bounds is None else bounds
     m, p = physical.m, _power(physical.friction)
     a, b = STEP_FACTORS[_model_key(physical.friction)]
     improved = network == "improved"

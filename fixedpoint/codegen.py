@@ -2,7 +2,7 @@
 core, and a minimal example program (``gfonet codegen``).
 
 ``generate`` scales and quantises the problem exactly as ``fixedpoint.core.FixedPointSolver`` does
-(``fixedpoint.constants.prepare``) and renders two files:
+(``fixedpoint.constants.prepare_setup``) and renders two files:
 
 - ``<name>_problem.h``: the raw Q-format constants (gfo_problem, with rails and envelope for a
   network set up from the envelope), the scaled wrench of the problem file, the convergence
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from circuit.problem import GraspProblem
-from fixedpoint.constants import PARABOLOID, FixedPointProblem, prepare, prepare_from_envelope, problem_arrays
+from fixedpoint.constants import PARABOLOID, FixedPointProblem, prepare_setup, problem_arrays
 from fixedpoint.core import DEFAULT_MAX_STEPS, deadband
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits
 from fixedpoint.qformat import DEFAULT_FRAC_BITS, FormatError
@@ -258,12 +258,7 @@ def generate(
     format that fits) or ``name`` is not a usable identifier."""
     if not isinstance(name, str) or not _IDENTIFIER.fullmatch(name) or name.startswith("gfo"):
         raise FormatError(f"name: expected a lower-case C identifier not starting with 'gfo', got {name!r}")
-    if momentum and network is None:
-        raise FormatError("momentum: the core's momentum needs a network set up from the envelope (network=...)")
-    if network is None:
-        setup, fixed = prepare(physical, frac_bits, u_star)
-    else:
-        setup, fixed = prepare_from_envelope(physical, frac_bits, network, momentum)
+    setup, fixed = prepare_setup(physical, frac_bits, u_star, network, momentum)
     tolerance = deadband(fixed)
     files = {
         f"{name}_problem.h": _header(physical, setup, fixed, tolerance, name),

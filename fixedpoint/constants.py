@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from circuit.discrete import DiscreteScheme
+from circuit.errors import InputError
 from circuit.friction import Paraboloid, Pyramid
 from circuit.problem import GraspProblem
 from fixedpoint.core_facts import ACC_LIMIT, PARABOLOID, PYRAMID
@@ -248,3 +249,16 @@ def prepare_from_envelope(
     check_supported(physical, frac_bits)
     setup = design_for_format(physical, frac_bits, network, momentum)
     return setup, FixedPointProblem.from_scaled(setup.problem, setup.scheme, frac_bits, momentum)
+
+
+def prepare_setup(
+    physical: GraspProblem, frac_bits: int, u_star=None, network: str | None = None, momentum: bool = False
+) -> tuple[ScaledSetup, FixedPointProblem]:
+    """The core's setup: ``prepare`` (scaled and stepped at the optimum, ``u_star`` or the
+    reference solver's) when ``network`` is None, else ``prepare_from_envelope``; the core's
+    momentum needs a network set up from the envelope."""
+    if momentum and network is None:
+        raise InputError("momentum: the core's momentum needs a network set up from the envelope (network=...)")
+    if network is None:
+        return prepare(physical, frac_bits, u_star)
+    return prepare_from_envelope(physical, frac_bits, network, momentum)

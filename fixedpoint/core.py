@@ -20,7 +20,7 @@ from circuit.errors import InputError, InputTypeError
 from circuit.friction import Pyramid
 from circuit.problem import GraspProblem
 from fixedpoint.binding import COMPILED_FRAC_BITS, MAX_CONTACTS, CCore, check_compiled_format, lib
-from fixedpoint.constants import FixedPointProblem, prepare, prepare_from_envelope
+from fixedpoint.constants import FixedPointProblem, prepare_setup
 from fixedpoint.scaling import ScaledSetup
 
 DEFAULT_MAX_STEPS = 100_000
@@ -103,18 +103,13 @@ class FixedPointSolver:
         _check_core_problem(problem)
         if not isinstance(momentum, bool):
             raise InputTypeError(f"momentum: expected True or False, got {momentum!r}")
-        if momentum and network is None:
-            raise InputError("momentum: the core's momentum needs a network set up from the envelope (network=...)")
         if tolerance is not None and (
             isinstance(tolerance, bool) or not isinstance(tolerance, (int, np.integer)) or tolerance < 0
         ):
             raise InputError(f"tolerance: expected an integer number of LSBs >= 0, got {tolerance!r}")
         check_compiled_format(frac_bits)
         self.setup: ScaledSetup
-        if network is None:
-            self.setup, self.fixed = prepare(problem, frac_bits, u_star)
-        else:
-            self.setup, self.fixed = prepare_from_envelope(problem, frac_bits, network, momentum)
+        self.setup, self.fixed = prepare_setup(problem, frac_bits, u_star, network, momentum)
         self.core = CCore(self.fixed, self.setup.limits)
         self.tolerance = deadband(self.fixed) if tolerance is None else int(tolerance)
         self.set_wrench(problem.wrench)

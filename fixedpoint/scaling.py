@@ -203,7 +203,7 @@ def design_for_format(
     limit = DESIGN_SHARE * fmt.range
     # x~ scales as 1 / unit, g~ as 1 / unit^p (p = 2 for the paraboloid, 1 otherwise)
     p = 2 if isinstance(physical.friction, Paraboloid) else 1
-    chosen = design(physical, network, unit=min(limit / x_max, (limit / g_max) ** (1 / p)))
+    chosen = design(physical, network, unit=min(limit / x_max, (limit / g_max) ** (1 / p)), bounds=first.bounds)
     x_max, _, _, g_max = chosen.signal_bound
     peak = max(x_max, g_max)
     if not np.isfinite(peak) or peak > fmt.range:

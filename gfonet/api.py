@@ -138,7 +138,7 @@ def solve(
         raise InputTypeError(
             f"progress: expected a function (seconds, residual) or None, got {type(progress).__name__}"
         )
-    _check_network_choice(network, method, momentum)
+    check_network_choice(network, method, momentum)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         certificate = _certificate(problem)
@@ -202,7 +202,7 @@ def _checked_arguments(problem, method, friction, lam, max_steps):
 NETWORK_CHOICES = ("improved", "paper", "tuned")
 
 
-def _check_network_choice(network, method: str, momentum) -> None:
+def check_network_choice(network, method: str, momentum) -> None:
     """``network`` of ``solve``: None, 'improved' or 'paper' (set up from the envelope: methods
     'network', 'discrete', 'fixed') or 'tuned' (the paper's network with the scaling and steps
     tuned at the reference optimum: 'discrete' and 'fixed', without momentum)."""
@@ -267,11 +267,20 @@ def _network(problem, options):
     try:
         made = _design(problem, "improved")
     except ProblemError as err:
-        status, x, details = _plain_network(problem, options)
-        details["network"], details["network_refused"] = "paper", str(err)
-        details["message"] += f"; the paper's weights (the improved network's setup was refused: {err.field})"
-        return status, x, details
+        status, x, details = _fall_back(_plain_network, problem, options, err, "the paper's weights")
+        return status, x, {**details, "network": "paper"}
     return _settle_design(made, options)
+
+
+def _fall_back(runner, problem, options, refused: ProblemError, what: str):
+    """``runner``'s outcome where the improved network's setup was ``refused``, saying which
+    network ran (``what``) and why; momentum asked for explicitly needs the improved network."""
+    if options.momentum:
+        raise ProblemError(f"momentum: needs the improved network, which is refused: {refused}")
+    status, x, details = runner(problem, options)
+    details["network_refused"] = str(refused)
+    details["message"] += f"; {what} (the improved network's setup was refused: {refused.field})"
+    return status, x, details
 
 
 def _plain_network(problem, options):
@@ -297,27 +306,19 @@ def _discrete(problem, options):
     step rule from the envelope that converges: its curvature y / |t| has no bound)."""
     from circuit.friction import Paraboloid, Pyramid
 
-    made, refused = None, "friction: the cone's map has no step rule from the envelope"
-    if isinstance(problem.friction, (Paraboloid, Pyramid)):
-        try:
-            made = _design(problem, "improved")
-        except ProblemError as err:
-            refused = str(err)
-    if made is not None:
-        return _map_of_design(made, options)
-    if options.momentum:
-        raise ProblemError(f"momentum: needs the improved network, which is refused: {refused}")
-    status, x, details = _tuned_discrete(problem, options)
-    details["network_refused"] = refused
-    details["message"] += (
-        "; the paper's network with steps tuned at the reference optimum (the improved network's setup was "
-        f"refused: {refused.split(':')[0]})"
-    )
-    return status, x, details
+    try:
+        if not isinstance(problem.friction, (Paraboloid, Pyramid)):
+            raise ProblemError("friction: the cone's map has no step rule from the envelope")
+        made = _design(problem, "improved")
+    except ProblemError as err:
+        return _fall_back(
+            _tuned_discrete, problem, options, err, "the paper's network with steps tuned at the reference optimum"
+        )
+    return _map_of_design(made, options)
 
 
 def _tuned_discrete(problem, options):
-    from circuit.discrete import run_discrete, stable_scheme
+    from circuit.discrete import DEFAULT_MAX_STEPS, run_discrete, stable_scheme
     from circuit.network import split_state
     from circuit.reference import reference_solve
 
@@ -325,7 +326,7 @@ def _tuned_discrete(problem, options):
     if ref.status != "optimal":
         return ref.status, None, {"message": ref.message}
     scheme = stable_scheme(problem, ref.state)
-    result = run_discrete(problem, scheme, max_steps=options.max_steps or 100_000)
+    result = run_discrete(problem, scheme, max_steps=options.max_steps or DEFAULT_MAX_STEPS)
     details = {
         "message": result.message,
         "steps": int(result.time),
@@ -351,16 +352,9 @@ def _fixed(problem, options):
     try:
         return _designed_fixed(problem, replace(options, network="improved"))
     except ProblemError as err:
-        refused = err
-    if options.momentum:
-        raise ProblemError(f"momentum: needs the improved network, which is refused: {refused}")
-    status, x, details = _tuned_fixed(problem, options)
-    details["network_refused"] = str(refused)
-    details["message"] += (
-        f"; the paper's network scaled and stepped at the reference optimum (the improved network's setup was "
-        f"refused: {refused.field})"
-    )
-    return status, x, details
+        return _fall_back(
+            _tuned_fixed, problem, options, err, "the paper's network scaled and stepped at the reference optimum"
+        )
 
 
 def _tuned_fixed(problem, options):
@@ -415,7 +409,7 @@ def _map_of_design(made, options):
     """The float map of a network made from the data and the envelope (no solver), with momentum on
     its dual integrators if asked, or by default where the friction model allows it."""
     from circuit.acceleration import accelerated
-    from circuit.discrete import run_discrete
+    from circuit.discrete import DEFAULT_MAX_STEPS, run_discrete
     from circuit.friction import Paraboloid, Pyramid
     from circuit.network import split_state
 
@@ -423,7 +417,7 @@ def _map_of_design(made, options):
     if momentum is None:
         momentum = isinstance(made.problem.friction, (Paraboloid, Pyramid))
     scheme = accelerated(made) if momentum else made.scheme()
-    result = run_discrete(made.problem, scheme, max_steps=options.max_steps or 100_000)
+    result = run_discrete(made.problem, scheme, max_steps=options.max_steps or DEFAULT_MAX_STEPS)
     x = made.preconditioner.forces(split_state(made.problem, result.u)[0])
     details = {"message": result.message, "steps": int(result.time), "network": made.network, "momentum": momentum}
     return _map_outcome(result), _unless_diverged(result, x), details

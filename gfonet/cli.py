@@ -25,7 +25,7 @@ from circuit import limits
 from circuit.errors import GfonetError, InputError
 from circuit.problem import ProblemError, load_problem, paper_example
 from gfonet import output
-from gfonet.api import METHODS, solve
+from gfonet.api import METHODS, NETWORK_CHOICES, check_network_choice, solve
 
 EXIT_SOLVED, EXIT_NOT_SOLVED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -251,9 +251,8 @@ def _generated(problem, args):
     from fixedpoint.core import default_momentum
     from fixedpoint.qformat import FormatError
 
+    check_network_choice(args.network, "fixed", args.momentum)  # codegen sets the fixed method's core up
     if args.network == "tuned":
-        if args.momentum:
-            raise FormatError("momentum: runs on a network set up from the envelope, not on 'tuned'")
         return generate(problem, args.frac_bits, args.name), "paper network tuned at the optimum", ""
     momentum = default_momentum(problem) if args.momentum is None else args.momentum
     with_momentum = " with momentum" if momentum else ""
@@ -356,7 +355,7 @@ def build_parser():
     )
     solve.add_argument(
         "--network",
-        choices=("improved", "paper", "tuned"),
+        choices=NETWORK_CHOICES,
         default=None,
         help="--method network, discrete or fixed: set the network up from the data and the envelope alone "
         "(no solver; 'improved' whitens G and gives each contact its own force unit), or, for discrete and "
@@ -401,7 +400,7 @@ def build_parser():
     codegen.add_argument("--name", default="grasp", help="prefix of the generated symbols (default grasp)")
     codegen.add_argument(
         "--network",
-        choices=("improved", "paper", "tuned"),
+        choices=NETWORK_CHOICES,
         default=None,
         help="improved or paper: set the core up from the data and the design envelope alone (no solver; "
         "rails and the envelope test in the header); tuned: the paper's network scaled and stepped at the "

@@ -133,34 +133,28 @@ def test_solve_runs_the_paper_network_where_the_envelope_setup_is_refused(method
         gfonet.solve(problem, method="discrete", momentum=True)
 
 
-def test_solve_fixed_runs_the_envelope_setup_with_momentum_by_default_on_the_pyramid(request):
+@pytest.mark.parametrize("method, tol", [("discrete", 1e-5), ("fixed", CORE_FORCE_TOL)])
+def test_solve_runs_the_improved_network_with_momentum_by_default_on_the_pyramid(method, tol, request):
     problem, _ = _pyramid_grasp()
     ref = reference_solve(problem)
     request.getfixturevalue("no_solver")
-    result = gfonet.solve(problem, method="fixed")
+    result = gfonet.solve(problem, method=method)
     assert result.status == "solved", result.message
     assert result.diagnostics["network"] == "improved" and result.diagnostics["momentum"] is True
-    plain = gfonet.solve(problem, method="fixed", momentum=False)
+    plain = gfonet.solve(problem, method=method, momentum=False)
     assert plain.status == "solved" and plain.diagnostics["momentum"] is False
+    if method == "discrete":  # on this grasp the core's momentum takes 241 steps against 229
+        assert result.diagnostics["steps"] < plain.diagnostics["steps"]
     for answer in (result, plain):
-        assert np.linalg.norm(answer.forces.ravel() - ref.x) <= CORE_FORCE_TOL * np.linalg.norm(ref.x)
+        assert np.linalg.norm(answer.forces.ravel() - ref.x) <= tol * np.linalg.norm(ref.x)
+
+
+def test_solve_refuses_momentum_where_it_does_not_run():
+    problem, _ = _pyramid_grasp()
     with pytest.raises(ProblemError, match="friction"):  # the core's momentum: the pyramid only
         gfonet.solve(problem.with_friction("paraboloid"), method="fixed", network="improved", momentum=True)
     with pytest.raises(InputError, match="momentum"):
         gfonet.solve(problem, method="reference", momentum=True)
-
-
-def test_solve_discrete_runs_the_improved_network_with_momentum_by_default(request):
-    problem, _ = _pyramid_grasp()
-    ref = reference_solve(problem)
-    request.getfixturevalue("no_solver")
-    result = gfonet.solve(problem, method="discrete")
-    assert result.status == "solved", result.message
-    assert result.diagnostics["network"] == "improved" and result.diagnostics["momentum"] is True
-    plain = gfonet.solve(problem, method="discrete", momentum=False)
-    assert plain.diagnostics["momentum"] is False and result.diagnostics["steps"] < plain.diagnostics["steps"]
-    for answer in (result, plain):
-        assert np.linalg.norm(answer.forces.ravel() - ref.x) <= 1e-5 * np.linalg.norm(ref.x)
 
 
 def test_solve_refuses_a_network_for_other_methods():

@@ -100,13 +100,19 @@ def test_random_states_over_the_whole_range(paper_fixed):
     saturates somewhere, and the core and the model still agree, counts included."""
     fixed, _, _ = paper_fixed
     rng = np.random.default_rng(20261214)
-    n, n_g = 3 * fixed.m, fixed.n_g
     for trial in range(40):
-        magnitude = [Q_MAX, 2**24, 2**12][trial % 3]
-        state = rng.integers(-magnitude, magnitude, size=fixed.state_size, endpoint=True)
-        state[n : n + n_g] = np.abs(state[n : n + n_g])
-        wrench = rng.integers(-Q_MAX, Q_MAX, size=6, endpoint=True)
+        state, wrench = random_raw_state(fixed, rng, trial)
         assert_lockstep(fixed, wrench, 2, state)
+
+
+def random_raw_state(fixed, rng, trial: int):
+    """A random raw state (y >= 0) and wrench: entries up to the whole 32-bit range, 2^24 or 2^12 by
+    turns of ``trial``, the wrench over the whole range."""
+    n, n_g = 3 * fixed.m, fixed.n_g
+    magnitude = [Q_MAX, 2**24, 2**12][trial % 3]
+    state = rng.integers(-magnitude, magnitude, size=fixed.state_size, endpoint=True)
+    state[n : n + n_g] = np.abs(state[n : n + n_g])
+    return state, rng.integers(-Q_MAX, Q_MAX, size=6, endpoint=True)
 
 
 @settings(max_examples=examples(6))

@@ -11,7 +11,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from test_cli import compile_and_run
-from test_fixedpoint_bitexact import assert_lockstep, paper_fixed_problem
+from test_fixedpoint_bitexact import assert_lockstep, paper_fixed_problem, random_raw_state
 
 from circuit.acceleration import CONSTANT_X_FACTOR, MOMENTUM_STEPS, AcceleratedScheme
 from circuit.errors import InputError
@@ -25,7 +25,6 @@ from fixedpoint.constants import coefficient_sums, prepare_from_envelope
 from fixedpoint.core import FixedPointSolver, deadband
 from fixedpoint.envelope_units import CoreLimits
 from fixedpoint.model import BitTrueModel
-from fixedpoint.qformat import Q_MAX
 
 F = COMPILED_FRAC_BITS
 
@@ -68,12 +67,8 @@ def test_random_states_over_the_whole_range(friction):
     fixed, _, _ = paper_fixed_problem(friction)
     fixed = replace(fixed, momentum=True)
     rng = np.random.default_rng(20261215)
-    n, n_g = 3 * fixed.m, fixed.n_g
     for trial in range(30):
-        magnitude = [Q_MAX, 2**24, 2**12][trial % 3]
-        state = rng.integers(-magnitude, magnitude, size=fixed.state_size, endpoint=True)
-        state[n : n + n_g] = np.abs(state[n : n + n_g])
-        wrench = rng.integers(-Q_MAX, Q_MAX, size=6, endpoint=True)
+        state, wrench = random_raw_state(fixed, rng, trial)
         assert_lockstep(fixed, wrench, 3, state)
 
 
