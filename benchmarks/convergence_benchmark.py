@@ -249,7 +249,7 @@ def core_row(problem: GraspProblem, ref, setup: str) -> dict:
     and whether it converged; nan and False where the setup is refused."""
     key = _core_key(setup)
     try:
-        solver = _loop_solver(problem, ref, setup)
+        solver = _core_solver(problem, ref, setup)
         t, result = timed(solver.solve, repeats=3)
         return {f"{key}_time": t, f"{key}_error": relative(result.forces, ref.x), f"{key}_ok": result.success}
     except ValueError:  # no tuned scheme, no design from the envelope, or no format holds it
@@ -358,7 +358,8 @@ SETUPS = CORE_SETUPS
 LOOP_GRASPS = 3  # per setup: the first m = 4 grasps the setup accepts
 
 
-def _loop_solver(problem: GraspProblem, ref, setup: str):
+def _core_solver(problem: GraspProblem, ref, setup: str):
+    """The C core's solver in ``setup`` (one of CORE_SETUPS), for the cold solves and the loop."""
     from fixedpoint.core import FixedPointSolver
 
     if setup == "tuned":
@@ -386,7 +387,7 @@ def control_loop(problem: GraspProblem, ref, ticks: int, setup: str = "tuned") -
     (the envelope's edge), x1/3 at the second, back to nominal at the end: per tick the steps to
     LOOP_TOL, the error reached and whether the core ended saturated."""
     try:
-        solver = _loop_solver(problem, ref, setup)
+        solver = _core_solver(problem, ref, setup)
     except ValueError:  # no tuned scheme, no format, or no design from the envelope
         return None
     solver.solve()
