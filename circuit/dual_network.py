@@ -1,0 +1,234 @@
+"""The dual network for the pyramid (docs/float_model.md, "The dual network"): six integrators, the
+whitened grasp matrix as weights, and one projection processor per contact.
+
+    v   = G~' z                      weights: G~ = L^-1 G / sqrt(d), L L' = G G' / d   (Q = d I)
+    x_i = P_i(v_i) / sqrt(d)         per contact: the nearest point of its pyramid (a piecewise-
+                                     linear block), the forces
+    dz/dt = -lam (G~ sqrt(d) x + f~) f~ = L^-1 f_ext, through a fixed 6 x 6 weight
+
+It solves the same problem as the paper's network, minimise 1/2 x'Qx s.t. G x = -f_ext and every
+contact inside its pyramid, for Q = d I and q = 0: x = P(G~'z) minimises the Lagrangian
+1/2 |x|^2 - z'(G~ x + f~) over the pyramids, so z is the (whitened) equilibrium multiplier and the
+network climbs the concave dual function D(z), whose gradient is -(G~ x + f~). Its equilibria
+(G x = -f_ext with x = P(G~'z)) are exactly the KKT points, and every output x lies inside the
+pyramids: at every instant it is the optimum for the load -G x, off only in balance.
+
+The discrete map is gradient ascent on D with the step 1: the rows of G~ are orthonormal and P is
+non-expansive, so the gradient is 1-Lipschitz and step 1 is 1/L. D then increases at every step
+by at least half the squared gradient, and from every start the map converges to a maximiser of D
+whenever the load can be held (polyhedral constraints: the dual optimum is attained). With
+momentum (``momentum=True``) the duals are extrapolated as in circuit.acceleration, z^ = z +
+beta_k (z - z_prev), with its gradient restart: Nesterov's method on D, measured, not proved,
+with the restart.
+
+The pyramid of contact i is {cos(a_j) x1 + sin(a_j) x2 <= c_i x3}, a_j = 2 pi j / K,
+c_i = mu_i cos(pi/K). Its projection, in the order a fixed-point port computes it:
+
+1. j = the facet of largest d_j = cos(a_j) v1 + sin(a_j) v2 (the first on a tie); if d_j <= c v3,
+   v is inside: x = v.
+2. the neighbour k = j + 1 if d_(j+1) >= d_(j-1), else j - 1 (the side v leans to); the projection
+   onto facet j's plane p = v - (d_j - c v3) / (1 + c^2) (cos a_j, sin a_j, -c) stays on that side,
+   and if it satisfies facet k, x = p (it then satisfies every facet).
+3. else x is on the edge between facets j and k, r = (mu cos b, mu sin b, 1) with b = a_j +- pi/K:
+   x = max(r.v, 0) / (1 + mu^2) r (the origin when v is in the polar cone).
+
+Only constants multiply: 1 / (1 + c^2) and 1 / (1 + mu^2) per contact, the facets' and edges'
+cosines and sines; no division in the loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from circuit import limits
+from circuit.acceleration import momentum as momentum_factor
+from circuit.errors import InputTypeError
+from circuit.friction import Pyramid
+from circuit.problem import GraspProblem, ProblemError
+
+DEFAULT_TOL = 1e-10  # |G x + f_ext| / force_scale at which a run has settled
+DEFAULT_MAX_STEPS = 100_000
+DEFAULT_MAX_TIME = 2e4  # time constants 1/lam
+
+
+def project_pyramid(v: np.ndarray, mu: np.ndarray, facets: int) -> np.ndarray:
+    """The nearest point of each contact's pyramid (module docstring): v (..., m, 3) in the
+    contacts' frames, mu (m,)."""
+    v = np.asarray(v, dtype=float)
+    mu = np.broadcast_to(np.asarray(mu, dtype=float), v.shape[:-1])
+    a = 2 * np.pi * np.arange(facets) / facets
+    c = mu * np.cos(np.pi / facets)
+    d = v[..., :1] * np.cos(a) + v[..., 1:2] * np.sin(a)  # (..., m, K)
+    j = np.argmax(d, axis=-1)
+    dj = np.take_along_axis(d, j[..., None], -1)[..., 0]
+    excess = dj - c * v[..., 2]
+    after = np.take_along_axis(d, ((j + 1) % facets)[..., None], -1)[..., 0]
+    before = np.take_along_axis(d, ((j - 1) % facets)[..., None], -1)[..., 0]
+    side = np.where(after >= before, 1, -1)
+    normal = np.stack([np.cos(a[j]), np.sin(a[j]), -c], axis=-1)
+    on_facet = v - (excess / (1 + c * c))[..., None] * normal
+    k = (j + side) % facets
+    p_k = on_facet[..., 0] * np.cos(a[k]) + on_facet[..., 1] * np.sin(a[k]) - c * on_facet[..., 2]
+    b = a[j] + side * np.pi / facets
+    edge = np.stack([mu * np.cos(b), mu * np.sin(b), np.ones_like(mu)], axis=-1)
+    along = np.maximum(np.sum(edge * v, axis=-1), 0.0) / (1 + mu * mu)
+    on_edge = along[..., None] * edge
+    x = np.where((p_k <= 0)[..., None], on_facet, on_edge)
+    return np.where((excess <= 0)[..., None], v, x)
+
+
+def _objective_scale(problem: GraspProblem) -> float:
+    """sqrt(d) for Q = d I and q = 0, the objectives the dual network solves; else a ProblemError."""
+    d = float(problem.Q[0, 0])
+    if not (np.array_equal(problem.Q, d * np.eye(3 * problem.m)) and d > 0):
+        raise ProblemError("Q: the dual network needs Q = d I (a positive multiple of the identity)")
+    if np.any(problem.q != 0):
+        raise ProblemError("q: the dual network needs q = 0")
+    return float(np.sqrt(d))
+
+
+@dataclass(frozen=True)
+class DualNetwork:
+    """The weights of the dual network for one grasp (``dual_network``)."""
+
+    problem: GraspProblem
+    weight: np.ndarray  # G~ (6, 3m), orthonormal rows
+    whiten: np.ndarray  # L^-1 (6, 6): the load input's weight
+    scale: float  # sqrt(d)
+
+    def forces(self, z: np.ndarray) -> np.ndarray:
+        """The projection processors' outputs x(z) (..., 3m) for duals z (..., 6)."""
+        v = (np.asarray(z) @ self.weight).reshape(np.shape(z)[:-1] + (self.problem.m, 3))
+        x = project_pyramid(v, self.problem.mu, self.problem.friction.facets)
+        return x.reshape(v.shape[:-2] + (-1,)) / self.scale
+
+    def gradient(self, x: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+        """-(G~ sqrt(d) x + f~): the duals' input, the dual function's gradient at x = x(z)."""
+        return -(self.scale * x @ self.weight.T + wrench @ self.whiten.T)
+
+    def residual(self, x: np.ndarray, wrench: np.ndarray) -> float:
+        """|G x + f_ext| / force_scale: the only error of x (it is inside the pyramids)."""
+        return float(np.linalg.norm(self.problem.G @ x + wrench)) / self.problem.force_scale
+
+
+def dual_network(problem: GraspProblem) -> DualNetwork:
+    """The dual network's weights from the grasp's data alone (no solver); a ProblemError naming
+    the field for a model or objective it does not solve (the paraboloid and the cone, Q != d I,
+    q != 0) or a G of rank below 6."""
+    if not isinstance(problem, GraspProblem):
+        raise InputTypeError(f"problem: expected a circuit.problem.GraspProblem, got {type(problem).__name__}")
+    if not isinstance(problem.friction, Pyramid):
+        raise ProblemError(f"friction: the dual network solves the pyramid, not {problem.friction.name}")
+    scale = _objective_scale(problem)
+    G = problem.G / scale
+    try:
+        L = np.linalg.cholesky(G @ G.T)
+    except np.linalg.LinAlgError:
+        raise ProblemError("contacts: G has rank below 6, so some load direction has no contact force") from None
+    if np.linalg.cond(L) > 1e8:
+        raise ProblemError("contacts: G is nearly rank-deficient (condition number above 1e8)")
+    whiten = np.linalg.solve(L, np.eye(6))
+    return DualNetwork(problem, whiten @ G, whiten, scale)
+
+
+@dataclass
+class DualRun:
+    """How a run of the dual network ended: ``status`` 'converged' or 'not_settled'; ``time`` in
+    steps (the map) or seconds (continuous time)."""
+
+    status: str
+    message: str
+    forces: np.ndarray
+    z: np.ndarray
+    time: float
+    residual: float
+
+    @property
+    def success(self) -> bool:
+        return self.status == "converged"
+
+
+def run_dual_map(
+    net: DualNetwork,
+    wrench=None,
+    z0=None,
+    momentum: bool = True,
+    max_steps: int = DEFAULT_MAX_STEPS,
+    tol: float = DEFAULT_TOL,
+) -> DualRun:
+    """Iterate the map (module docstring) from z0 (zero: every force zero) until the residual
+    |G x + f_ext| / force_scale <= tol or ``max_steps`` have run."""
+    wrench = net.problem.wrench if wrench is None else limits.real_array(wrench, (6,), "wrench")
+    z = np.zeros(6) if z0 is None else limits.real_array(z0, (6,), "z0")
+    limits.positive_count(max_steps, "max_steps", limits.MAX_STEPS)
+    limits.positive_real(tol, "tol")
+    z_prev, k = z, 0
+    for step in range(1, max_steps + 1):
+        z_hat = z + (momentum_factor(k) if momentum else 0.0) * (z - z_prev)
+        x = net.forces(z_hat)
+        z_new = z_hat + net.gradient(x, wrench)
+        k = 0 if (z_new - z_hat) @ (z_new - z) < 0 else k + 1
+        z_prev, z = z, z_new
+        res = net.residual(x, wrench)
+        if res <= tol:
+            return DualRun("converged", f"settled to residual {res:.2e} in {step} steps", x, z_hat, step, res)
+    return DualRun(
+        "not_settled",
+        f"no equilibrium after {max_steps} steps: residual {res:.2e} (the grasp may not resist this wrench)",
+        x,
+        z_hat,
+        max_steps,
+        res,
+    )
+
+
+def settle_dual(
+    net: DualNetwork,
+    lam: float = 1.0,
+    tol: float = DEFAULT_TOL,
+    max_time: float = DEFAULT_MAX_TIME,
+    progress=None,
+) -> DualRun:
+    """The circuit in continuous time from z = 0 under the problem's wrench, in chunks of growing
+    length until the residual is <= tol or ``max_time`` time constants have passed (``time`` in
+    seconds, ``progress(seconds, residual)`` after every chunk). Six integrators whose right-hand
+    side is 1-Lipschitz: an explicit Runge-Kutta method is stable at steps of a time constant."""
+    limits.positive_real(lam, "lam")
+    tol, max_time = limits.positive_real(tol, "tol"), limits.positive_real(max_time, "max_time")
+    wrench = net.problem.wrench
+    tight = 1e-3 * tol * net.problem.force_scale  # the integrator's error stays below the criterion
+
+    def rhs(_tau, z):
+        return net.gradient(net.forces(z), wrench)
+
+    z, tau, chunk = np.zeros(6), 0.0, 10.0
+    while True:
+        solution = solve_ivp(rhs, (tau, tau + chunk), z, method="DOP853", rtol=1e-12, atol=tight)
+        if not solution.success:
+            x = net.forces(z)
+            return DualRun(
+                "not_settled", f"the integrator failed: {solution.message}", x, z, tau / lam, net.residual(x, wrench)
+            )
+        z, tau = solution.y[:, -1], tau + chunk
+        x = net.forces(z)
+        res = net.residual(x, wrench)
+        if progress is not None:
+            progress(tau / lam, res)
+        if res <= tol:
+            return DualRun(
+                "converged", f"settled to residual {res:.2e} after {tau:g} time constants", x, z, tau / lam, res
+            )
+        if tau >= max_time:
+            return DualRun(
+                "not_settled",
+                f"no equilibrium reached after {tau:g} time constants: residual {res:.2e} "
+                "(the grasp may not resist this wrench)",
+                x,
+                z,
+                tau / lam,
+                res,
+            )
+        chunk = min(2 * chunk, max_time - tau)
