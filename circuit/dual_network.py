@@ -98,11 +98,12 @@ class DualNetwork:
     weight: np.ndarray  # G~ (6, 3m), orthonormal rows
     whiten: np.ndarray  # L^-1 (6, 6): the load input's weight
     scale: float  # sqrt(d)
+    facets: int  # K of the pyramid
 
     def forces(self, z: np.ndarray) -> np.ndarray:
         """The projection processors' outputs x(z) (..., 3m) for duals z (..., 6)."""
         v = (np.asarray(z) @ self.weight).reshape(np.shape(z)[:-1] + (self.problem.m, 3))
-        x = project_pyramid(v, self.problem.mu, self.problem.friction.facets)
+        x = project_pyramid(v, self.problem.mu, self.facets)
         return x.reshape(v.shape[:-2] + (-1,)) / self.scale
 
     def gradient(self, x: np.ndarray, wrench: np.ndarray) -> np.ndarray:
@@ -131,7 +132,7 @@ def dual_network(problem: GraspProblem) -> DualNetwork:
     if np.linalg.cond(L) > 1e8:
         raise ProblemError("contacts: G is nearly rank-deficient (condition number above 1e8)")
     whiten = np.linalg.solve(L, np.eye(6))
-    return DualNetwork(problem, whiten @ G, whiten, scale)
+    return DualNetwork(problem, whiten @ G, whiten, scale, problem.friction.facets)
 
 
 @dataclass
@@ -167,7 +168,7 @@ def run_dual_map(
     limits.positive_real(tol, "tol")
     z_prev, k = z, 0
     for step in range(1, max_steps + 1):
-        z_hat = z + (momentum_factor(k) if momentum else 0.0) * (z - z_prev)
+        z_hat = z + (float(momentum_factor(np.asarray(k))) if momentum else 0.0) * (z - z_prev)
         x = net.forces(z_hat)
         z_new = z_hat + net.gradient(x, wrench)
         k = 0 if (z_new - z_hat) @ (z_new - z) < 0 else k + 1

@@ -110,18 +110,24 @@ def solve(
     """Solve ``problem`` by ``method``: 'network' (equation 4 in continuous time), 'discrete' (the
     Euler map the C core runs, in float), 'reference' (Clarabel) or 'fixed' (the C core through its
     binding). ``friction`` overrides the problem's model; ``lam`` is the network's gain (1/s);
-    ``max_steps`` the step budget of 'fixed' and 'discrete'. ``network`` ('improved' or 'paper')
-    sets 'network', 'discrete' and 'fixed' up from the problem's data and design envelope alone
-    (docs/float_model.md, no solver); 'tuned' runs 'discrete' and 'fixed' on the paper's network
-    with the scaling and steps tuned at the reference optimum (a solver first; the finest
-    resolution at this one load, docs/fixedpoint.md); None runs 'network' and 'discrete' with the improved network
-    where its setup exists (else 'network' on the problem as given, 'discrete' and 'fixed' with the
-    scaling and steps tuned at the reference optimum, said in the message; 'fixed' needs the setup
-    in the compiled format). ``momentum`` (methods 'discrete' and 'fixed', on a network set up from
-    the envelope) adds momentum and restart on the dual integrators (docs/float_model.md, "Momentum
-    on the dual integrators", and docs/fixedpoint.md; same equilibria, fewer steps); None uses it
-    where the friction model allows it (the float map: pyramid and paraboloid; the C core: the
-    pyramid up to ``fixedpoint.core.MOMENTUM_DEFAULT_CONTACTS`` contacts).
+    ``max_steps`` the step budget of 'fixed' and 'discrete'.
+
+    ``network``: 'improved' or 'paper' sets 'network', 'discrete' and 'fixed' up from the problem's
+    data and design envelope alone (docs/float_model.md, no solver); 'dual' runs 'network' and
+    'discrete' on the pyramid's dual network (six integrators, docs/float_model.md, "The dual
+    network"; from the data alone, for Q = d I and q = 0); 'tuned' runs 'discrete' and 'fixed' on
+    the paper's network with the scaling and steps tuned at the reference optimum (a solver first;
+    the finest resolution at this one load, docs/fixedpoint.md). None: 'network' and 'discrete' run
+    the dual network on a pyramid it solves, else the improved network where its setup exists;
+    'fixed' the improved network where its setup exists in the compiled format; where it does not,
+    'network' runs the problem as given and 'discrete' and 'fixed' the tuned network, said in the
+    message.
+
+    ``momentum`` (methods 'discrete' and 'fixed', on a network set up from the data) adds momentum
+    and restart on the dual integrators (docs/float_model.md, "Momentum on the dual integrators",
+    and docs/fixedpoint.md; same equilibria, fewer steps); None uses it where the friction model
+    allows it (the float maps: pyramid and paraboloid; the C core: the pyramid up to
+    ``fixedpoint.core.MOMENTUM_DEFAULT_CONTACTS`` contacts).
     ``progress(seconds, residual)`` is called after every chunk of a 'network' run (simulated time
     and natural residual).
 
@@ -129,7 +135,7 @@ def solve(
     'cannot_hold' with the certificate; an answer a method calls converged is checked
     (``relative_residuals`` within ``CHECK_TOL``) before it is reported 'solved'. Bad arguments
     raise ``circuit.errors.GfonetError`` (a ValueError or TypeError) naming the argument."""
-    problem, lam, max_steps = _checked_arguments(problem, method, friction, lam, max_steps)
+    problem, lam, max_steps = _checked_arguments(problem, method, friction, lam, max_steps, network)
     if momentum is not None and not isinstance(momentum, bool):
         raise InputTypeError(f"momentum: expected True, False or None, got {momentum!r}")
     if momentum is not None and method not in ("discrete", "fixed"):
@@ -179,8 +185,10 @@ def _not_finite(status: str) -> str:
     return "check_failed" if status == "solved" else status
 
 
-def _checked_arguments(problem, method, friction, lam, max_steps):
+def _checked_arguments(problem, method, friction, lam, max_steps, network):
     """The arguments of ``solve``, validated (the same messages as the command line's)."""
+    from circuit.friction import Pyramid
+
     if not isinstance(problem, GraspProblem):
         raise InputTypeError(f"problem: expected a circuit.problem.GraspProblem, got {type(problem).__name__}")
     if not isinstance(method, str) or method not in METHODS:
@@ -192,25 +200,29 @@ def _checked_arguments(problem, method, friction, lam, max_steps):
         raise InputError(f"lam: must be a finite number > 0, got {lam!r}")
     if max_steps is not None:
         max_steps = limits.positive_count(max_steps, "max_steps", limits.MAX_STEPS)
-    if method == "network":
-        limits.check_simulated(problem.state_size, problem.mu, "method")
+    if method == "network":  # the dual network has six integrators whatever m is
+        dual = network in (None, "dual") and isinstance(problem.friction, Pyramid)
+        limits.check_simulated(
+            problem.state_size, problem.mu, "method", max_state=None if dual else limits.MAX_NETWORK_STATE
+        )
     if method == "discrete":  # the Euler map of the same network: its size is no problem, its mu is
         limits.check_simulated(problem.state_size, problem.mu, "method", max_state=None)
     return problem, lam, max_steps
 
 
-NETWORK_CHOICES = ("improved", "paper", "tuned")
+NETWORK_CHOICES = ("improved", "dual", "paper", "tuned")
 
 
 def check_network_choice(network, method: str, momentum) -> None:
     """``network`` of ``solve``: None, 'improved' or 'paper' (set up from the envelope: methods
-    'network', 'discrete', 'fixed') or 'tuned' (the paper's network with the scaling and steps
-    tuned at the reference optimum: 'discrete' and 'fixed', without momentum)."""
+    'network', 'discrete', 'fixed'), 'dual' (the pyramid's dual network, from the data alone:
+    'network', 'discrete') or 'tuned' (the paper's network with the scaling and steps tuned at the
+    reference optimum: 'discrete' and 'fixed', without momentum)."""
     if network is None:
         return
     if network not in NETWORK_CHOICES:
         raise InputError(f"network: expected one of {', '.join(NETWORK_CHOICES)}, got {network!r}"[:300])
-    runners = _TUNED_RUNNERS if network == "tuned" else _DESIGNED_RUNNERS
+    runners = _runners_of(network)
     if method not in runners:
         raise InputError(f"network: {network!r} runs with method {' or '.join(map(repr, runners))}, not {method!r}")
     if network == "tuned" and momentum:
@@ -241,8 +253,7 @@ def _run(problem, method, options: _Options):
     from circuit.reference import ReferenceSolverError
 
     try:
-        runners = {None: _RUNNERS, "tuned": _TUNED_RUNNERS}.get(options.network, _DESIGNED_RUNNERS)
-        status, x, details = runners[method](problem, options)
+        status, x, details = _runners_of(options.network)[method](problem, options)
     except ReferenceSolverError as err:
         # Clarabel ended neither solved nor provably infeasible (e.g. AlmostPrimalInfeasible)
         return "solver_failed", None, {"message": f"reference solver: {err}"}
@@ -261,9 +272,30 @@ def _reference(problem, options):
 
 
 def _network(problem, options):
-    """The default of method 'network': the improved network where the envelope setup exists
-    (docs/float_model.md, "The improved network"), else equation (4) on the problem as given (the
-    paper's weights), saying why."""
+    """The default of method 'network': for the pyramid the dual network where it applies
+    (docs/float_model.md, "The dual network"), else the improved network where the envelope setup
+    exists ("The improved network"), else equation (4) on the problem as given (the paper's
+    weights), saying why."""
+    return _dual_first(_dual_circuit, _primal_network, problem, options)
+
+
+def _dual_first(dual_runner, primal_runner, problem, options):
+    """``dual_runner`` for a pyramid the dual network solves, else ``primal_runner``, saying why
+    the dual network was not used on a pyramid."""
+    from circuit.friction import Pyramid
+
+    if not isinstance(problem.friction, Pyramid):
+        return primal_runner(problem, options)
+    try:
+        return dual_runner(problem, options)
+    except ProblemError as err:
+        status, x, details = primal_runner(problem, options)
+        details["message"] += f" (the dual network's setup was refused: {err.field})"
+        return status, x, details
+
+
+def _primal_network(problem, options):
+    limits.check_simulated(problem.state_size, problem.mu, "method")  # where the dual network was refused
     try:
         made = _design(problem, "improved")
     except ProblemError as err:
@@ -300,10 +332,16 @@ def _plain_network(problem, options):
 
 
 def _discrete(problem, options):
-    """The default of method 'discrete': for the pyramid and the paraboloid, the improved network's
-    map with momentum (unless switched off) where the envelope setup exists; otherwise the paper's
-    network with the step rule tuned at the reference optimum, saying why (the cone's map has no
-    step rule from the envelope that converges: its curvature y / |t| has no bound)."""
+    """The default of method 'discrete': for the pyramid the dual network's map with momentum
+    (unless switched off) where it applies; for the paraboloid (and a pyramid the dual network
+    does not solve) the improved network's map with momentum where the envelope setup exists;
+    otherwise the paper's network with the step rule tuned at the reference optimum, saying why (the
+    cone's map has no step rule from the envelope that converges: its curvature y / |t| has no
+    bound)."""
+    return _dual_first(_dual_map, _primal_discrete, problem, options)
+
+
+def _primal_discrete(problem, options):
     from circuit.friction import Paraboloid, Pyramid
 
     try:
@@ -373,6 +411,26 @@ def _tuned_fixed(problem, options):
         raise ProblemError(str(err)) from None
     status, x, details = fixed_outcome(solver, solver.solve(options.max_steps or DEFAULT_MAX_STEPS))
     return status, x, {**details, "network": "tuned"}
+
+
+def _dual_circuit(problem, options):
+    """The dual network in continuous time (circuit.dual_network), one time constant 1/lam."""
+    from circuit.dual_network import dual_network, settle_dual
+
+    result = settle_dual(dual_network(problem), lam=options.lam, progress=options.progress)
+    details = {"message": result.message, "settle_time_s": result.time, "lam": options.lam, "network": "dual"}
+    return _map_outcome(result), result.forces, details
+
+
+def _dual_map(problem, options):
+    """The dual network's map, with momentum unless switched off (circuit.dual_network)."""
+    from circuit.dual_network import DEFAULT_MAX_STEPS, dual_network, run_dual_map
+
+    momentum = options.momentum is not False
+    net = dual_network(problem)
+    result = run_dual_map(net, momentum=momentum, max_steps=options.max_steps or DEFAULT_MAX_STEPS)
+    details = {"message": result.message, "steps": int(result.time), "network": "dual", "momentum": momentum}
+    return _map_outcome(result), result.forces, details
 
 
 def _design(problem, network):
@@ -476,4 +534,10 @@ def fixed_outcome(solver, result):
 
 _DESIGNED_RUNNERS = {"network": _designed_network, "discrete": _designed_discrete, "fixed": _designed_fixed}
 _TUNED_RUNNERS = {"discrete": _tuned_discrete, "fixed": _tuned_fixed}
+_DUAL_RUNNERS = {"network": _dual_circuit, "discrete": _dual_map}
 _RUNNERS = {"network": _network, "discrete": _discrete, "reference": _reference, "fixed": _fixed}
+
+
+def _runners_of(network):
+    """The methods a ``network`` choice runs, by method name."""
+    return {None: _RUNNERS, "tuned": _TUNED_RUNNERS, "dual": _DUAL_RUNNERS}.get(network, _DESIGNED_RUNNERS)

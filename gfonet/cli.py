@@ -358,18 +358,20 @@ def build_parser():
         choices=NETWORK_CHOICES,
         default=None,
         help="--method network, discrete or fixed: set the network up from the data and the envelope alone "
-        "(no solver; 'improved' whitens G and gives each contact its own force unit), or, for discrete and "
-        "fixed, 'tuned': the paper's network scaled and stepped at the reference optimum (a solver first; "
-        "the finest resolution at this one load); default: network, "
-        "discrete and fixed run the improved network where its setup exists (else network runs the "
-        "problem as given, discrete and fixed tune their steps at the reference optimum)",
+        "(no solver; 'improved' whitens G and gives each contact its own force unit); for network and "
+        "discrete, 'dual': the pyramid's dual network (six integrators and a projection per contact, for "
+        "Q = d I, q = 0); for discrete and fixed, 'tuned': the paper's network scaled and stepped at the "
+        "reference optimum (a solver first; the finest resolution at this one load); default: network and "
+        "discrete run the dual network on a pyramid it solves, else network, discrete and fixed the "
+        "improved network where its setup exists (else network runs the problem as given, discrete and "
+        "fixed tune their steps at the reference optimum)",
     )
     solve.add_argument(
         "--momentum",
         action=argparse.BooleanOptionalAction,
         default=None,
         help="--method discrete or fixed: momentum and restart on the dual integrators (same equilibria, "
-        "fewer steps); default: on wherever the network is set up from the envelope and the model allows "
+        "fewer steps); default: on wherever the network is set up from the data and the model allows "
         "it (discrete: pyramid and paraboloid; fixed: pyramid up to 16 contacts)",
     )
     solve.add_argument("--json", action="store_true", help="print exactly one strict JSON object, errors too")

@@ -7,6 +7,7 @@ their own example count take it from ``support.examples``.
 import importlib
 import pkgutil
 
+import pytest
 from hypothesis import HealthCheck, settings
 from support import LONG
 
@@ -28,3 +29,14 @@ settings.register_profile(
 )
 settings.register_profile("long", max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("long" if LONG else "ci")
+
+
+@pytest.fixture
+def no_solver(monkeypatch):
+    """reference_solve refused: what runs after this calls no solver at setup."""
+    import circuit.reference
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the setup called a solver")
+
+    monkeypatch.setattr(circuit.reference, "reference_solve", refuse)

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from support import random_start
 
-import circuit.reference
 import gfonet
 from circuit.discrete import run_discrete
 from circuit.errors import InputError
@@ -76,16 +75,6 @@ def test_random_starts_converge_to_the_optimum():
         assert np.linalg.norm(x - ref.x) <= 10 * FORCE_TOL * np.linalg.norm(ref.x)
 
 
-@pytest.fixture
-def no_solver(monkeypatch):
-    """reference_solve refused: what runs after this calls no solver at setup."""
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("the setup called a solver")
-
-    monkeypatch.setattr(circuit.reference, "reference_solve", refuse)
-
-
 # the envelope setup's loose force bound costs the core resolution: measured 4e-6 to 9e-5 on seeded
 # grasps (docs/float_model.md, "In fixed point, measured"), short of the tuned setup's 1e-6
 CORE_FORCE_TOL = 1e-3
@@ -110,11 +99,12 @@ def test_solve_network_with_the_improved_network_settles_where_the_paper_network
     ref = reference_solve(problem)
     assert not settle(problem).success  # equation (4) with the paper's weights, as given
     request.getfixturevalue("no_solver")
-    for network in ("improved", None):  # the improved network is the method's default
+    # the pyramid's default is the dual network (tests/test_dual_network.py)
+    for network, ran in (("improved", "improved"), (None, "dual")):
         result = gfonet.solve(problem, method="network", network=network)
         assert result.status == "solved", result.message
         assert np.linalg.norm(result.forces.ravel() - ref.x) <= 10 * FORCE_TOL * np.linalg.norm(ref.x)
-        assert result.diagnostics["network"] == "improved"
+        assert result.diagnostics["network"] == ran
 
 
 @pytest.mark.parametrize("method", ["network", "discrete"])
@@ -133,14 +123,14 @@ def test_solve_runs_the_paper_network_where_the_envelope_setup_is_refused(method
         gfonet.solve(problem, method="discrete", momentum=True)
 
 
-@pytest.mark.parametrize("method, tol", [("discrete", 1e-5), ("fixed", CORE_FORCE_TOL)])
-def test_solve_runs_the_improved_network_with_momentum_by_default_on_the_pyramid(method, tol, request):
+@pytest.mark.parametrize("method, network, tol", [("discrete", "dual", 1e-5), ("fixed", "improved", CORE_FORCE_TOL)])
+def test_solve_runs_its_default_network_with_momentum_on_the_pyramid(method, network, tol, request):
     problem, _ = _pyramid_grasp()
     ref = reference_solve(problem)
     request.getfixturevalue("no_solver")
     result = gfonet.solve(problem, method=method)
     assert result.status == "solved", result.message
-    assert result.diagnostics["network"] == "improved" and result.diagnostics["momentum"] is True
+    assert result.diagnostics["network"] == network and result.diagnostics["momentum"] is True
     plain = gfonet.solve(problem, method=method, momentum=False)
     assert plain.status == "solved" and plain.diagnostics["momentum"] is False
     if method == "discrete":  # on this grasp the core's momentum takes 241 steps against 229
