@@ -14,6 +14,9 @@ brackets those of them whose 36 probe loads the reference holds:
 - ``paper`` and ``improved``: the networks set up from the data and the envelope alone
   (circuit.preconditioning.design, no solver), and ``improved + momentum``, the improved
   network's map with momentum and restart on its dual integrators (circuit.acceleration);
+- for the pyramid, ``dual`` and ``dual + momentum``: the dual network's map (circuit.dual_network,
+  six integrators on the whitened G, a projection per contact; from the data alone), plain and with
+  momentum and restart;
 - the float map's steps until the relative force error is <= 1e-6 (cold start, cap MAX_STEPS),
   setup time of each rule, the C core (Q7.24; tuned at the optimum, improved from the envelope
   alone, and improved with the core's momentum, the pyramid only) time per cold solve and its error;
@@ -46,6 +49,7 @@ if str(ROOT) not in sys.path:
 
 from circuit.acceleration import accelerated  # noqa: E402
 from circuit.discrete import stable_scheme  # noqa: E402
+from circuit.dual_network import DualMap, dual_network  # noqa: E402
 from circuit.friction import Paraboloid  # noqa: E402
 from circuit.grasps import SHAPES, real_grasp  # noqa: E402
 from circuit.network import initial_state  # noqa: E402
@@ -79,6 +83,17 @@ def steps_to_tolerance(problem: GraspProblem, scheme, x_star, forces=lambda x: x
                     return None
                 if error <= TOL:
                     return k
+    return max_steps
+
+
+def dual_steps(net, x_star, momentum: bool, max_steps: int = MAX_STEPS):
+    """Steps of the dual network's map (circuit.dual_network) from z = 0 until |x - x*| <= TOL |x*|
+    (checked every 5, as ``steps_to_tolerance``), max_steps if it did not get there."""
+    advance, scale = DualMap(net, net.problem.wrench, None, momentum), float(np.linalg.norm(x_star))
+    for k in range(1, max_steps + 1):
+        x = advance.step()
+        if k % 5 == 0 and np.linalg.norm(x - x_star) <= TOL * scale:
+            return k
     return max_steps
 
 
@@ -220,6 +235,13 @@ def grasp_row(problem: GraspProblem, ref, index: int = 0) -> dict:
             t_momentum, fast = timed(accelerated, made, repeats=3)
             row["setup_momentum"] = t + t_momentum
             row["momentum"] = steps_to_tolerance(made.problem, fast, ref.x, made.preconditioner.forces)
+    if not isinstance(problem.friction, Paraboloid):
+        try:
+            t, net = timed(dual_network, problem, repeats=3)
+            row["dual"], row["dual plain"] = dual_steps(net, ref.x, True), dual_steps(net, ref.x, False)
+        except ProblemError:  # G nearly rank-deficient: counted as not converged
+            t, row["dual"], row["dual plain"] = np.nan, None, None
+        row["setup_dual"] = row["setup_dual plain"] = t
     for setup in CORE_SETUPS:
         row.update(core_row(problem, ref, setup))
     row.update(network_method_row(problem, ref) if index < NETWORK_GRASPS else {"network_method": None})
@@ -263,7 +285,7 @@ def network_method_row(problem: GraspProblem, ref) -> dict:
     import gfonet
     from circuit.limits import MAX_NETWORK_STATE
 
-    if problem.state_size > MAX_NETWORK_STATE:
+    if problem.state_size > MAX_NETWORK_STATE and isinstance(problem.friction, Paraboloid):  # the dual has 6
         return {"network_method": None}
     t, result = timed(gfonet.solve, problem, "network")
     solved = result.solved and relative(result.forces, ref.x) <= 1e-5
@@ -290,14 +312,18 @@ def grasp_table(rows_by_cell) -> list[str]:
     ]
     for (friction, m), (rows, drawn) in rows_by_cell.items():
         unholdable = sum(not r["holdable"] for r in rows)
-        for network in ("tuned", "paper", "improved", "momentum"):
+        for network in ("tuned", "paper", "improved", "momentum", "dual", "dual plain"):
+            if network not in rows[0]:  # the dual network: the pyramid only
+                continue
             missing = sum(network != "tuned" and r.get("no_design", False) for r in rows)
             refused = sum(network != "tuned" and r.get("no_design", False) and r["holdable"] for r in rows)
             values = [r[network] for r in rows if network == "tuned" or not r.get("no_design", False)]
             med, p95, top = _stats(values)
             setups = [r[f"setup_{network}"] for r in rows if np.isfinite(r[f"setup_{network}"])]
             setup = f"{np.median(setups) * 1e3:.1f}" if setups else "-"
-            name = "improved + momentum" if network == "momentum" else network
+            name = {"momentum": "improved + momentum", "dual": "dual + momentum", "dual plain": "dual"}.get(
+                network, network
+            )
             lines.append(
                 f"| {friction} | {m} | {len(rows)} ({drawn}) | {unholdable} | {name} | {missing} ({refused}) | "
                 f"{_converged(values)} | "
@@ -336,9 +362,15 @@ def peer_table(rows_by_cell) -> list[str]:
     return lines
 
 
+def _networks_ran(runs) -> str:
+    """How many runs each network made, e.g. 'dual 5' or 'improved 4, paper 1'."""
+    names = [net for _, net, _ in runs]
+    return ", ".join(f"{name} {names.count(name)}" for name in sorted(set(names))) or "-"
+
+
 def network_method_table(rows_by_cell) -> list[str]:
     lines = [
-        "| model | m | grasps run | within the simulator's size | solved | on the improved weights | seconds median / max |",
+        "| model | m | grasps run | within the simulator's size | solved | network that ran | seconds median / max |",
         "|---|---|---|---|---|---|---|",
     ]
     for (friction, m), (rows, _) in rows_by_cell.items():
@@ -347,7 +379,7 @@ def network_method_table(rows_by_cell) -> list[str]:
         spread = f"{np.median(times):.2f} / {max(times):.2f}" if times else "-"
         lines.append(
             f"| {friction} | {m} | {min(len(rows), NETWORK_GRASPS)} | {len(runs)} | {sum(ok for ok, _, _ in runs)}/{len(runs)} | "
-            f"{sum(net == 'improved' for _, net, _ in runs)} | {spread} |"
+            f"{_networks_ran(runs)} | {spread} |"
         )
     return lines
 

@@ -152,6 +152,26 @@ class DualRun:
         return self.status == "converged"
 
 
+class DualMap:
+    """The map's state: the duals z, the delay element z_prev and the steps since the last restart
+    k (module docstring). ``step()`` advances once and returns the forces x of the step, computed
+    from z^; ``z_hat`` is that z^."""
+
+    def __init__(self, net: DualNetwork, wrench, z0, momentum: bool):
+        self.net, self.wrench, self.momentum = net, wrench, momentum
+        self.z = np.zeros(6) if z0 is None else limits.real_array(z0, (6,), "z0")
+        self.z_prev, self.z_hat, self.k = self.z, self.z, 0
+
+    def step(self) -> np.ndarray:
+        beta = float(momentum_factor(np.asarray(self.k))) if self.momentum else 0.0
+        self.z_hat = self.z + beta * (self.z - self.z_prev)
+        x = self.net.forces(self.z_hat)
+        z_new = self.z_hat + self.net.gradient(x, self.wrench)
+        self.k = 0 if (z_new - self.z_hat) @ (z_new - self.z) < 0 else self.k + 1
+        self.z_prev, self.z = self.z, z_new
+        return x
+
+
 def run_dual_map(
     net: DualNetwork,
     wrench=None,
@@ -163,24 +183,19 @@ def run_dual_map(
     """Iterate the map (module docstring) from z0 (zero: every force zero) until the residual
     |G x + f_ext| / force_scale <= tol or ``max_steps`` have run."""
     wrench = net.problem.wrench if wrench is None else limits.real_array(wrench, (6,), "wrench")
-    z = np.zeros(6) if z0 is None else limits.real_array(z0, (6,), "z0")
     limits.positive_count(max_steps, "max_steps", limits.MAX_STEPS)
     limits.positive_real(tol, "tol")
-    z_prev, k = z, 0
+    advance = DualMap(net, wrench, z0, momentum)
     for step in range(1, max_steps + 1):
-        z_hat = z + (float(momentum_factor(np.asarray(k))) if momentum else 0.0) * (z - z_prev)
-        x = net.forces(z_hat)
-        z_new = z_hat + net.gradient(x, wrench)
-        k = 0 if (z_new - z_hat) @ (z_new - z) < 0 else k + 1
-        z_prev, z = z, z_new
+        x = advance.step()
         res = net.residual(x, wrench)
         if res <= tol:
-            return DualRun("converged", f"settled to residual {res:.2e} in {step} steps", x, z_hat, step, res)
+            return DualRun("converged", f"settled to residual {res:.2e} in {step} steps", x, advance.z_hat, step, res)
     return DualRun(
         "not_settled",
         f"no equilibrium after {max_steps} steps: residual {res:.2e} (the grasp may not resist this wrench)",
         x,
-        z_hat,
+        advance.z_hat,
         max_steps,
         res,
     )

@@ -16,18 +16,19 @@ def test_one_grasp_row_and_its_table_rows():
     grasps, drawn = bench.draw_grasps(rng, "pyramid:20", 3, 1)
     assert len(grasps) == 1 and drawn >= 1
     row = bench.grasp_row(*grasps[0])
-    for key in ("tuned", "paper", "improved", "momentum", "core_time", "core_improved_time", "clarabel_time"):
+    for key in ("tuned", "paper", "improved", "momentum", "dual", "dual plain", "core_time", "clarabel_time"):
         assert key in row
     for key in ("ecos_time", "osqp_time", "network_method"):
         assert key in row
     solved, weights, _ = row["network_method"]  # m = 3 pyramid:20: within the simulator's size
-    assert weights in ("improved", "paper") and solved in (True, False)
+    assert weights == "dual" and solved in (True, False)
     cells = {("pyramid:20", 3): ([row], drawn)}
     steps = bench.grasp_table(cells)
     peers = bench.peer_table(cells)
     network = bench.network_method_table(cells)
-    # tuned, paper, improved and improved + momentum; the core in three setups; one network row
-    assert len(steps) == 2 + 4 and all(line.count("|") == steps[0].count("|") for line in steps)
+    # tuned, paper, improved, improved + momentum, dual and dual + momentum; the core in three
+    # setups; one network row
+    assert len(steps) == 2 + 6 and all(line.count("|") == steps[0].count("|") for line in steps)
     assert len(peers) == 2 + 3 and all(line.count("|") == peers[0].count("|") for line in peers)
     assert len(network) == 2 + 1 and all(line.count("|") == network[0].count("|") for line in network)
 
