@@ -1,25 +1,23 @@
-"""The dual network for the pyramid (docs/float_model.md, "The dual network"): six integrators, the
-whitened grasp matrix as weights, and one projection processor per contact.
+"""The dual network for the pyramid and the paraboloid (docs/float_model.md, "The dual network"):
+six integrators, the whitened grasp matrix as weights, and one projection processor per contact.
 
     v   = G~' z                      weights: G~ = L^-1 G / sqrt(d), L L' = G G' / d   (Q = d I)
-    x_i = P_i(v_i) / sqrt(d)         per contact: the nearest point of its pyramid (a piecewise-
-                                     linear block), the forces
+    x_i = P_i(v_i) / sqrt(d)         per contact: the nearest point of its friction set, the forces
     dz/dt = -lam (G~ sqrt(d) x + f~) f~ = L^-1 f_ext, through a fixed 6 x 6 weight
 
 It solves the same problem as the paper's network, minimise 1/2 x'Qx s.t. G x = -f_ext and every
-contact inside its pyramid, for Q = d I and q = 0: x = P(G~'z) minimises the Lagrangian
-1/2 |x|^2 - z'(G~ x + f~) over the pyramids, so z is the (whitened) equilibrium multiplier and the
-network climbs the concave dual function D(z), whose gradient is -(G~ x + f~). Its equilibria
+contact inside its friction set, for Q = d I and q = 0: x = P(G~'z) minimises the Lagrangian
+1/2 |x|^2 - z'(G~ x + f~) over the friction sets, so z is the (whitened) equilibrium multiplier and
+the network climbs the concave dual function D(z), whose gradient is -(G~ x + f~). Its equilibria
 (G x = -f_ext with x = P(G~'z)) are exactly the KKT points, and every output x lies inside the
-pyramids: at every instant it is the optimum for the load -G x, off only in balance.
+friction sets: at every instant it is the optimum for the load -G x, off only in balance.
 
 The discrete map is gradient ascent on D with the step 1: the rows of G~ are orthonormal and P is
-non-expansive, so the gradient is 1-Lipschitz and step 1 is 1/L. D then increases at every step
-by at least half the squared gradient, and from every start the map converges to a maximiser of D
-whenever the load can be held (polyhedral constraints: the dual optimum is attained). With
-momentum (``momentum=True``) the duals are extrapolated as in circuit.acceleration, z^ = z +
-beta_k (z - z_prev), with its gradient restart: Nesterov's method on D, measured, not proved,
-with the restart.
+non-expansive (the nearest point of a convex set), so the gradient is 1-Lipschitz and step 1 is
+1/L. D then increases at every step by at least half the squared gradient, and from every start the
+map converges to a maximiser of D whenever one exists. With momentum (``momentum=True``) the duals
+are extrapolated as in circuit.acceleration, z^ = z + beta_k (z - z_prev), with its gradient
+restart: Nesterov's method on D, measured, not proved, with the restart.
 
 The pyramid of contact i is {cos(a_j) x1 + sin(a_j) x2 <= c_i x3}, a_j = 2 pi j / K,
 c_i = mu_i cos(pi/K). Its projection, in the order a fixed-point port computes it:
@@ -34,6 +32,11 @@ c_i = mu_i cos(pi/K). Its projection, in the order a fixed-point port computes i
 
 Only constants multiply: 1 / (1 + c^2) and 1 / (1 + mu^2) per contact, the facets' and edges'
 cosines and sines; no division in the loop.
+
+The paraboloid |t|^2 <= mu n: outside it, x = (w / (1 + 2 l), s + mu l) for v = (w, s), with l > 0
+the root of phi(l) = |w|^2 / (1 + 2 l)^2 - mu s - mu^2 l (x on the boundary). phi is decreasing and
+convex, and phi(0) > 0, so Newton's method from l = 0 rises monotonically to the root without
+overshooting (``project_paraboloid``).
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ from scipy.integrate import solve_ivp
 from circuit import limits
 from circuit.acceleration import momentum as momentum_factor
 from circuit.errors import InputTypeError
-from circuit.friction import Pyramid
+from circuit.friction import Paraboloid, Pyramid
 from circuit.problem import GraspProblem, ProblemError
 
 DEFAULT_TOL = 1e-10  # |G x + f_ext| / force_scale at which a run has settled
@@ -80,6 +83,32 @@ def project_pyramid(v: np.ndarray, mu: np.ndarray, facets: int) -> np.ndarray:
     return np.where((excess <= 0)[..., None], v, x)
 
 
+# the paraboloid's root: Newton's steps from l = 0 until a step is below 1e-15 relative; measured at
+# most 34 (median 11) over 200,000 points of |v| from 1e-6 to 1e6 and mu from 0.03 to 3
+NEWTON_STEPS = 100
+
+
+def project_paraboloid(v: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """The nearest point of each contact's paraboloid |t|^2 <= mu n (module docstring): v (..., m, 3)
+    in the contacts' frames, mu (m,)."""
+    v = np.asarray(v, dtype=float)
+    mu = np.broadcast_to(np.asarray(mu, dtype=float), v.shape[:-1])
+    w, s = v[..., :2], v[..., 2]
+    rho2 = np.sum(w * w, axis=-1)
+    outside = rho2 > mu * s
+    root = np.zeros_like(s)
+    for _ in range(NEWTON_STEPS):
+        grow = 1 + 2 * root
+        value = rho2 / grow**2 - mu * s - mu * mu * root
+        slope = -4 * rho2 / grow**3 - mu * mu
+        step = np.where(outside, -value / slope, 0.0)
+        root = root + step
+        if np.all(step <= 1e-15 * (1 + root)):
+            break
+    t = w / (1 + 2 * root)[..., None]
+    return np.where(outside[..., None], np.concatenate([t, (s + mu * root)[..., None]], axis=-1), v)
+
+
 def _objective_scale(problem: GraspProblem) -> float:
     """sqrt(d) for Q = d I and q = 0, the objectives the dual network solves; else a ProblemError."""
     d = float(problem.Q[0, 0])
@@ -98,12 +127,13 @@ class DualNetwork:
     weight: np.ndarray  # G~ (6, 3m), orthonormal rows
     whiten: np.ndarray  # L^-1 (6, 6): the load input's weight
     scale: float  # sqrt(d)
-    facets: int  # K of the pyramid
+    facets: int | None  # K of the pyramid, None for the paraboloid
+    mu: np.ndarray  # the projections' mu (m,): the paraboloid's mu_i sqrt(d) in the forces sqrt(d) x
 
     def forces(self, z: np.ndarray) -> np.ndarray:
         """The projection processors' outputs x(z) (..., 3m) for duals z (..., 6)."""
         v = (np.asarray(z) @ self.weight).reshape(np.shape(z)[:-1] + (self.problem.m, 3))
-        x = project_pyramid(v, self.problem.mu, self.facets)
+        x = project_paraboloid(v, self.mu) if self.facets is None else project_pyramid(v, self.mu, self.facets)
         return x.reshape(v.shape[:-2] + (-1,)) / self.scale
 
     def gradient(self, x: np.ndarray, wrench: np.ndarray) -> np.ndarray:
@@ -111,18 +141,20 @@ class DualNetwork:
         return -(self.scale * x @ self.weight.T + wrench @ self.whiten.T)
 
     def residual(self, x: np.ndarray, wrench: np.ndarray) -> float:
-        """|G x + f_ext| / force_scale: the only error of x (it is inside the pyramids)."""
+        """|G x + f_ext| / force_scale: the only error of x (it is inside the friction sets)."""
         return float(np.linalg.norm(self.problem.G @ x + wrench)) / self.problem.force_scale
 
 
 def dual_network(problem: GraspProblem) -> DualNetwork:
     """The dual network's weights from the grasp's data alone (no solver); a ProblemError naming
-    the field for a model or objective it does not solve (the paraboloid and the cone, Q != d I,
-    q != 0) or a G of rank below 6."""
+    the field for a model or objective it does not solve (the cone, Q != d I, q != 0) or a G of
+    rank below 6."""
     if not isinstance(problem, GraspProblem):
         raise InputTypeError(f"problem: expected a circuit.problem.GraspProblem, got {type(problem).__name__}")
-    if not isinstance(problem.friction, Pyramid):
-        raise ProblemError(f"friction: the dual network solves the pyramid, not {problem.friction.name}")
+    if not isinstance(problem.friction, (Pyramid, Paraboloid)):
+        raise ProblemError(
+            f"friction: the dual network solves the pyramid and the paraboloid, not {problem.friction.name}"
+        )
     scale = _objective_scale(problem)
     G = problem.G / scale
     try:
@@ -132,7 +164,9 @@ def dual_network(problem: GraspProblem) -> DualNetwork:
     if np.linalg.cond(L) > 1e8:
         raise ProblemError("contacts: G is nearly rank-deficient (condition number above 1e8)")
     whiten = np.linalg.solve(L, np.eye(6))
-    return DualNetwork(problem, whiten @ G, whiten, scale, problem.friction.facets)
+    if isinstance(problem.friction, Pyramid):  # a cone: the scaled forces keep its mu
+        return DualNetwork(problem, whiten @ G, whiten, scale, problem.friction.facets, problem.mu)
+    return DualNetwork(problem, whiten @ G, whiten, scale, None, problem.mu * scale)
 
 
 @dataclass

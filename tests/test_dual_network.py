@@ -14,7 +14,7 @@ from hypothesis.extra.numpy import arrays
 from scipy.optimize import nnls
 
 import gfonet
-from circuit.dual_network import dual_network, project_pyramid, run_dual_map, settle_dual
+from circuit.dual_network import dual_network, project_paraboloid, project_pyramid, run_dual_map, settle_dual
 from circuit.errors import InputError
 from circuit.grasps import real_grasp
 from circuit.problem import Contact, GraspProblem, ProblemError
@@ -22,6 +22,7 @@ from circuit.reference import reference_solve
 from circuit.testing import resistible_grasps
 
 PYRAMIDS = st.integers(3, 24).map(lambda k: f"pyramid:{k}")
+MODELS = st.one_of(PYRAMIDS, st.just("paraboloid"))
 FORCE_TOL = 1e-6  # relative force error once a run settled to residual 1e-10
 
 
@@ -56,6 +57,23 @@ def test_the_projection_is_the_nearest_point_of_the_pyramid(v, mu, facets):
     assert abs(x @ (v - x)) <= 1e-9 * size * size
 
 
+@settings(max_examples=200)
+@given(v=arrays(float, 3, elements=st.floats(-1e3, 1e3)), mu=st.floats(0.05, 3.0))
+def test_the_projection_is_the_nearest_point_of_the_paraboloid(v, mu):
+    """x = P(v) is inside |t|^2 <= mu n; outside, x is on the boundary and v - x = l (2 t, -mu)
+    with l >= 0, the optimality conditions of the nearest point."""
+    x = project_paraboloid(v[None], np.array([mu]))[0]
+    size = max(1.0, float(np.abs(v).max()))
+    assert x[0] ** 2 + x[1] ** 2 - mu * x[2] <= 1e-12 * size * size
+    if v[0] ** 2 + v[1] ** 2 <= mu * v[2]:
+        np.testing.assert_array_equal(x, v)
+        return
+    assert abs(x[0] ** 2 + x[1] ** 2 - mu * x[2]) <= 1e-9 * size * size
+    multiplier = (x[2] - v[2]) / mu
+    assert multiplier >= 0
+    np.testing.assert_allclose(v[:2] - x[:2], 2 * multiplier * x[:2], atol=1e-9 * size)
+
+
 def test_the_projection_keeps_a_force_inside_and_sends_its_polar_to_zero():
     mu = np.array([0.5, 0.5])
     inside, polar = np.array([0.1, -0.2, 1.0]), np.array([0.5, 0.0, -1.0])
@@ -69,7 +87,7 @@ def full_rank_network(problem):
 
 
 @settings(max_examples=15)
-@given(problem=resistible_grasps(3, 5, frictions=PYRAMIDS))
+@given(problem=resistible_grasps(3, 5, frictions=MODELS))
 def test_the_reference_optimum_is_an_equilibrium(problem):
     """The reference's multipliers z, whitened (z~ = L' z), are a fixed point: the projection
     processors output the optimal forces and the duals' input is zero."""
@@ -82,7 +100,7 @@ def test_the_reference_optimum_is_an_equilibrium(problem):
 
 
 @settings(max_examples=15)
-@given(problem=resistible_grasps(3, 6, frictions=PYRAMIDS), momentum=st.booleans())
+@given(problem=resistible_grasps(3, 6, frictions=MODELS), momentum=st.booleans())
 def test_the_map_settles_to_the_reference_optimum(problem, momentum):
     run = run_dual_map(full_rank_network(problem), momentum=momentum)
     assert run.success, run.message
@@ -117,12 +135,11 @@ def test_the_plain_map_climbs_the_dual_function_from_random_starts(seed):
     assert relative(run.forces, reference_solve(problem).x) <= FORCE_TOL
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_the_map_with_momentum_settles_from_random_starts(seed):
+@pytest.mark.parametrize("friction", ["pyramid:20", "paraboloid"])
+@pytest.mark.parametrize("seed", range(3))
+def test_the_map_with_momentum_settles_from_random_starts(seed, friction):
     rng = np.random.default_rng(100 + seed)
-    problem = next(
-        p for p in (real_grasp(rng, 8, "pyramid:20", "sphere") for _ in range(50)) if reference_solve(p).success
-    )
+    problem = next(p for p in (real_grasp(rng, 8, friction, "sphere") for _ in range(50)) if reference_solve(p).success)
     run = run_dual_map(dual_network(problem), z0=rng.normal(size=6) * 30 * problem.force_scale)
     assert run.success, run.message
     assert relative(run.forces, reference_solve(problem).x) <= FORCE_TOL
@@ -164,7 +181,6 @@ def test_the_same_plate_held_from_above_settles():
 @pytest.mark.parametrize(
     "change, field",
     [
-        (lambda p: p.with_friction("paraboloid"), "friction"),
         (lambda p: p.with_friction("cone"), "friction"),
         (lambda p: GraspProblem(p.contacts, p.wrench, p.friction, Q=np.diag(np.arange(1.0, 10.0))), "Q"),
         (lambda p: GraspProblem(p.contacts, p.wrench, p.friction, q=np.full(9, 0.1)), "q"),
@@ -175,8 +191,9 @@ def test_what_it_does_not_solve_is_refused_by_field(change, field):
         dual_network(change(fingers_underneath([0, 0, -5.0, 0, 0, 0])))
 
 
-def test_a_multiple_of_the_identity_scales_the_forces_not_the_optimum():
-    plate = fingers_underneath([0.3, 0, -5.0, 0, 0.01, 0])
+@pytest.mark.parametrize("friction", ["pyramid:8", "paraboloid"])
+def test_a_multiple_of_the_identity_scales_the_forces_not_the_optimum(friction):
+    plate = fingers_underneath([0.3, 0, -5.0, 0, 0.01, 0]).with_friction(friction)
     scaled = GraspProblem(plate.contacts, plate.wrench, plate.friction, Q=4 * np.eye(9))
     run = run_dual_map(dual_network(scaled))
     assert run.success, run.message
@@ -216,6 +233,6 @@ def test_solve_says_why_a_pyramid_runs_another_network():
 def test_solve_refuses_the_dual_network_where_it_does_not_run():
     plate = fingers_underneath([0.3, 0, -5.0, 0, 0.01, 0])
     with pytest.raises(ProblemError, match="^friction:"):
-        gfonet.solve(plate.with_friction("paraboloid"), method="discrete", network="dual")
+        gfonet.solve(plate.with_friction("cone"), method="discrete", network="dual")
     with pytest.raises(InputError, match="^network:"):
         gfonet.solve(plate, method="fixed", network="dual")
