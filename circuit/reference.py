@@ -49,6 +49,12 @@ ACTIVE_SET_DELTAS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
 NEWTON_MAX_STEPS = 30
 NEWTON_STEP_TOL = 1e-14  # Newton stops when a step is this small relative to the unknowns
 ACCURATE_KKT = 1e-10  # a refined KKT residual above this is flagged in the message
+# Clarabel stops at a duality gap of about 1e-8 (its defaults). The forces are then good only to
+# about the square root of that (3e-5 and 7e-5 relative on degenerate pyramid:20 grasps of 16 and 30
+# contacts, where dozens of facets sit within that error of being active), too coarse for the
+# guesses above. When no guess refines to ACCURATE_KKT, Clarabel solves again with its gap and
+# feasibility tolerances at TIGHT_TOLERANCE and the refinement starts from that answer.
+TIGHT_TOLERANCE = 1e-12
 
 
 class ReferenceSolverError(RuntimeError):
@@ -235,7 +241,8 @@ def _conic_data(problem: GraspProblem, model, scale):
     return sp.csc_matrix(np.vstack(blocks)), np.concatenate(rhs), cones
 
 
-def _clarabel(problem, model, scale, with_objective):
+def _clarabel(problem, model, scale, with_objective, tolerance=None):
+    """Clarabel's solution; tolerance, if given, replaces its gap and feasibility tolerances."""
     A, b, cones = _conic_data(problem, model, scale)
     n = 3 * problem.m
     if with_objective:
@@ -244,6 +251,8 @@ def _clarabel(problem, model, scale, with_objective):
         P, c = sp.csc_matrix((n, n)), np.zeros(n)
     settings = clarabel.DefaultSettings()
     settings.verbose = False
+    if tolerance is not None:
+        settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = tolerance
     return clarabel.DefaultSolver(P, c, A, b, cones, settings).solve()
 
 
@@ -432,15 +441,53 @@ def _refine(problem, model, x, y, z):
     return best
 
 
+def _interior_point(problem, model, solution):
+    """(x, y, z, kkt) of Clarabel's answer, in the module's units and signs."""
+    scale = problem.force_scale
+    x = scale * np.asarray(solution.x)
+    dual = np.asarray(solution.z)
+    z = -scale * dual[:6]
+    per_contact, row = [], 6
+    for i in range(problem.m):
+        size = model.cone_rows(i, scale)[0].shape[0]
+        per_contact.append(model.multipliers_from_dual(dual[row : row + size]))
+        row += size
+    y = scale ** (2 - model.g_force_power) * np.concatenate(per_contact)
+    return x, y, z, _kkt(problem, model, x, y, z)
+
+
+def _better(a, b):
+    """The one of two (kkt, x, y, z) points (either may be None) with the smaller KKT residual."""
+    if a is None or (b is not None and b[0].worst < a[0].worst):
+        return b
+    return a
+
+
+def _refine_tightly(problem, model, ipm, candidate):
+    """The tight re-solve (TIGHT_TOLERANCE) when the refinement of the first answer fell short:
+    (IPM point, refined candidate, message part), each the better of the two solves'. Clarabel's
+    'almost solved' is accepted here as a start for the refinement, not as an IPM answer."""
+    solution = _clarabel(problem, model, problem.force_scale, True, TIGHT_TOLERANCE)
+    message = f"; Clarabel re-solved at tolerance {TIGHT_TOLERANCE:.0e}: {solution.status}"
+    message += f" in {solution.iterations} iterations"
+    if solution.status not in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
+        return ipm, candidate, message
+    x, y, z, kkt = _interior_point(problem, model, solution)
+    if solution.status == clarabel.SolverStatus.Solved:
+        ipm = _better(ipm, (kkt, x, y, z))
+    return ipm, _better(candidate, _refine(problem, model, x, y, z)), message
+
+
 def reference_solve(problem: GraspProblem, refine: bool = True) -> ReferenceSolution:
     """The optimum of the problem's model by Clarabel, refined (see module docstring).
 
     Raises ReferenceSolverError when Clarabel ends in anything but 'solved' or 'primal
-    infeasible' (an 'almost solved' answer is not a reference). The refinement is kept only if
-    its KKT residual is smaller than the IPM's; ``refined`` and ``message`` say which was kept."""
+    infeasible' (an 'almost solved' answer is not a reference). When no refinement of Clarabel's
+    answer reaches ACCURATE_KKT, Clarabel solves again at TIGHT_TOLERANCE and the refinement is
+    tried from there. A refinement is kept only if its KKT residual is smaller than the IPM's;
+    ``refined`` and ``message`` say which was kept."""
     model = _model(problem)
-    scale = problem.force_scale
-    solution = _clarabel(problem, model, scale, with_objective=True)
+    solution = _clarabel(problem, model, problem.force_scale, with_objective=True)
     if _infeasible_or_raise(solution.status, "optimisation"):
         return ReferenceSolution(
             "infeasible",
@@ -453,28 +500,24 @@ def reference_solve(problem: GraspProblem, refine: bool = True) -> ReferenceSolu
             False,
             "Clarabel: primal infeasible, no admissible contact forces balance the wrench",
         )
-    x = scale * np.asarray(solution.x)
-    dual = np.asarray(solution.z)
-    z = -scale * dual[:6]
-    per_contact, row = [], 6
-    for i in range(problem.m):
-        size = model.cone_rows(i, scale)[0].shape[0]
-        per_contact.append(model.multipliers_from_dual(dual[row : row + size]))
-        row += size
-    y = scale ** (2 - model.g_force_power) * np.concatenate(per_contact)
-    kkt = _kkt(problem, model, x, y, z)
+    x, y, z, kkt = _interior_point(problem, model, solution)
     message = f"Clarabel solved in {solution.iterations} iterations, KKT residual {kkt.worst:.2e}"
     refined = False
     if refine:
-        candidate = _refine(problem, model, x, y, z)
-        if candidate is not None and candidate[0].worst < kkt.worst:
+        ipm, candidate = (kkt, x, y, z), _refine(problem, model, x, y, z)
+        if candidate is None or candidate[0].worst > ACCURATE_KKT:
+            ipm, candidate, retry = _refine_tightly(problem, model, ipm, candidate)
+            message += retry
+        if candidate is not None and candidate[0].worst < ipm[0].worst:
             kkt, x, y, z = candidate
             refined = True
             message += f"; refined to {kkt.worst:.2e}"
             if kkt.worst > ACCURATE_KKT:
                 message += " (short of full accuracy: an ill-conditioned, nearly unresistible grasp?)"
         else:
-            message += "; refinement did not improve it, the IPM answer is kept"
+            kkt, x, y, z = ipm
+            message += f"; no refinement improved on it, the IPM answer is kept (KKT residual {kkt.worst:.2e}"
+            message += ": its forces may be off by about the square root of that)"
     objective = float(0.5 * x @ problem.Q @ x + problem.q @ x)
     return ReferenceSolution("optimal", problem.friction.name, x, y, z, objective, kkt, refined, message)
 

@@ -1,5 +1,5 @@
 """The reference solvers (circuit/reference.py) against hand-derived optima, first-principles KKT
-checks, SLSQP, ECOS, and grasps that cannot resist their load."""
+checks, SLSQP, ECOS, optimality certificates, and grasps that cannot resist their load."""
 
 import ecos
 import numpy as np
@@ -7,6 +7,7 @@ import pytest
 import scipy.sparse as sp
 from support import LONG, PAPER_NORMAL, PAPER_T
 
+from circuit.grasps import SHAPES, real_grasp
 from circuit.network import kkt_residuals, network_rhs
 from circuit.problem import Contact, GraspProblem, paper_example
 from circuit.reference import can_resist, general_solve, reference_solve
@@ -257,6 +258,45 @@ def test_cone_reference_agrees_with_ecos():
         np.testing.assert_allclose(x, reference.x, rtol=0, atol=2e-5 * problem.force_scale)
         objective = 0.5 * x @ problem.Q @ x + problem.q @ x
         assert objective == pytest.approx(reference.objective, abs=1e-8 * problem.force_scale**2)
+
+
+# --- degenerate pyramid grasps: an optimality certificate ---------------------------------------
+def duality_gap(problem, x, y, z):
+    """P(x) - d(y, z) for the pyramid's QP, from weak duality. The Lagrangian
+    L = P(x) + y' g(x) - z' (G x + f_ext), g(x) = N x, is least over x at Q x = w = G'z - N'y - q,
+    where it is d(y, z) = -1/2 w' Q^-1 w - z' f_ext <= P* for every y >= 0. G and N are built here
+    (wrench_applied, constraints_and_gradients); y is clipped at 0 so that (y, z) is a dual point."""
+    n = 3 * problem.m
+    G = np.column_stack([wrench_applied(problem, e) for e in np.eye(n)])
+    N = np.zeros((y.size, n))
+    k = y.size // problem.m
+    for i, facets in enumerate(constraints_and_gradients(problem, x)):
+        for j, (_, normal) in enumerate(facets):
+            N[k * i + j, 3 * i : 3 * i + 3] = normal
+    w = G.T @ z - N.T @ np.maximum(y, 0.0) - problem.q
+    dual = -0.5 * w @ np.linalg.solve(problem.Q, w) - z @ problem.wrench
+    return 0.5 * x @ problem.Q @ x + problem.q @ x - dual
+
+
+# Seeded grasps of the convergence benchmark (its draw: generator 2026 + m, the shapes in turn):
+# dozens of facets are within Clarabel's default accuracy of being active; its default answer is
+# 3.1e-5 and 7.0e-5 from the optimum in the forces, and no active-set guess from it refines.
+@pytest.mark.parametrize("m, draws", ((16, 9), (30, 13)))
+def test_degenerate_pyramid_grasp_is_certified_optimal(m, draws):
+    rng = np.random.default_rng(2026 + m)
+    for drawn in range(1, draws + 1):
+        problem = real_grasp(rng, m, "pyramid:20", SHAPES[drawn % len(SHAPES)])
+    solution = reference_solve(problem)
+    assert solution.status == "optimal", solution.message
+    f = problem.force_scale
+    np.testing.assert_allclose(wrench_applied(problem, solution.x), -problem.wrench, rtol=0, atol=1e-12 * f)
+    worst_facet = max(g for facets in constraints_and_gradients(problem, solution.x) for g, _ in facets)
+    assert worst_facet <= 1e-12 * f
+    # x feasible: 1/2 lam_min(Q) |x - x*|^2 <= P(x) - P* <= gap (P strongly convex, x* optimal)
+    gap = duality_gap(problem, solution.x, solution.y, solution.z)
+    bound = np.sqrt(2 * max(gap, 0.0) / np.linalg.eigvalsh(problem.Q)[0])
+    assert bound <= 1e-7 * np.linalg.norm(solution.x), f"forces certified only to {bound:.1e} (gap {gap:.1e})"
+    assert solution.refined, solution.message
 
 
 # --- grasps that cannot resist their load ---------------------------------------------------
