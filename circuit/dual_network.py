@@ -1,5 +1,6 @@
-"""The dual network for the pyramid and the paraboloid (docs/float_model.md, "The dual network"):
-six integrators, the whitened grasp matrix as weights, and one projection processor per contact.
+"""The dual network for the pyramid, the paraboloid and Coulomb's cone (docs/float_model.md, "The
+dual network"): six integrators, the whitened grasp matrix as weights, and one projection
+processor per contact.
 
     v   = G~' z                      weights: G~ = L^-1 G / sqrt(d), L L' = G G' / d   (Q = d I)
     x_i = P_i(v_i) / sqrt(d)         per contact: the nearest point of its friction set, the forces
@@ -37,6 +38,10 @@ The paraboloid |t|^2 <= mu n: outside it, x = (w / (1 + 2 l), s + mu l) for v = 
 the root of phi(l) = |w|^2 / (1 + 2 l)^2 - mu s - mu^2 l (x on the boundary). phi is decreasing and
 convex, and phi(0) > 0, so Newton's method from l = 0 rises monotonically to the root without
 overshooting (``project_paraboloid``).
+
+The cone model is solved as Coulomb's exact cone |t| <= mu n, the set the reference solver uses
+(the paper's network smooths its vertex only to have grad g there): its nearest point is v inside,
+0 in the polar cone mu |w| <= -s, else (mu |w| + s) / (1 + mu^2) (mu w / |w|, 1) on the boundary.
 """
 
 from __future__ import annotations
@@ -109,6 +114,20 @@ def project_paraboloid(v: np.ndarray, mu: np.ndarray) -> np.ndarray:
     return np.where(outside[..., None], np.concatenate([t, (s + mu * root)[..., None]], axis=-1), v)
 
 
+def project_cone(v: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """The nearest point of each contact's exact cone |t| <= mu n (module docstring): v (..., m, 3)
+    in the contacts' frames, mu (m,)."""
+    v = np.asarray(v, dtype=float)
+    mu = np.broadcast_to(np.asarray(mu, dtype=float), v.shape[:-1])
+    w, s = v[..., :2], v[..., 2]
+    rho = np.sqrt(np.sum(w * w, axis=-1))
+    along = (mu * rho + s) / (1 + mu * mu)
+    direction = w / np.where(rho > 0, rho, 1.0)[..., None]
+    boundary = np.concatenate([(along * mu)[..., None] * direction, along[..., None]], axis=-1)
+    x = np.where((mu * rho <= -s)[..., None], 0.0, boundary)
+    return np.where((rho <= mu * s)[..., None], v, x)
+
+
 def _objective_scale(problem: GraspProblem) -> float:
     """sqrt(d) for Q = d I and q = 0, the objectives the dual network solves; else a ProblemError."""
     d = float(problem.Q[0, 0])
@@ -127,13 +146,18 @@ class DualNetwork:
     weight: np.ndarray  # G~ (6, 3m), orthonormal rows
     whiten: np.ndarray  # L^-1 (6, 6): the load input's weight
     scale: float  # sqrt(d)
-    facets: int | None  # K of the pyramid, None for the paraboloid
+    facets: int | None  # K of the pyramid, None for the paraboloid and the cone
     mu: np.ndarray  # the projections' mu (m,): the paraboloid's mu_i sqrt(d) in the forces sqrt(d) x
 
     def forces(self, z: np.ndarray) -> np.ndarray:
         """The projection processors' outputs x(z) (..., 3m) for duals z (..., 6)."""
         v = (np.asarray(z) @ self.weight).reshape(np.shape(z)[:-1] + (self.problem.m, 3))
-        x = project_paraboloid(v, self.mu) if self.facets is None else project_pyramid(v, self.mu, self.facets)
+        if self.facets is not None:
+            x = project_pyramid(v, self.mu, self.facets)
+        elif isinstance(self.problem.friction, Paraboloid):
+            x = project_paraboloid(v, self.mu)
+        else:
+            x = project_cone(v, self.mu)
         return x.reshape(v.shape[:-2] + (-1,)) / self.scale
 
     def gradient(self, x: np.ndarray, wrench: np.ndarray) -> np.ndarray:
@@ -141,20 +165,16 @@ class DualNetwork:
         return -(self.scale * x @ self.weight.T + wrench @ self.whiten.T)
 
     def residual(self, x: np.ndarray, wrench: np.ndarray) -> float:
-        """|G x + f_ext| / force_scale: the only error of x (it is inside the friction sets)."""
+        """|G x + f_ext| / force_scale: the only error of x (it is inside the friction sets; the
+        cone's exact one)."""
         return float(np.linalg.norm(self.problem.G @ x + wrench)) / self.problem.force_scale
 
 
 def dual_network(problem: GraspProblem) -> DualNetwork:
     """The dual network's weights from the grasp's data alone (no solver); a ProblemError naming
-    the field for a model or objective it does not solve (the cone, Q != d I, q != 0) or a G of
-    rank below 6."""
+    the field for an objective it does not solve (Q != d I, q != 0) or a G of rank below 6."""
     if not isinstance(problem, GraspProblem):
         raise InputTypeError(f"problem: expected a circuit.problem.GraspProblem, got {type(problem).__name__}")
-    if not isinstance(problem.friction, (Pyramid, Paraboloid)):
-        raise ProblemError(
-            f"friction: the dual network solves the pyramid and the paraboloid, not {problem.friction.name}"
-        )
     scale = _objective_scale(problem)
     G = problem.G / scale
     try:
@@ -164,9 +184,10 @@ def dual_network(problem: GraspProblem) -> DualNetwork:
     if np.linalg.cond(L) > 1e8:
         raise ProblemError("contacts: G is nearly rank-deficient (condition number above 1e8)")
     whiten = np.linalg.solve(L, np.eye(6))
-    if isinstance(problem.friction, Pyramid):  # a cone: the scaled forces keep its mu
-        return DualNetwork(problem, whiten @ G, whiten, scale, problem.friction.facets, problem.mu)
-    return DualNetwork(problem, whiten @ G, whiten, scale, None, problem.mu * scale)
+    if isinstance(problem.friction, Paraboloid):  # not a cone: the scaled forces see mu sqrt(d)
+        return DualNetwork(problem, whiten @ G, whiten, scale, None, problem.mu * scale)
+    facets = problem.friction.facets if isinstance(problem.friction, Pyramid) else None
+    return DualNetwork(problem, whiten @ G, whiten, scale, facets, problem.mu)
 
 
 @dataclass

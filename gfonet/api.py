@@ -114,12 +114,11 @@ def solve(
 
     ``network``: 'improved' or 'paper' sets 'network', 'discrete' and 'fixed' up from the problem's
     data and design envelope alone (docs/float_model.md, no solver); 'dual' runs 'network' and
-    'discrete' on the dual network of the pyramid and the paraboloid (six integrators,
-    docs/float_model.md, "The dual network"; from the data alone, for Q = d I and q = 0); 'tuned' runs 'discrete' and 'fixed' on
+    'discrete' on the dual network (six integrators, docs/float_model.md, "The dual network"; from
+    the data alone, for Q = d I and q = 0; the cone as Coulomb's exact cone); 'tuned' runs 'discrete' and 'fixed' on
     the paper's network with the scaling and steps tuned at the reference optimum (a solver first;
     the finest resolution at this one load, docs/fixedpoint.md). None: 'network' and 'discrete' run
-    the dual network on a pyramid or paraboloid it solves, else the improved network where its
-    setup exists;
+    the dual network where it applies, else the improved network where its setup exists;
     'fixed' the improved network where its setup exists in the compiled format; where it does not,
     'network' runs the problem as given and 'discrete' and 'fixed' the tuned network, said in the
     message.
@@ -188,8 +187,6 @@ def _not_finite(status: str) -> str:
 
 def _checked_arguments(problem, method, friction, lam, max_steps, network):
     """The arguments of ``solve``, validated (the same messages as the command line's)."""
-    from circuit.friction import Paraboloid, Pyramid
-
     if not isinstance(problem, GraspProblem):
         raise InputTypeError(f"problem: expected a circuit.problem.GraspProblem, got {type(problem).__name__}")
     if not isinstance(method, str) or method not in METHODS:
@@ -202,7 +199,7 @@ def _checked_arguments(problem, method, friction, lam, max_steps, network):
     if max_steps is not None:
         max_steps = limits.positive_count(max_steps, "max_steps", limits.MAX_STEPS)
     if method == "network":  # the dual network has six integrators whatever m is
-        dual = network in (None, "dual") and isinstance(problem.friction, (Pyramid, Paraboloid))
+        dual = network in (None, "dual")
         limits.check_simulated(
             problem.state_size, problem.mu, "method", max_state=None if dual else limits.MAX_NETWORK_STATE
         )
@@ -216,8 +213,8 @@ NETWORK_CHOICES = ("improved", "dual", "paper", "tuned")
 
 def check_network_choice(network, method: str, momentum) -> None:
     """``network`` of ``solve``: None, 'improved' or 'paper' (set up from the envelope: methods
-    'network', 'discrete', 'fixed'), 'dual' (the dual network of the pyramid and the paraboloid,
-    from the data alone: 'network', 'discrete') or 'tuned' (the paper's network with the scaling and steps tuned at the
+    'network', 'discrete', 'fixed'), 'dual' (the dual network, from the data alone: 'network',
+    'discrete') or 'tuned' (the paper's network with the scaling and steps tuned at the
     reference optimum: 'discrete' and 'fixed', without momentum)."""
     if network is None:
         return
@@ -273,20 +270,15 @@ def _reference(problem, options):
 
 
 def _network(problem, options):
-    """The default of method 'network': for the pyramid and the paraboloid the dual network where
-    it applies (docs/float_model.md, "The dual network"), else the improved network where the
-    envelope setup exists ("The improved network"), else equation (4) on the problem as given (the paper's
+    """The default of method 'network': the dual network where it applies (docs/float_model.md,
+    "The dual network"), else the improved network where the envelope setup exists ("The improved network"), else equation (4) on the problem as given (the paper's
     weights), saying why."""
     return _dual_first(_dual_circuit, _primal_network, problem, options)
 
 
 def _dual_first(dual_runner, primal_runner, problem, options):
-    """``dual_runner`` for a pyramid or paraboloid the dual network solves, else ``primal_runner``,
-    saying why the dual network was not used on them."""
-    from circuit.friction import Paraboloid, Pyramid
-
-    if not isinstance(problem.friction, (Pyramid, Paraboloid)):
-        return primal_runner(problem, options)
+    """``dual_runner`` where the dual network applies, else ``primal_runner``, saying why the dual
+    network was refused."""
     try:
         return dual_runner(problem, options)
     except ProblemError as err:
@@ -333,8 +325,8 @@ def _plain_network(problem, options):
 
 
 def _discrete(problem, options):
-    """The default of method 'discrete': for the pyramid and the paraboloid the dual network's map
-    with momentum (unless switched off) where it applies; else the improved network's map with
+    """The default of method 'discrete': the dual network's map with momentum (unless switched off)
+    where it applies; else, for the pyramid and the paraboloid, the improved network's map with
     momentum where the envelope setup exists;
     otherwise the paper's network with the step rule tuned at the reference optimum, saying why (the
     cone's map has no step rule from the envelope that converges: its curvature y / |t| has no

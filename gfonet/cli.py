@@ -359,10 +359,10 @@ def build_parser():
         default=None,
         help="--method network, discrete or fixed: set the network up from the data and the envelope alone "
         "(no solver; 'improved' whitens G and gives each contact its own force unit); for network and "
-        "discrete, 'dual': the dual network of the pyramid and the paraboloid (six integrators and a "
-        "projection per contact, for Q = d I, q = 0); for discrete and fixed, 'tuned': the paper's network scaled and stepped at the "
+        "discrete, 'dual': the dual network (six integrators and a projection per contact, for Q = d I, "
+        "q = 0; the cone as Coulomb's exact cone); for discrete and fixed, 'tuned': the paper's network scaled and stepped at the "
         "reference optimum (a solver first; the finest resolution at this one load); default: network and "
-        "discrete run the dual network on a pyramid or paraboloid it solves, else network, discrete and fixed the "
+        "discrete run the dual network where it applies, else network, discrete and fixed the "
         "improved network where its setup exists (else network runs the problem as given, discrete and "
         "fixed tune their steps at the reference optimum)",
     )

@@ -14,21 +14,40 @@ from hypothesis.extra.numpy import arrays
 from scipy.optimize import nnls
 
 import gfonet
-from circuit.dual_network import dual_network, project_paraboloid, project_pyramid, run_dual_map, settle_dual
+from circuit.dual_network import (
+    dual_network,
+    project_cone,
+    project_paraboloid,
+    project_pyramid,
+    run_dual_map,
+    settle_dual,
+)
 from circuit.errors import InputError
 from circuit.grasps import real_grasp
 from circuit.problem import Contact, GraspProblem, ProblemError
-from circuit.reference import reference_solve
+from circuit.reference import ReferenceSolverError, reference_solve
 from circuit.testing import resistible_grasps
 
 PYRAMIDS = st.integers(3, 24).map(lambda k: f"pyramid:{k}")
-MODELS = st.one_of(PYRAMIDS, st.just("paraboloid"))
+MODELS = st.one_of(PYRAMIDS, st.sampled_from(["paraboloid", "cone"]))
 FORCE_TOL = 1e-6  # relative force error once a run settled to residual 1e-10
 
 
 def facet_normals(mu: float, facets: int) -> np.ndarray:
     a = 2 * np.pi * np.arange(facets) / facets
     return np.stack([np.cos(a), np.sin(a), np.full(facets, -mu * np.cos(np.pi / facets))], axis=1)
+
+
+def solvable_grasp(rng, m: int, friction: str, shape: str) -> GraspProblem:
+    """The first grasp of real_grasp's draws that the reference solves."""
+    for _ in range(50):
+        problem = real_grasp(rng, m, friction, shape)
+        try:
+            if reference_solve(problem).success:
+                return problem
+        except ReferenceSolverError:
+            continue
+    raise AssertionError("no solvable grasp in 50 draws")
 
 
 def relative(x, x_star) -> float:
@@ -74,6 +93,19 @@ def test_the_projection_is_the_nearest_point_of_the_paraboloid(v, mu):
     np.testing.assert_allclose(v[:2] - x[:2], 2 * multiplier * x[:2], atol=1e-9 * size)
 
 
+@settings(max_examples=200)
+@given(v=arrays(float, 3, elements=st.floats(-1e3, 1e3)), mu=st.floats(0.05, 3.0))
+def test_the_projection_is_the_nearest_point_of_the_cone(v, mu):
+    """x = P(v) is inside |t| <= mu n, and v - x lies in the polar cone (mu |a| <= -b) and is
+    orthogonal to x: the optimality conditions of the nearest point of a cone (Moreau)."""
+    x = project_cone(v[None], np.array([mu]))[0]
+    size = max(1.0, float(np.abs(v).max()))
+    assert np.hypot(x[0], x[1]) <= mu * x[2] + 1e-12 * size
+    rest = v - x
+    assert mu * np.hypot(rest[0], rest[1]) <= -rest[2] + 1e-9 * size
+    assert abs(x @ rest) <= 1e-9 * size * size
+
+
 def test_the_projection_keeps_a_force_inside_and_sends_its_polar_to_zero():
     mu = np.array([0.5, 0.5])
     inside, polar = np.array([0.1, -0.2, 1.0]), np.array([0.5, 0.0, -1.0])
@@ -108,19 +140,18 @@ def test_the_map_settles_to_the_reference_optimum(problem, momentum):
 
 
 def dual_value(net, z) -> float:
-    """D(z) = 1/2 |x|^2 - z'(G~ x + f~) at x = x(z): the Lagrangian's minimum over the pyramids."""
+    """D(z) = 1/2 |x|^2 - z'(G~ x + f~) at x = x(z): the Lagrangian's minimum over the friction sets."""
     x = net.forces(z)
     return float(0.5 * x @ x + z @ net.gradient(x, net.problem.wrench))
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_the_plain_map_climbs_the_dual_function_from_random_starts(seed):
+@pytest.mark.parametrize("friction", ["pyramid:20", "paraboloid", "cone"])
+@pytest.mark.parametrize("seed", range(3))
+def test_the_plain_map_climbs_the_dual_function_from_random_starts(seed, friction):
     """Step 1 is 1/L for the dual function: D rises by at least half the squared gradient at every
     step, from starts far from the optimum, and the map reaches the optimum."""
     rng = np.random.default_rng(seed)
-    problem = next(
-        p for p in (real_grasp(rng, 6, "pyramid:20", "box") for _ in range(50)) if reference_solve(p).success
-    )
+    problem = solvable_grasp(rng, 6, friction, "box")
     net = dual_network(problem)
     z = rng.normal(size=6) * 100 * problem.force_scale
     for _ in range(200):
@@ -135,22 +166,23 @@ def test_the_plain_map_climbs_the_dual_function_from_random_starts(seed):
     assert relative(run.forces, reference_solve(problem).x) <= FORCE_TOL
 
 
-@pytest.mark.parametrize("friction", ["pyramid:20", "paraboloid"])
+@pytest.mark.parametrize("friction", ["pyramid:20", "paraboloid", "cone"])
 @pytest.mark.parametrize("seed", range(3))
 def test_the_map_with_momentum_settles_from_random_starts(seed, friction):
     rng = np.random.default_rng(100 + seed)
-    problem = next(p for p in (real_grasp(rng, 8, friction, "sphere") for _ in range(50)) if reference_solve(p).success)
+    problem = solvable_grasp(rng, 8, friction, "sphere")
     run = run_dual_map(dual_network(problem), z0=rng.normal(size=6) * 30 * problem.force_scale)
     assert run.success, run.message
     assert relative(run.forces, reference_solve(problem).x) <= FORCE_TOL
 
 
-@pytest.mark.parametrize("m, shape", [(4, "box"), (12, "cylinder")])
-def test_the_circuit_settles_in_continuous_time(m, shape):
+@pytest.mark.parametrize(
+    "m, shape, friction",
+    [(4, "box", "pyramid:20"), (12, "cylinder", "pyramid:20"), (6, "sphere", "paraboloid"), (5, "box", "cone")],
+)
+def test_the_circuit_settles_in_continuous_time(m, shape, friction):
     rng = np.random.default_rng(m)
-    problem = next(
-        p for p in (real_grasp(rng, m, "pyramid:20", shape) for _ in range(50)) if reference_solve(p).success
-    )
+    problem = solvable_grasp(rng, m, friction, shape)
     heard = []
     run = settle_dual(dual_network(problem), lam=1000.0, progress=lambda seconds, residual: heard.append(residual))
     assert run.success, run.message
@@ -181,7 +213,6 @@ def test_the_same_plate_held_from_above_settles():
 @pytest.mark.parametrize(
     "change, field",
     [
-        (lambda p: p.with_friction("cone"), "friction"),
         (lambda p: GraspProblem(p.contacts, p.wrench, p.friction, Q=np.diag(np.arange(1.0, 10.0))), "Q"),
         (lambda p: GraspProblem(p.contacts, p.wrench, p.friction, q=np.full(9, 0.1)), "q"),
     ],
@@ -191,7 +222,7 @@ def test_what_it_does_not_solve_is_refused_by_field(change, field):
         dual_network(change(fingers_underneath([0, 0, -5.0, 0, 0, 0])))
 
 
-@pytest.mark.parametrize("friction", ["pyramid:8", "paraboloid"])
+@pytest.mark.parametrize("friction", ["pyramid:8", "paraboloid", "cone"])
 def test_a_multiple_of_the_identity_scales_the_forces_not_the_optimum(friction):
     plate = fingers_underneath([0.3, 0, -5.0, 0, 0.01, 0]).with_friction(friction)
     scaled = GraspProblem(plate.contacts, plate.wrench, plate.friction, Q=4 * np.eye(9))
@@ -206,13 +237,12 @@ def test_a_grasp_with_a_rank_deficient_g_is_refused():
         dual_network(GraspProblem(contacts, [0, 0, -1.0, 0, 0, 0], "pyramid:8"))
 
 
-def test_solve_runs_the_dual_network_by_default_on_the_pyramid_at_any_size(request):
+@pytest.mark.parametrize("friction", ["pyramid:20", "paraboloid", "cone"])
+def test_solve_runs_the_dual_network_by_default_at_any_size(friction, request):
     """Both float methods; the continuous-time one also past the primal network's 150 integrators
     (m = 8 with pyramid:20 has 190), and no solver runs."""
     rng = np.random.default_rng(8)
-    problem = next(
-        p for p in (real_grasp(rng, 8, "pyramid:20", "box") for _ in range(50)) if reference_solve(p).success
-    )
+    problem = solvable_grasp(rng, 8, friction, "box")
     x_star = reference_solve(problem).x
     request.getfixturevalue("no_solver")
     for method in ("network", "discrete"):
@@ -222,7 +252,7 @@ def test_solve_runs_the_dual_network_by_default_on_the_pyramid_at_any_size(reque
         assert relative(result.forces.ravel(), x_star) <= FORCE_TOL
 
 
-def test_solve_says_why_a_pyramid_runs_another_network():
+def test_solve_says_why_it_runs_another_network():
     plate = fingers_underneath([0.3, 0, -5.0, 0, 0.01, 0])
     weighted = GraspProblem(plate.contacts, plate.wrench, plate.friction, Q=np.diag(np.arange(1.0, 10.0)))
     result = gfonet.solve(weighted, method="discrete")
@@ -232,7 +262,8 @@ def test_solve_says_why_a_pyramid_runs_another_network():
 
 def test_solve_refuses_the_dual_network_where_it_does_not_run():
     plate = fingers_underneath([0.3, 0, -5.0, 0, 0.01, 0])
-    with pytest.raises(ProblemError, match="^friction:"):
-        gfonet.solve(plate.with_friction("cone"), method="discrete", network="dual")
+    weighted = GraspProblem(plate.contacts, plate.wrench, plate.friction, Q=np.diag(np.arange(1.0, 10.0)))
+    with pytest.raises(ProblemError, match="^Q:"):
+        gfonet.solve(weighted, method="discrete", network="dual")
     with pytest.raises(InputError, match="^network:"):
         gfonet.solve(plate, method="fixed", network="dual")
