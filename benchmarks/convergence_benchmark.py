@@ -14,9 +14,9 @@ brackets those of them whose 36 probe loads the reference holds:
 - ``paper`` and ``improved``: the networks set up from the data and the envelope alone
   (circuit.preconditioning.design, no solver), and ``improved + momentum``, the improved
   network's map with momentum and restart on its dual integrators (circuit.acceleration);
-- for the pyramid, ``dual`` and ``dual + momentum``: the dual network's map (circuit.dual_network,
-  six integrators on the whitened G, a projection per contact; from the data alone), plain and with
-  momentum and restart;
+- ``dual`` and ``dual + momentum``: the dual network's map (circuit.dual_network, six integrators
+  on the whitened G, a projection per contact; from the data alone), plain and with momentum and
+  restart;
 - the float map's steps until the relative force error is <= 1e-6 (cold start, cap MAX_STEPS),
   setup time of each rule, the C core (Q7.24; tuned at the optimum, improved from the envelope
   alone, and improved with the core's momentum, the pyramid only) time per cold solve and its error;
@@ -235,13 +235,12 @@ def grasp_row(problem: GraspProblem, ref, index: int = 0) -> dict:
             t_momentum, fast = timed(accelerated, made, repeats=3)
             row["setup_momentum"] = t + t_momentum
             row["momentum"] = steps_to_tolerance(made.problem, fast, ref.x, made.preconditioner.forces)
-    if not isinstance(problem.friction, Paraboloid):
-        try:
-            t, net = timed(dual_network, problem, repeats=3)
-            row["dual"], row["dual plain"] = dual_steps(net, ref.x, True), dual_steps(net, ref.x, False)
-        except ProblemError:  # G nearly rank-deficient: counted as not converged
-            t, row["dual"], row["dual plain"] = np.nan, None, None
-        row["setup_dual"] = row["setup_dual plain"] = t
+    try:
+        t, net = timed(dual_network, problem, repeats=3)
+        row["dual"], row["dual plain"] = dual_steps(net, ref.x, True), dual_steps(net, ref.x, False)
+    except ProblemError:  # G nearly rank-deficient: counted as not converged
+        t, row["dual"], row["dual plain"] = np.nan, None, None
+    row["setup_dual"] = row["setup_dual plain"] = t
     for setup in CORE_SETUPS:
         row.update(core_row(problem, ref, setup))
     row.update(network_method_row(problem, ref) if index < NETWORK_GRASPS else {"network_method": None})
@@ -279,14 +278,10 @@ def core_row(problem: GraspProblem, ref, setup: str) -> dict:
 
 
 def network_method_row(problem: GraspProblem, ref) -> dict:
-    """``gfonet.solve(problem, 'network')`` as a user runs it (its default weights): whether it
-    solved to 1e-6 of the reference, which weights ran and its time; nothing where the problem is
-    beyond the continuous-time simulator's size."""
+    """``gfonet.solve(problem, 'network')`` as a user runs it (its default network): whether it
+    solved to 1e-5 of the reference, which network ran and its time."""
     import gfonet
-    from circuit.limits import MAX_NETWORK_STATE
 
-    if problem.state_size > MAX_NETWORK_STATE and isinstance(problem.friction, Paraboloid):  # the dual has 6
-        return {"network_method": None}
     t, result = timed(gfonet.solve, problem, "network")
     solved = result.solved and relative(result.forces, ref.x) <= 1e-5
     return {"network_method": (solved, result.diagnostics.get("network"), t)}
@@ -313,8 +308,6 @@ def grasp_table(rows_by_cell) -> list[str]:
     for (friction, m), (rows, drawn) in rows_by_cell.items():
         unholdable = sum(not r["holdable"] for r in rows)
         for network in ("tuned", "paper", "improved", "momentum", "dual", "dual plain"):
-            if network not in rows[0]:  # the dual network: the pyramid only
-                continue
             missing = sum(network != "tuned" and r.get("no_design", False) for r in rows)
             refused = sum(network != "tuned" and r.get("no_design", False) and r["holdable"] for r in rows)
             values = [r[network] for r in rows if network == "tuned" or not r.get("no_design", False)]
@@ -370,15 +363,15 @@ def _networks_ran(runs) -> str:
 
 def network_method_table(rows_by_cell) -> list[str]:
     lines = [
-        "| model | m | grasps run | within the simulator's size | solved | network that ran | seconds median / max |",
-        "|---|---|---|---|---|---|---|",
+        "| model | m | grasps run | solved | network that ran | seconds median / max |",
+        "|---|---|---|---|---|---|",
     ]
     for (friction, m), (rows, _) in rows_by_cell.items():
         runs = [r["network_method"] for r in rows if r["network_method"] is not None]
         times = [t for _, _, t in runs]
         spread = f"{np.median(times):.2f} / {max(times):.2f}" if times else "-"
         lines.append(
-            f"| {friction} | {m} | {min(len(rows), NETWORK_GRASPS)} | {len(runs)} | {sum(ok for ok, _, _ in runs)}/{len(runs)} | "
+            f"| {friction} | {m} | {len(runs)} | {sum(ok for ok, _, _ in runs)}/{len(runs)} | "
             f"{_networks_ran(runs)} | {spread} |"
         )
     return lines

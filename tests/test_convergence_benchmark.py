@@ -20,7 +20,7 @@ def test_one_grasp_row_and_its_table_rows():
         assert key in row
     for key in ("ecos_time", "osqp_time", "network_method"):
         assert key in row
-    solved, weights, _ = row["network_method"]  # m = 3 pyramid:20: within the simulator's size
+    solved, weights, _ = row["network_method"]
     assert weights == "dual" and solved in (True, False)
     cells = {("pyramid:20", 3): ([row], drawn)}
     steps = bench.grasp_table(cells)
