@@ -379,7 +379,8 @@ def network_method_table(rows_by_cell) -> list[str]:
 
 LOOP_TOL = 1e-4  # a control tick is done when the forces are this close (relative) to the new optimum
 LOOP_STEP_CAP = 5_000  # steps a tick may take before it counts as diverged (error > 1e-2) or slow
-SETUPS = CORE_SETUPS
+FLOAT_DUAL = "float dual + momentum"  # the dual network's float map, beside the core's setups
+SETUPS = CORE_SETUPS + (FLOAT_DUAL,)
 LOOP_GRASPS = 3  # per setup: the first m = 4 grasps the setup accepts
 
 
@@ -406,17 +407,10 @@ def _tick(solver, truth) -> tuple[int, float, bool]:
         chunk = 1 if steps < 32 else 16
 
 
-def control_loop(problem: GraspProblem, ref, ticks: int, setup: str = "tuned") -> dict | None:
-    """The C core (``setup``: 'tuned' at the optimum, or 'improved' from the envelope, with rails)
-    on a load turning by 2 degrees per tick about the vertical, x3 at the first third of the run
-    (the envelope's edge), x1/3 at the second, back to nominal at the end: per tick the steps to
-    LOOP_TOL, the error reached and whether the core ended saturated."""
-    try:
-        solver = _core_solver(problem, ref, setup)
-    except ValueError:  # no tuned scheme, no format, or no design from the envelope
-        return None
-    solver.solve()
-    steps, errors, saturated = [], [], []
+def loop_loads(problem: GraspProblem, ticks: int):
+    """The control loop's loads and their optima: a load turning by 2 degrees per tick about the
+    vertical, x3 at the first third of the run (the envelope's edge), x1/3 at the second, back to
+    nominal at the end (ticks whose optimum the reference cannot find are left out)."""
     for tick in range(ticks):
         angle = np.radians(2.0 * tick)
         turn = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
@@ -426,14 +420,48 @@ def control_loop(problem: GraspProblem, ref, ticks: int, setup: str = "tuned") -
             truth = reference_solve(problem.with_wrench(wrench))
         except ReferenceSolverError:
             continue
-        if not truth.success:
-            continue
+        if truth.success:
+            yield wrench, truth.x
+
+
+def control_loop(problem: GraspProblem, ref, ticks: int, setup: str = "tuned") -> dict | None:
+    """The C core (``setup``: 'tuned' at the optimum, or 'improved' from the envelope, with rails)
+    on ``loop_loads``: per tick the steps to LOOP_TOL, the error reached and whether the core ended
+    saturated. ``setup`` 'float dual' runs the dual network's float map with momentum instead, warm
+    from the last tick's duals with its momentum forgotten (as the core's gfo_set_wrench does)."""
+    if setup == FLOAT_DUAL:
+        return _float_dual_loop(problem, ticks)
+    try:
+        solver = _core_solver(problem, ref, setup)
+    except ValueError:  # no tuned scheme, no format, or no design from the envelope
+        return None
+    solver.solve()
+    steps, errors, saturated = [], [], []
+    for wrench, truth in loop_loads(problem, ticks):
         solver.set_wrench(wrench)
-        tick_steps, error, held = _tick(solver, truth.x)
+        tick_steps, error, held = _tick(solver, truth)
         steps.append(tick_steps)
         errors.append(error)
         saturated.append(held)
     return {"steps": steps, "errors": errors, "saturated": saturated}
+
+
+def _float_dual_loop(problem: GraspProblem, ticks: int) -> dict | None:
+    try:
+        net = dual_network(problem)
+    except ProblemError:
+        return None
+    z, steps, errors = np.zeros(6), [], []
+    for wrench, truth in loop_loads(problem, ticks):
+        advance, count = DualMap(net, wrench, z, True), 0
+        while True:
+            error, count = relative(advance.step(), truth), count + 1
+            if error <= LOOP_TOL or count >= LOOP_STEP_CAP:
+                break
+        z = advance.z
+        steps.append(count)
+        errors.append(error)
+    return {"steps": steps, "errors": errors, "saturated": [False] * len(steps)}
 
 
 def loop_table(results) -> list[str]:
@@ -499,12 +527,12 @@ def main(argv=None) -> int:
             "",
             *peer_table(cells),
             "",
-            "### The continuous-time network method (`gfonet.solve(problem, 'network')`, default weights)",
+            "### The continuous-time network method (`gfonet.solve(problem, 'network')`, default network)",
             "",
             *network_method_table(cells),
             "",
-            "### Control loop (C core; m = 4; tuned at the optimum, or improved from the envelope with rails, "
-            "without and with the core's momentum)",
+            "### Control loop (m = 4; the C core tuned at the optimum, or improved from the envelope with rails, "
+            "without and with the core's momentum; the dual network's float map with momentum)",
             "",
             *loop_table({k: v for k, v in loops.items() if v}),
         ]
