@@ -13,9 +13,9 @@ ffibuilder.cdef("""
 typedef int32_t gfo_q;
 typedef enum { GFO_OK, GFO_ERR_NULL, GFO_ERR_CONTACTS, GFO_ERR_FACETS, GFO_ERR_MODEL, GFO_ERR_STEP,
                GFO_ERR_RANGE, GFO_ERR_SIZE, GFO_ERR_MAX_STEPS, GFO_ERR_TOLERANCE, GFO_ERR_MULTIPLIER,
-               GFO_ERR_NOT_READY, GFO_ERR_RAIL, GFO_ERR_ENVELOPE, ... } gfo_error;
+               GFO_ERR_NOT_READY, GFO_ERR_RAIL, GFO_ERR_ENVELOPE, GFO_ERR_FRICTION, ... } gfo_error;
 typedef enum { GFO_CONVERGED, GFO_MAX_STEPS, GFO_SATURATED, GFO_OUTSIDE_ENVELOPE, ... } gfo_status;
-typedef enum { GFO_PARABOLOID, GFO_PYRAMID, ... } gfo_model;
+typedef enum { GFO_PARABOLOID, GFO_PYRAMID, GFO_PYRAMID_DUAL, ... } gfo_model;
 #define GFO_FRAC_BITS ...
 #define GFO_MAX_CONTACTS ...
 #define GFO_MAX_FACETS ...
@@ -32,6 +32,8 @@ typedef struct {
     const gfo_q *facet_cos; const gfo_q *facet_sin;
     const gfo_q *step_x; const gfo_q *step_y; const gfo_q *step_z;
     const gfo_q *rail_y; const gfo_q *rail_z; const gfo_q *envelope; int32_t momentum;
+    const gfo_q *whiten; const gfo_q *edge_cos; const gfo_q *edge_sin; const gfo_q *edge_mu;
+    const gfo_q *facet_gain; const gfo_q *edge_gain;
     ...;
 } gfo_problem;
 typedef struct { gfo_status status; uint32_t steps; uint32_t saturations; uint32_t last_residual; uint32_t clamps;

@@ -14,6 +14,7 @@ from circuit.errors import InputError
 from fixedpoint._gfo import ffi, lib
 from fixedpoint.constants import FixedPointProblem, problem_arrays
 from fixedpoint.core_facts import STATUS_NAMES
+from fixedpoint.dual_model import DualFixedProblem
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits, check_raw_state
 from fixedpoint.qformat import FormatError
 
@@ -43,6 +44,10 @@ def check_compiled_format(frac_bits: int) -> None:
         )
 
 
+def _arrays(fixed: FixedPointProblem | DualFixedProblem) -> dict[str, np.ndarray]:
+    return fixed.arrays() if isinstance(fixed, DualFixedProblem) else problem_arrays(fixed)
+
+
 @dataclass(frozen=True)
 class CoreInfo:
     """gfo_info of one run: status name, steps, saturations, last_residual (LSBs), message, clamps
@@ -57,10 +62,10 @@ class CoreInfo:
 
 
 class CCore:
-    """One C solver (gfo_solver) on one fixed-point problem, with its rails and envelope
-    (``limits``; none by default); state kept between calls."""
+    """One C solver (gfo_solver) on one fixed-point problem (the primal map's or the dual map's),
+    with its rails and envelope (``limits``; none by default); state kept between calls."""
 
-    def __init__(self, fixed: FixedPointProblem, limits: CoreLimits = NO_LIMITS):
+    def __init__(self, fixed: FixedPointProblem | DualFixedProblem, limits: CoreLimits = NO_LIMITS):
         check_compiled_format(fixed.frac_bits)
         if limits.rail_y is not None and limits.rail_y.size != fixed.n_g:
             # the core reads n_g rails: a shorter buffer would be read past its end
@@ -70,7 +75,7 @@ class CCore:
         # the C struct points into these buffers: keep them alive with the solver
         self._buffers = {
             name: ffi.new("gfo_q[]", [int(v) for v in np.ravel(value)] or [0])
-            for name, value in {**problem_arrays(fixed), **limits.arrays()}.items()
+            for name, value in {**_arrays(fixed), **limits.arrays()}.items()
         }
         self._problem = ffi.new("gfo_problem *")
         self._problem.model = fixed.model

@@ -21,6 +21,8 @@ from circuit.friction import Pyramid
 from circuit.problem import GraspProblem
 from fixedpoint.binding import COMPILED_FRAC_BITS, MAX_CONTACTS, CCore, check_compiled_format, lib
 from fixedpoint.constants import FixedPointProblem, prepare_setup
+from fixedpoint.dual_model import DualFixedProblem
+from fixedpoint.dual_setup import DualSetup, design_dual
 from fixedpoint.scaling import ScaledSetup
 
 DEFAULT_MAX_STEPS = 100_000
@@ -37,11 +39,19 @@ def default_momentum(problem: GraspProblem) -> bool:
     return isinstance(problem.friction, Pyramid) and problem.m <= MOMENTUM_DEFAULT_CONTACTS
 
 
-def deadband(fixed: FixedPointProblem) -> int:
+# The dual map's default tolerance, in LSBs of its gradient z+ - z^: its step is 1, and the gradient
+# of the settled integer map cycles within one LSB (docs/fixedpoint.md, "The dual map")
+DUAL_TOLERANCE = 1
+
+
+def deadband(fixed: FixedPointProblem | DualFixedProblem) -> int:
     """The default convergence tolerance, in LSBs of the increment: the map settles in a limit
     cycle whose residuals are about one LSB, and an integrator's increment is its step h times its
     residual, so the increments cycle within about h LSBs; no test tighter than
-    ceil(h_max) + 1 LSBs can be relied upon to pass (h_max the largest x or z step; hy <= 1)."""
+    ceil(h_max) + 1 LSBs can be relied upon to pass (h_max the largest x or z step; hy <= 1).
+    The dual map's is DUAL_TOLERANCE."""
+    if isinstance(fixed, DualFixedProblem):
+        return DUAL_TOLERANCE
     largest = int(max(fixed.step_x.max(), fixed.step_z.max()))
     return -(-largest // fixed.format.one) + 1
 
@@ -88,7 +98,9 @@ class FixedPointSolver:
     resolution: see docs/float_model.md ("In fixed point, measured") before relying on it.
     ``momentum`` runs the core's momentum with restart on the dual integrators, with the
     constant-step momentum map's steps (docs/fixedpoint.md, "Momentum"); it needs ``network`` and
-    the pyramid.
+    the pyramid. ``network='dual'`` runs the core's dual map (GFO_PYRAMID_DUAL, the pyramid with
+    Q = d I and q = 0; ``fixedpoint.dual_setup.design_dual``, from the envelope alone), with or
+    without ``momentum``.
     """
 
     def __init__(
@@ -108,8 +120,13 @@ class FixedPointSolver:
         ):
             raise InputError(f"tolerance: expected an integer number of LSBs >= 0, got {tolerance!r}")
         check_compiled_format(frac_bits)
-        self.setup: ScaledSetup
-        self.setup, self.fixed = prepare_setup(problem, frac_bits, u_star, network, momentum)
+        self.setup: ScaledSetup | DualSetup
+        self.fixed: FixedPointProblem | DualFixedProblem
+        if network == "dual":
+            self.setup = design_dual(problem, frac_bits, momentum)
+            self.fixed = self.setup.fixed
+        else:
+            self.setup, self.fixed = prepare_setup(problem, frac_bits, u_star, network, momentum)
         self.core = CCore(self.fixed, self.setup.limits)
         self.tolerance = deadband(self.fixed) if tolerance is None else int(tolerance)
         self.set_wrench(problem.wrench)

@@ -55,10 +55,10 @@ class CoreLimits:
         return self.rail_y, self.rail_z
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The given fields by gfo_problem field name (NULL ones left out)."""
-        return {
-            name: getattr(self, name) for name in ("rail_y", "rail_z", "envelope") if getattr(self, name) is not None
-        }
+        """The given fields by gfo_problem field name (NULL ones left out, and an empty rail_y: the
+        dual map has no multipliers, and its rail_y is NULL)."""
+        fields = {name: getattr(self, name) for name in ("rail_y", "rail_z", "envelope")}
+        return {name: value for name, value in fields.items() if value is not None and value.size}
 
 
 NO_LIMITS = CoreLimits()

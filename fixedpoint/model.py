@@ -76,11 +76,15 @@ class BitTrueModel:
         self.q, self.mu, self.step_mu = stack("q"), stack("mu"), stack("step_mu")
         self.facet_cos, self.facet_sin = stack("facet_cos"), stack("facet_sin")
         self.step_x, self.step_y, self.step_z = stack("step_x"), stack("step_y"), stack("step_z")
-        batch = len(problems)
+        self._start_state(limits, self.m * self.facets)
+
+    def _start_state(self, limits: CoreLimits | list[CoreLimits], n_g: int) -> None:
+        """The rails and envelope per problem, and the cold start (state and wrench zero, no
+        momentum) of a batch with n_g multipliers."""
+        batch = len(self.problems)
         self.limits = [limits] * batch if isinstance(limits, CoreLimits) else list(limits)
         if len(self.limits) != batch:
             raise InputError(f"limits: one per problem ({batch}), got {len(self.limits)}")
-        n_g = self.m * self.facets
         rails = [lim.rails(n_g) for lim in self.limits]
         self.rail_y = np.stack([rail_y for rail_y, _ in rails])
         self.rail_z = np.stack([rail_z for _, rail_z in rails])
@@ -88,7 +92,7 @@ class BitTrueModel:
             raise InputError(f"limits: rail_y needs {n_g} values per problem")
         self.outside = np.zeros(batch, bool)
         self.x = np.zeros((batch, 3 * self.m), np.int64)
-        self.y = np.zeros((batch, self.m * self.facets), np.int64)
+        self.y = np.zeros((batch, n_g), np.int64)
         self.z = np.zeros((batch, 6), np.int64)
         self.wrench = np.zeros((batch, 6), np.int64)
         self._forget_momentum()
@@ -111,7 +115,7 @@ class BitTrueModel:
     @state.setter
     def state(self, u):
         """Raw states, (B, size) or (size,) for a batch of one, checked as gfo_set_state checks."""
-        n, n_g = 3 * self.m, self.m * self.facets
+        n, n_g = 3 * self.m, self.y.shape[1]
         raw = check_raw_state(u, n, self.rail_y, self.rail_z)
         if raw.ndim > 2 or raw.size != self.batch * (n + n_g + 6):
             raise InputError(f"state: expected {self.batch} state(s) of {n + n_g + 6} values, got shape {raw.shape}")
@@ -150,6 +154,17 @@ class BitTrueModel:
         n_g = self.y.shape[1]
         hat[:, :n_g] = np.maximum(hat[:, :n_g], 0)
         return hat[:, :n_g], hat[:, n_g:], k
+
+    def _restart(self, dual_new, hat, before, k) -> None:
+        """After a momentum step (gfo_momentum_end): the restart test, its differences held within
+        +-RESTART_CLIP, and the quiet rule (no dual changed by more than MOMENTUM_QUIET); the delay
+        elements take the duals before the step."""
+        terms = np.clip(dual_new - hat, -RESTART_CLIP, RESTART_CLIP) * np.clip(
+            dual_new - before, -RESTART_CLIP, RESTART_CLIP
+        )
+        quiet = np.max(np.abs(dual_new - before), axis=1) <= MOMENTUM_QUIET
+        self.since_restart = np.where((terms.sum(axis=1) < 0) | quiet, 0, k)
+        self.dual_prev = before
 
     def step(self):
         """One step of the map for every problem; returns (saturations, clamps, largest |change| of
@@ -207,15 +222,7 @@ class BitTrueModel:
 
         dual_new = np.concatenate([y_new, z_new], axis=1)
         if self.momentum:
-            # the restart test, its differences held within +-RESTART_CLIP, and the quiet rule: no
-            # dual changed by more than MOMENTUM_QUIET (gfo_momentum_end)
-            hat = np.concatenate([y, z], axis=1)
-            terms = np.clip(dual_new - hat, -RESTART_CLIP, RESTART_CLIP) * np.clip(
-                dual_new - before, -RESTART_CLIP, RESTART_CLIP
-            )
-            quiet = np.max(np.abs(dual_new - before), axis=1) <= MOMENTUM_QUIET
-            self.since_restart = np.where((terms.sum(axis=1) < 0) | quiet, 0, k)
-            self.dual_prev = before
+            self._restart(dual_new, np.concatenate([y, z], axis=1), before, k)
         changes = np.concatenate([x_new - x, dual_new - before], axis=1)
         self.x, self.y, self.z = x_new, y_new, z_new
         return clips, clamps, np.max(np.abs(changes), axis=1)

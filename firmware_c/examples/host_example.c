@@ -55,7 +55,8 @@ static const gfo_q step_z[6] = {Q_INT(1), Q_INT(1), Q_INT(1), Q_INT(1), Q_INT(1)
 int main(void)
 {
     const gfo_problem problem = {GFO_PARABOLOID, 3, 1, 1, x_self, zeros, step_grasp_t, minus_grasp, mu,
-                                 step_mu, NULL, NULL, step_x, step_y, step_z, NULL, NULL, NULL, 0};
+                                 step_mu, NULL, NULL, step_x, step_y, step_z, NULL, NULL, NULL, 0,
+                                 NULL, NULL, NULL, NULL, NULL, NULL};
     const gfo_q wrench[6] = {0, 0, Q_RATIO(988, 1000), 0, 0, 0};
     static gfo_solver solver; /* static: large, keep it off the stack */
     gfo_info info;

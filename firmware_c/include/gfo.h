@@ -57,6 +57,23 @@
  * and weights are the plain map's; fixedpoint sets them for momentum (constant steps, see
  * docs/fixedpoint.md).
  *
+ * The dual map (GFO_PYRAMID_DUAL: the pyramid with Q = I, q = 0; circuit/dual_network.py): six
+ * integrators z, the whitened grasp matrix G~ = L^-1 G (L L' = G G') as weights and one projection
+ * per contact; the forces x are its output, there are no multipliers y:
+ *
+ *     v_i = [ (G~' z^)_i ]              weight_xz = G~' (n x 6), one rounding per entry
+ *     x_i = P_i(v_i)                    the nearest point of contact i's pyramid, a fixed branch rule
+ *                                       (gfo.c, gfo_project): facet j = argmax of cos_j v1 + sin_j v2,
+ *                                       inside, facet plane, edge ray or origin; constants only
+ *     z+  = [ z^ + Wzx x - f~ ]         weight_zx = -G~ (6 x n), f~ = L^-1 f_ext exact in 64 bits
+ *
+ * z^ = z without momentum, the momentum's extrapolation with it (the same delay elements, beta_k,
+ * restart and quiet rule as above, on the six z). gfo_set_wrench applies `whiten` to the wrench,
+ * so f_ext is passed in the core's units as for the other models. A change (gfo_run) is the
+ * gradient z+ - z^ (as applied: clipped, or held at rail_z); the state is (x, z), 3m + 6 values.
+ * Read: weight_xz, weight_zx, mu (c_i), facet_cos, facet_sin and the six fields at the end of
+ * gfo_problem; rail_y must be NULL, rail_z may be given alone; weight_xx, q, step_* are not read.
+ *
  * Friction models: GFO_PARABOLOID, g_i = x_i1^2 + x_i2^2 - mu_i x_i3 (mu is the scaled mu/s), and
  * GFO_PYRAMID, g_ij = cos_j x_i1 + sin_j x_i2 - c_i x_i3 with c_i = mu_i cos(pi/K). The smoothed
  * cone is not offered: see firmware_c/README.md.
@@ -115,7 +132,8 @@ typedef enum {
     GFO_ERR_MULTIPLIER = -10, /* a state with a negative multiplier y */
     GFO_ERR_NOT_READY = -11,  /* the solver was not initialised with gfo_init */
     GFO_ERR_RAIL = -12,       /* a rail <= 0, or only one of rail_y and rail_z given */
-    GFO_ERR_ENVELOPE = -13    /* an envelope bound < 0 */
+    GFO_ERR_ENVELOPE = -13,   /* an envelope bound < 0 */
+    GFO_ERR_FRICTION = -14    /* GFO_PYRAMID_DUAL: a mu or c below 0, or a gain outside (0, GFO_Q_ONE] */
 } gfo_error;
 
 /* Outcomes: how a run that did run ended. */
@@ -128,7 +146,7 @@ typedef enum {
                                 hold the state), the forces are not the optimum for this load */
 } gfo_status;
 
-typedef enum { GFO_PARABOLOID = 1, GFO_PYRAMID = 2 } gfo_model;
+typedef enum { GFO_PARABOLOID = 1, GFO_PYRAMID = 2, GFO_PYRAMID_DUAL = 3 } gfo_model;
 
 /* The scaled problem: all arrays belong to the caller (they can be const data in flash) and must
  * outlive the solver. Sizes: n = 3 * contacts, n_g = contacts * facets. */
@@ -153,6 +171,13 @@ typedef struct {
     const gfo_q *envelope;  /* 2: the largest |f_ext force| and |f_ext torque| the design holds, scaled
                                units (each >= 0); NULL: no envelope (the status never says outside) */
     int32_t momentum;       /* nonzero: momentum with restart on the dual integrators (see above) */
+    /* GFO_PYRAMID_DUAL only (may be NULL otherwise; "The dual map" above): */
+    const gfo_q *whiten;     /* 6 x 6 row-major: L^-1, the load's weight (f~ = L^-1 f_ext), every entry read */
+    const gfo_q *edge_cos;   /* K: cos((2j + 1) pi / K), edge j between facets j and j + 1 */
+    const gfo_q *edge_sin;   /* K: sin((2j + 1) pi / K) */
+    const gfo_q *edge_mu;    /* m: mu_i, the edge rays' slope (mu holds c_i = mu_i cos(pi/K)), >= 0 */
+    const gfo_q *facet_gain; /* m: 1 / (1 + c_i^2), in (0, GFO_Q_ONE] */
+    const gfo_q *edge_gain;  /* m: 1 / (1 + mu_i^2), in (0, GFO_Q_ONE] */
 } gfo_problem;
 
 /* What the last gfo_run did. */

@@ -119,6 +119,12 @@ GFO_INLINE uint32_t gfo_larger_change(uint32_t largest, gfo_q before, gfo_q afte
 
 /* ---- sizes and checks ----------------------------------------------------------------------- */
 
+/* n_g, the number of multipliers y: m K for the pyramid, m for the paraboloid, none for the dual map */
+static int32_t gfo_multipliers(const gfo_problem *p)
+{
+    return p->model == GFO_PYRAMID_DUAL ? 0 : p->contacts * p->facets;
+}
+
 
 static gfo_error gfo_check_steps(const gfo_q *steps, int32_t count, gfo_q largest)
 {
@@ -198,9 +204,84 @@ static gfo_error gfo_check_limits(const gfo_problem *p)
     return GFO_OK;
 }
 
+/* sum_j |v_j| of each of `rows` rows of `count` values, against GFO_ACC_LIMIT less `extra` */
+static int gfo_rows_fit(const gfo_q *v, int32_t rows, int32_t count, int64_t extra)
+{
+    int32_t r;
+    for (r = 0; r < rows; ++r) {
+        if (extra + gfo_abs_sum(&v[(size_t)r * (size_t)count], count) > GFO_ACC_LIMIT) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* Every value of v in [low, high] */
+static int gfo_within(const gfo_q *v, int32_t count, gfo_q low, gfo_q high)
+{
+    int32_t i;
+    for (i = 0; i < count; ++i) {
+        if (v[i] < low || v[i] > high) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* The dual map's constants (gfo.h, "The dual map"). Accumulations: a v row sums its weight_xz
+ * row times z; a facet's d_j - c v3 and an edge's cos_b v1 + sin_b v2 their coefficients; a z row
+ * z, its weight_zx row times x and its whiten row times the wrench. The facet plane's
+ * v_k 2^F - s n_k and the edge's mu t + v3 2^F have two terms of at most 2^29 and 2^31 - 1 times a
+ * signal, below 2^62 + 2^60 for any constants, and the other products are single: no check. */
+static gfo_error gfo_check_dual(const gfo_problem *p)
+{
+    const int32_t m = p->contacts, k = p->facets, n = 3 * m;
+    int32_t contact, j;
+    if (p->weight_xz == NULL || p->weight_zx == NULL || p->mu == NULL || p->facet_cos == NULL ||
+        p->facet_sin == NULL || p->whiten == NULL || p->edge_cos == NULL || p->edge_sin == NULL ||
+        p->edge_mu == NULL || p->facet_gain == NULL || p->edge_gain == NULL) {
+        return GFO_ERR_NULL;
+    }
+    if (k < 3 || k > GFO_MAX_FACETS) {
+        return GFO_ERR_FACETS;
+    }
+    if (!gfo_within(p->mu, m, 0, GFO_Q_MAX) || !gfo_within(p->edge_mu, m, 0, GFO_Q_MAX) ||
+        !gfo_within(p->facet_gain, m, 1, GFO_Q_ONE) || !gfo_within(p->edge_gain, m, 1, GFO_Q_ONE)) {
+        return GFO_ERR_FRICTION;
+    }
+    if (p->rail_y != NULL || (p->rail_z != NULL && gfo_check_steps(p->rail_z, 6, GFO_Q_MAX) != GFO_OK)) {
+        return GFO_ERR_RAIL; /* no multipliers, so no rail_y */
+    }
+    if (p->envelope != NULL && (p->envelope[0] < 0 || p->envelope[1] < 0)) {
+        return GFO_ERR_ENVELOPE;
+    }
+    for (contact = 0; contact < m; ++contact) {
+        for (j = 0; j < k; ++j) {
+            if (gfo_abs64(p->facet_cos[j]) + gfo_abs64(p->facet_sin[j]) + gfo_abs64(p->mu[contact]) > GFO_ACC_LIMIT) {
+                return GFO_ERR_RANGE;
+            }
+        }
+    }
+    for (j = 0; j < k; ++j) {
+        if (gfo_abs64(p->edge_cos[j]) + gfo_abs64(p->edge_sin[j]) > GFO_ACC_LIMIT) {
+            return GFO_ERR_RANGE;
+        }
+    }
+    for (j = 0; j < 6; ++j) {
+        if (GFO_Q_ONE + gfo_abs_sum(&p->weight_zx[(size_t)j * (size_t)n], n) + gfo_abs_sum(&p->whiten[j * 6], 6) >
+            GFO_ACC_LIMIT) {
+            return GFO_ERR_RANGE;
+        }
+    }
+    return gfo_rows_fit(p->weight_xz, n, 6, 0) ? GFO_OK : GFO_ERR_RANGE;
+}
+
 static gfo_error gfo_check_problem(const gfo_problem *p)
 {
     gfo_error e;
+    if (p->model == GFO_PYRAMID_DUAL) {
+        return p->contacts < 1 || p->contacts > GFO_MAX_CONTACTS ? GFO_ERR_CONTACTS : gfo_check_dual(p);
+    }
     if (p->weight_xx == NULL || p->q == NULL || p->weight_xz == NULL || p->weight_zx == NULL || p->mu == NULL ||
         p->step_mu == NULL || p->step_x == NULL || p->step_y == NULL || p->step_z == NULL) {
         return GFO_ERR_NULL;
@@ -310,6 +391,38 @@ GFO_INLINE uint32_t gfo_y_update(gfo_q *y, gfo_q g, gfo_q step, gfo_q rail, uint
     return gfo_larger_change(largest, before, *y);
 }
 
+/* The z rows from the new x, z+ = [z + Wzx x + (z_bias - c)]: three columns (one contact) per
+ * pass, narrowed and held within its rail by one test of the shifted word w (see
+ * gfo_narrow_offset): the result w - 2^31 lies in [-rail, rail] exactly when
+ * w - (2^31 - rail) <= 2 rail, unsigned (w = 0 fails it too). Returns max(largest, every |z+ - z|). */
+GFO_INLINE uint32_t gfo_z_rows(gfo_solver *s, uint32_t largest, uint32_t *clips)
+{
+    const gfo_q *weights = s->problem->weight_zx, *const end = s->x + 3 * s->problem->contacts;
+    int32_t r;
+    for (r = 0; r < 6; ++r) {
+        const gfo_q before = s->z[r], *x = s->x;
+        uint32_t w;
+        int64_t acc = s->z_bias[r] + (int64_t)before * GFO_Q_ONE;
+        gfo_q after;
+        while (x != end) {
+            acc += (int64_t)weights[0] * x[0];
+            acc += (int64_t)weights[1] * x[1];
+            acc += (int64_t)weights[2] * x[2];
+            weights += 3;
+            x += 3;
+        }
+        w = (uint32_t)((uint64_t)acc >> GFO_FRAC_BITS);
+        if ((uint32_t)((uint64_t)acc >> 32) >= ((uint32_t)1 << GFO_FRAC_BITS) || w - s->z_low[r] > s->z_span[r]) {
+            after = gfo_hold_z((uint64_t)acc, s->rail_z[r * s->rail_stride], clips);
+        } else {
+            after = (gfo_q)((int64_t)w - ((int64_t)1 << 31));
+        }
+        largest = gfo_larger_change(largest, before, after);
+        s->z[r] = after;
+    }
+    return largest;
+}
+
 /* One step of the map; returns the largest |change| of a signal, in LSBs. `clips` is the two
  * counters of gfo_count_clip. */
 static uint32_t gfo_step(gfo_solver *s, uint32_t *clips)
@@ -320,7 +433,7 @@ static uint32_t gfo_step(gfo_solver *s, uint32_t *clips)
     /* a diagonal Q: row i reads x_i alone, and x_i can be replaced at once */
     gfo_q *const x_out = p->q_diagonal ? s->x : s->work;
     const gfo_q *weights, *z_weights = p->weight_xz, *rails = s->rail_y;
-    int32_t i, j, r, contact;
+    int32_t i, j, contact;
     uint32_t largest = 0;
 
     /* x: every row from the old state (rows 3c, 3c+1, 3c+2 are contact c's t1, t2, n) */
@@ -369,31 +482,93 @@ static uint32_t gfo_step(gfo_solver *s, uint32_t *clips)
         }
     }
 
-    /* z from the new x: three columns (one contact) per pass, narrowed and held within its rail by
-     * one test of the shifted word w (see gfo_narrow_offset): the result w - 2^31 lies in
-     * [-rail, rail] exactly when w - (2^31 - rail) <= 2 rail, unsigned (w = 0 fails it too) */
-    for (r = 0, weights = p->weight_zx; r < 6; ++r) {
-        const gfo_q before = z[r], *x = s->x, *end = s->x + n;
-        uint32_t w;
-        int64_t acc = s->z_bias[r] + (int64_t)before * GFO_Q_ONE;
-        gfo_q after;
-        while (x != end) {
-            acc += (int64_t)weights[0] * x[0];
-            acc += (int64_t)weights[1] * x[1];
-            acc += (int64_t)weights[2] * x[2];
-            weights += 3;
-            x += 3;
+    return gfo_z_rows(s, largest, clips);
+}
+
+
+/* ---- the dual map (gfo.h, "The dual map") ---------------------------------------------------- */
+
+/* cos v1 + sin v2, exact with 2F fraction bits (|cos| + |sin| <= 2^31: below 2^62) */
+GFO_INLINE int64_t gfo_lean(gfo_q cos, gfo_q sin, const gfo_q v[3])
+{
+    return (int64_t)cos * v[0] + (int64_t)sin * v[1];
+}
+
+/* [a 2^F - s b]: a signal less a product, one rounding (below 2^62 + 2^60, see gfo_check_dual) */
+GFO_INLINE gfo_q gfo_less(gfo_q a, gfo_q s, gfo_q b, uint32_t *clips)
+{
+    return gfo_narrow((int64_t)a * GFO_Q_ONE - (int64_t)s * b, clips);
+}
+
+/* x = the nearest point of contact `contact`'s pyramid to v, by circuit/dual_network.py's rule:
+ * facet j of largest d_j = cos_j v1 + sin_j v2 (the first on a tie); v itself when d_j <= c v3;
+ * else the side k = j + 1 when d_(j+1) >= d_(j-1), else j - 1, and facet j's plane point
+ * p = v - [[d_j - c v3] / (1 + c^2)] (cos_j, sin_j, -c) when it satisfies facet k exactly; else the
+ * edge b between j and k, r = (mu cos_b, mu sin_b, 1): x = a / (1 + mu^2) r with
+ * a = [mu [cos_b v1 + sin_b v2] + v3], or the origin when a <= 0. Every [.] one rounding. */
+static void gfo_project(const gfo_problem *p, int32_t contact, const gfo_q v[3], gfo_q *x, uint32_t *clips)
+{
+    const int32_t k = p->facets;
+    const gfo_q c = p->mu[contact], mu = p->edge_mu[contact];
+    int32_t i, j = 0, next, prev, side, edge;
+    int64_t best = gfo_lean(p->facet_cos[0], p->facet_sin[0], v);
+    gfo_q along, scaled, plane[3];
+    for (i = 1; i < k; ++i) {
+        const int64_t d = gfo_lean(p->facet_cos[i], p->facet_sin[i], v);
+        if (d > best) {
+            best = d;
+            j = i;
         }
-        w = (uint32_t)((uint64_t)acc >> GFO_FRAC_BITS);
-        if ((uint32_t)((uint64_t)acc >> 32) >= ((uint32_t)1 << GFO_FRAC_BITS) || w - s->z_low[r] > s->z_span[r]) {
-            after = gfo_hold_z((uint64_t)acc, s->rail_z[r * s->rail_stride], clips);
-        } else {
-            after = (gfo_q)((int64_t)w - ((int64_t)1 << 31));
-        }
-        largest = gfo_larger_change(largest, before, after);
-        s->z[r] = after;
     }
-    return largest;
+    best -= (int64_t)c * v[2]; /* the excess d_j - c v3: below 2^62 (gfo_check_dual) */
+    if (best <= 0) {
+        x[0] = v[0], x[1] = v[1], x[2] = v[2];
+        return;
+    }
+    next = j + 1 < k ? j + 1 : 0;
+    prev = j > 0 ? j - 1 : k - 1;
+    side = gfo_lean(p->facet_cos[next], p->facet_sin[next], v) >= gfo_lean(p->facet_cos[prev], p->facet_sin[prev], v)
+               ? next
+               : prev;
+    scaled = gfo_mul(gfo_narrow(best, clips), p->facet_gain[contact], clips);
+    plane[0] = gfo_less(v[0], scaled, p->facet_cos[j], clips);
+    plane[1] = gfo_less(v[1], scaled, p->facet_sin[j], clips);
+    plane[2] = gfo_less(v[2], scaled, -c, clips); /* safe: c >= 0 */
+    if (gfo_lean(p->facet_cos[side], p->facet_sin[side], plane) - (int64_t)c * plane[2] <= 0) {
+        x[0] = plane[0], x[1] = plane[1], x[2] = plane[2];
+        return;
+    }
+    edge = side == next ? j : prev; /* edge e lies between facets e and e + 1 */
+    along = gfo_narrow((int64_t)mu * gfo_narrow(gfo_lean(p->edge_cos[edge], p->edge_sin[edge], v), clips) +
+                           (int64_t)v[2] * GFO_Q_ONE,
+                       clips);
+    along = along > 0 ? gfo_mul(along, p->edge_gain[contact], clips) : 0;
+    scaled = gfo_mul(along, mu, clips);
+    x[0] = gfo_mul(scaled, p->edge_cos[edge], clips);
+    x[1] = gfo_mul(scaled, p->edge_sin[edge], clips);
+    x[2] = along;
+}
+
+/* One step of the dual map from z (z^ with momentum): v = [G~' z] and x = P(v) per contact, then
+ * the z rows. Returns the largest |gradient| z+ - z, in LSBs. */
+static uint32_t gfo_dual_step(gfo_solver *s, uint32_t *clips)
+{
+    const gfo_problem *p = s->problem;
+    const gfo_q *weights = p->weight_xz, *const z = s->z;
+    int32_t contact, i, r;
+    for (contact = 0; contact < p->contacts; ++contact) {
+        gfo_q v[3];
+        for (i = 0; i < 3; ++i, weights += 6) {
+            int64_t acc = 0;
+            for (r = 0; r < 6; ++r) {
+                acc += (int64_t)weights[r] * z[r];
+            }
+            v[i] = gfo_narrow(acc, clips);
+        }
+        gfo_project(p, contact, v, &s->x[3 * contact], clips);
+    }
+    s->x_change = 0; /* no x integrators: the momentum's change is the duals' alone */
+    return gfo_z_rows(s, 0, clips);
 }
 
 /* ---- momentum (gfo.h) ------------------------------------------------------------------------ */
@@ -416,7 +591,7 @@ GFO_INLINE gfo_q gfo_dual_rail(const gfo_solver *s, int32_t j, int32_t n_g)
  * d^ (the step runs from it); the counter counts this step. */
 static void gfo_momentum_start(gfo_solver *s, uint32_t *counts)
 {
-    const int32_t n_g = s->problem->contacts * s->problem->facets;
+    const int32_t n_g = gfo_multipliers(s->problem);
     const uint32_t k = s->since_restart < GFO_MOMENTUM_STEPS ? s->since_restart + 1 : GFO_MOMENTUM_STEPS;
     const gfo_q beta = GFO_Q_ONE - (gfo_q)((3u * (uint32_t)GFO_Q_ONE) / (k + 2u)); /* fits: F <= 29 */
     int32_t j;
@@ -459,7 +634,7 @@ GFO_INLINE int32_t gfo_restart_difference(gfo_q a, gfo_q b)
  * the step's largest |change| from the state before it (x_change for the forces). */
 static uint32_t gfo_momentum_end(gfo_solver *s)
 {
-    const int32_t n_g = s->problem->contacts * s->problem->facets;
+    const int32_t n_g = gfo_multipliers(s->problem);
     int64_t sum = 0;
     uint32_t dual_largest = 0;
     int32_t j;
@@ -477,7 +652,7 @@ static uint32_t gfo_momentum_end(gfo_solver *s)
 /* No momentum: d_prev = d, and the next step is the first after a restart. */
 static void gfo_forget_momentum(gfo_solver *s)
 {
-    const int32_t n_g = s->problem->contacts * s->problem->facets;
+    const int32_t n_g = gfo_multipliers(s->problem);
     int32_t j;
     for (j = 0; j < n_g + 6; ++j) {
         s->dual_prev[j] = *gfo_dual(s, j, n_g);
@@ -520,9 +695,18 @@ static void gfo_store_wrench(gfo_solver *solver, const gfo_q wrench[6])
 {
     const gfo_q *envelope = solver->problem->envelope;
     int32_t i;
+    const gfo_q *whiten = solver->problem->whiten;
+    int32_t j;
     for (i = 0; i < 6; ++i) {
         solver->wrench[i] = wrench[i];
-        solver->z_bias[i] = gfo_bias(solver->problem->step_z[i], wrench[i]);
+        if (solver->problem->model != GFO_PYRAMID_DUAL) {
+            solver->z_bias[i] = gfo_bias(solver->problem->step_z[i], wrench[i]);
+            continue;
+        }
+        solver->z_bias[i] = (int64_t)GFO_OFFSET(GFO_FRAC_BITS); /* minus f~_i = (L^-1 f_ext)_i, exact */
+        for (j = 0; j < 6; ++j) {
+            solver->z_bias[i] -= (int64_t)whiten[i * 6 + j] * wrench[j];
+        }
     }
     solver->outside = envelope != NULL && (gfo_beyond(wrench, envelope[0]) || gfo_beyond(&wrench[3], envelope[1]));
 }
@@ -542,7 +726,7 @@ gfo_error gfo_init(gfo_solver *solver, const gfo_problem *problem)
         return e;
     }
     solver->problem = problem;
-    solver->rail_stride = problem->rail_y != NULL;
+    solver->rail_stride = problem->rail_z != NULL; /* both given, or rail_z alone (the dual map) */
     solver->rail_y = problem->rail_y != NULL ? problem->rail_y : &format_rail;
     solver->rail_z = problem->rail_z != NULL ? problem->rail_z : &format_rail;
     for (i = 0; i < 6; ++i) {
@@ -551,7 +735,7 @@ gfo_error gfo_init(gfo_solver *solver, const gfo_problem *problem)
         solver->z_span[i] = 2u * rail;
     }
     gfo_zero_state(solver);
-    for (i = 0; i < 3 * problem->contacts; ++i) {
+    for (i = 0; problem->model != GFO_PYRAMID_DUAL && i < 3 * problem->contacts; ++i) {
         solver->x_bias[i] = gfo_bias(problem->step_x[i], problem->q[i]);
     }
     gfo_store_wrench(solver, no_wrench);
@@ -601,7 +785,7 @@ static uint32_t gfo_swap(const gfo_q *u, gfo_q *snapshot, int32_t count, uint32_
  * Out of line: it only runs near convergence. */
 GFO_OUT_OF_LINE int gfo_cycled(gfo_solver *s, uint32_t tolerance, uint32_t *age)
 {
-    const int32_t n = 3 * s->problem->contacts, n_g = s->problem->contacts * s->problem->facets;
+    const int32_t n = 3 * s->problem->contacts, n_g = gfo_multipliers(s->problem);
     uint32_t largest;
     if (*age != 0 && ++*age < 3) {
         return 0;
@@ -625,11 +809,12 @@ gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo
                                                                   : UINT32_MAX;
     uint32_t steps = 0, counts[2] = {0, 0}, residual = 0, age = 0, clamps_before = 0;
     gfo_status status = GFO_MAX_STEPS;
-    int32_t momentum;
+    int32_t momentum, dual;
     if (e != GFO_OK) {
         return e;
     }
     momentum = solver->problem->momentum;
+    dual = solver->problem->model == GFO_PYRAMID_DUAL;
     if (max_steps < 1) {
         return GFO_ERR_MAX_STEPS;
     }
@@ -642,9 +827,10 @@ gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo
         if (momentum) {
             gfo_momentum_start(solver, counts);
         }
-        residual = gfo_step(solver, counts);
+        residual = dual ? gfo_dual_step(solver, counts) : gfo_step(solver, counts);
         if (momentum) {
-            residual = gfo_momentum_end(solver);
+            const uint32_t change = gfo_momentum_end(solver);
+            residual = dual ? residual : change; /* the dual map's change is its gradient z+ - z^ */
         }
         ++steps;
         if (residual <= tol) {
@@ -688,7 +874,7 @@ static gfo_error gfo_check_copy(const gfo_solver *solver, const gfo_q *buffer, s
     }
     expected = (size_t)(3 * solver->problem->contacts);
     if (whole_state) {
-        expected += (size_t)(solver->problem->contacts * solver->problem->facets) + 6;
+        expected += (size_t)gfo_multipliers(solver->problem) + 6;
     }
     return length == expected ? GFO_OK : GFO_ERR_SIZE;
 }

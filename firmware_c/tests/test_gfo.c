@@ -475,6 +475,179 @@ static void test_momentum_at_the_range_ends(gfo_model model)
     }
 }
 
+/* The dual map (gfo.h, "The dual map") on one contact: K = 4 facets, c = 1/2 (so mu = c / cos(pi/4)
+ * = 1/sqrt(2), 1 / (1 + c^2) = 4/5, 1 / (1 + mu^2) = 2/3), G~ = [I3; 0] (v = z1..3), L^-1 = I. */
+typedef struct {
+    gfo_q weight_xz[18], weight_zx[18], whiten[36], c[1], mu[1], facet_gain[1], edge_gain[1];
+    gfo_q cos4[4], sin4[4], edge_cos[4], edge_sin[4];
+    gfo_problem problem;
+} dual_contact;
+
+/* round(ONE * num / den), den > 0, for the constants below (num * ONE fits 64 bits) */
+static gfo_q ratio(int64_t num, int64_t den)
+{
+    const int64_t scaled = num * ONE;
+    return (gfo_q)(scaled >= 0 ? (scaled + den / 2) / den : -((-scaled + den / 2) / den));
+}
+
+static void dual_contact_setup(dual_contact *d)
+{
+    static const int64_t root_half = 7071067812, digits = 10000000000; /* 1/sqrt(2) to 1e-10 */
+    int32_t i;
+    for (i = 0; i < 36; ++i) {
+        d->whiten[i] = i % 7 == 0 ? (gfo_q)ONE : 0;
+    }
+    for (i = 0; i < 18; ++i) {
+        d->weight_xz[i] = i % 7 == 0 ? (gfo_q)ONE : 0; /* row k of G~' (3 x 6) is e_k */
+        d->weight_zx[i] = i % 4 == 0 ? (gfo_q)-ONE : 0; /* -G~ (6 x 3): rows 0..2 are -e_k, then 0 */
+    }
+    for (i = 0; i < 4; ++i) {
+        d->cos4[i] = (gfo_q)(i == 0 ? ONE : i == 2 ? -ONE : 0);
+        d->sin4[i] = (gfo_q)(i == 1 ? ONE : i == 3 ? -ONE : 0);
+        d->edge_cos[i] = ratio(i == 0 || i == 3 ? root_half : -root_half, digits); /* (2i + 1) pi / 4 */
+        d->edge_sin[i] = ratio(i < 2 ? root_half : -root_half, digits);
+    }
+    d->c[0] = (gfo_q)(ONE / 2);
+    d->mu[0] = ratio(root_half, digits);
+    d->facet_gain[0] = ratio(4, 5);
+    d->edge_gain[0] = ratio(2, 3);
+    d->problem = (gfo_problem){GFO_PYRAMID_DUAL, 1, 4, 0, NULL, NULL, d->weight_xz, d->weight_zx, d->c, NULL,
+                               d->cos4, d->sin4, NULL, NULL, NULL, NULL, NULL, NULL, 0, d->whiten, d->edge_cos,
+                               d->edge_sin, d->mu, d->facet_gain, d->edge_gain};
+}
+
+/* |a - b| <= 3 LSBs: the hand values are exact, the core rounds each product once */
+static int near(gfo_q a, int64_t b)
+{
+    return a - b <= 3 && b - a <= 3;
+}
+
+/* One step from z = (v, 0, 0, 0) under no load; x must be P(v), z+ = z - x exactly. */
+static void check_projection(gfo_solver *solver, int64_t v0, int64_t v1, int64_t v2, int64_t x0, int64_t x1,
+                             int64_t x2)
+{
+    gfo_q state[9] = {0, 0, 0, (gfo_q)v0, (gfo_q)v1, (gfo_q)v2, 0, 0, 0};
+    gfo_info info;
+    CHECK(gfo_set_state(solver, state, 9) == GFO_OK);
+    CHECK(gfo_run(solver, 1, 0, &info) == GFO_OK && info.saturations == 0 && info.steps == 1);
+    CHECK(gfo_get_state(solver, state, 9) == GFO_OK);
+    CHECK(near(state[0], x0) && near(state[1], x1) && near(state[2], x2));
+    CHECK(state[3] == v0 - state[0] && state[4] == v1 - state[1] && state[5] == v2 - state[2]);
+}
+
+static void test_dual_projection_by_hand(void)
+{
+    static dual_contact d;
+    static gfo_solver solver;
+    const gfo_q load[6] = {0, 0, (gfo_q)-ONE, 0, 0, 0};
+    gfo_q state[9];
+    gfo_info info;
+    dual_contact_setup(&d);
+    CHECK(gfo_init(&solver, &d.problem) == GFO_OK);
+    /* inside (d_0 = 0 <= c): x = v */
+    check_projection(&solver, 0, 0, ONE, 0, 0, ONE);
+    /* facet 0: excess 2 - 1/2, scaled 6/5: p = (2 - 6/5, 0, 1 + 3/5), and facet 1 holds (-4/5 <= 0) */
+    check_projection(&solver, 2 * ONE, 0, ONE, 4 * ONE / 5, 0, 8 * ONE / 5);
+    /* facets 0 and 1 tie (facet 0 taken), p = (4/5, 2, 8/5) breaks facet 1: the edge at pi/4,
+     * r = (1/2, 1/2, 1), r.v = 3, x = 3 / (3/2) r = (1, 1, 2) */
+    check_projection(&solver, 2 * ONE, 2 * ONE, ONE, ONE, ONE, 2 * ONE);
+    /* the polar cone: r.v = -1 < 0 on the edge, x = 0 */
+    check_projection(&solver, 0, 0, -ONE, 0, 0, 0);
+    /* under f_ext = (0, 0, -1): z = (0, 0, 1) after one step (x = 0), then x = (0, 0, 1) and the
+     * gradient is 0 exactly */
+    CHECK(gfo_reset(&solver) == GFO_OK && gfo_set_wrench(&solver, load) == GFO_OK);
+    CHECK(gfo_run(&solver, 10, 0, &info) == GFO_OK && info.status == GFO_CONVERGED && info.steps == 2);
+    CHECK(info.last_residual == 0 && gfo_get_state(&solver, state, 9) == GFO_OK);
+    CHECK(state[0] == 0 && state[1] == 0 && state[2] == ONE && state[5] == ONE && state[3] == 0);
+}
+
+static void test_dual_argument_checks(void)
+{
+    static dual_contact d;
+    static gfo_solver solver;
+    gfo_q rail[6] = {1, 1, 1, 1, 1, 1}, buffer[GFO_STATE_MAX];
+    dual_contact_setup(&d);
+    d.facet_gain[0] = 0;
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_FRICTION);
+    d.facet_gain[0] = (gfo_q)(ONE + 1);
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_FRICTION);
+    dual_contact_setup(&d);
+    d.c[0] = -1;
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_FRICTION);
+    dual_contact_setup(&d);
+    d.mu[0] = -1;
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_FRICTION);
+    dual_contact_setup(&d);
+    d.problem.rail_y = rail; /* no multipliers: no rail_y */
+    d.problem.rail_z = rail;
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_RAIL);
+    d.problem.rail_y = NULL; /* rail_z alone is the dual map's */
+    CHECK(gfo_init(&solver, &d.problem) == GFO_OK);
+    rail[2] = 0;
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_RAIL);
+    dual_contact_setup(&d);
+    d.problem.whiten = NULL;
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_NULL);
+    dual_contact_setup(&d);
+    d.problem.facets = 2;
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_FACETS);
+    dual_contact_setup(&d);
+    d.weight_xz[0] = GFO_Q_MAX; /* a v row sums to 2^31 - 1 + 2 */
+    d.weight_xz[1] = 2;
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_RANGE);
+    dual_contact_setup(&d);
+    d.whiten[5] = (gfo_q)(GFO_ACC_LIMIT - 2 * ONE + 1); /* z row 0: ONE + ONE (its -G~) + ONE + this */
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_RANGE);
+    d.whiten[5] = (gfo_q)(GFO_ACC_LIMIT - 3 * ONE); /* exactly the limit */
+    CHECK(gfo_init(&solver, &d.problem) == GFO_OK);
+    dual_contact_setup(&d);
+    d.c[0] = (gfo_q)(GFO_ACC_LIMIT - ONE); /* facet 0: ONE + 0 + c, at the limit */
+    CHECK(gfo_init(&solver, &d.problem) == GFO_OK);
+    d.edge_cos[0] = GFO_Q_MAX; /* an edge: 2^31 - 1 + sin */
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_RANGE);
+    dual_contact_setup(&d);
+    CHECK(gfo_init(&solver, &d.problem) == GFO_OK);
+    CHECK(gfo_get_state(&solver, buffer, 9) == GFO_OK && gfo_get_state(&solver, buffer, 13) == GFO_ERR_SIZE);
+    CHECK(gfo_error_message(GFO_ERR_FRICTION)[0] == 'd');
+}
+
+/* Every constant at the end gfo_check_dual allows and every signal at an end of the range, with and
+ * without momentum: no overflow (the sanitizers' build checks it), clips counted, the state in range. */
+static void test_dual_at_the_range_ends(int32_t momentum)
+{
+    static dual_contact d;
+    static gfo_solver solver;
+    const gfo_q wrench[6] = {GFO_Q_MAX, -GFO_Q_MAX, GFO_Q_MAX, -GFO_Q_MAX, GFO_Q_MAX, -GFO_Q_MAX};
+    gfo_q state[9];
+    gfo_info info;
+    int32_t i, round;
+    dual_contact_setup(&d);
+    for (i = 0; i < 18; ++i) {
+        d.weight_xz[i] = (gfo_q)(GFO_ACC_LIMIT / 6 * (i % 2 ? -1 : 1));
+        d.weight_zx[i] = (gfo_q)((GFO_ACC_LIMIT - ONE) / 6 * (i % 3 ? 1 : -1));
+    }
+    for (i = 0; i < 36; ++i) {
+        d.whiten[i] = (gfo_q)((GFO_ACC_LIMIT - ONE) / 12 * (i % 5 ? 1 : -1));
+    }
+    d.c[0] = (gfo_q)(GFO_ACC_LIMIT - 2 * ONE); /* facets: |cos| + |sin| + c <= 2^31 */
+    d.mu[0] = GFO_Q_MAX;
+    d.facet_gain[0] = d.edge_gain[0] = (gfo_q)ONE;
+    d.problem.momentum = momentum;
+    CHECK(gfo_init(&solver, &d.problem) == GFO_OK);
+    CHECK(gfo_set_wrench(&solver, wrench) == GFO_OK);
+    for (round = 0; round < 6; ++round) {
+        for (i = 0; i < 9; ++i) {
+            state[i] = (i + round) % 3 == 0 ? -GFO_Q_MAX : (i + round) % 3 == 1 ? GFO_Q_MAX : (gfo_q)(round - 3);
+        }
+        CHECK(gfo_set_state(&solver, state, 9) == GFO_OK);
+        CHECK(gfo_run(&solver, 4, 0, &info) == GFO_OK && info.saturations > 0 && info.status == GFO_SATURATED);
+        CHECK(gfo_get_state(&solver, state, 9) == GFO_OK);
+        for (i = 0; i < 9; ++i) {
+            CHECK(state[i] >= -GFO_Q_MAX);
+        }
+    }
+}
+
 int main(void)
 {
     test_round_narrow();
@@ -490,6 +663,10 @@ int main(void)
     test_cycle_rule();
     test_momentum_at_the_range_ends(GFO_PARABOLOID);
     test_momentum_at_the_range_ends(GFO_PYRAMID);
+    test_dual_projection_by_hand();
+    test_dual_argument_checks();
+    test_dual_at_the_range_ends(0);
+    test_dual_at_the_range_ends(1);
     printf("gfo unit tests (GFO_FRAC_BITS=%d): %d checks, %d failures\n", GFO_FRAC_BITS, checks, failures);
     return failures == 0 ? 0 : 1;
 }
