@@ -6,7 +6,7 @@
 
 The state is (x, z): there are no multipliers, so the batch's y has no columns and the momentum,
 the rails, the envelope and gfo_run's convergence test are the primal model's (``BitTrueModel``);
-a change is the gradient z+ - z^.
+a change is the larger of the gradient z+ - z^ and the step z+ - z.
 """
 
 from __future__ import annotations
@@ -213,7 +213,8 @@ class DualBitTrueModel(BitTrueModel):
 
     def step(self):
         """One step of the dual map for every problem (gfo_momentum_start, gfo_dual_step,
-        gfo_momentum_end); returns (saturations, clamps, largest |z+ - z^|) per problem."""
+        gfo_momentum_end); returns (saturations, clamps, largest change) per problem, a change the
+        larger of |z+ - z^| and |z+ - z|."""
         clips = np.zeros(self.batch, np.int64)
         clamps = np.zeros(self.batch, np.int64)
         before, z = self.z, self.z
@@ -232,4 +233,6 @@ class DualBitTrueModel(BitTrueModel):
         if self.momentum:
             self._restart(z_new, z, before, k)
         self.x, self.z = x, z_new
-        return clips, clamps, np.max(np.abs(z_new - z), axis=1)
+        # the gradient z+ - z^ and the step z+ - z (the same without momentum)
+        change = np.maximum(np.abs(z_new - z), np.abs(z_new - before))
+        return clips, clamps, np.max(change, axis=1)

@@ -70,7 +70,9 @@
  * z^ = z without momentum, the momentum's extrapolation with it (the same delay elements, beta_k,
  * restart and quiet rule as above, on the six z). gfo_set_wrench applies `whiten` to the wrench,
  * so f_ext is passed in the core's units as for the other models. A change (gfo_run) is the
- * gradient z+ - z^ (as applied: clipped, or held at rail_z); the state is (x, z), 3m + 6 values.
+ * larger of the gradient z+ - z^ (as applied: clipped, or held at rail_z) and, with momentum, the
+ * step z+ - z (a slow drift keeps the gradient at a few LSBs while beta near 1 carries z on); the
+ * forces x are outputs and not counted. The state is (x, z), 3m + 6 values.
  * Read: weight_xz, weight_zx, mu (c_i), facet_cos, facet_sin and the six fields at the end of
  * gfo_problem; rail_y must be NULL, rail_z may be given alone; weight_xx, q, step_* are not read.
  *

@@ -830,7 +830,8 @@ gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo
         residual = dual ? gfo_dual_step(solver, counts) : gfo_step(solver, counts);
         if (momentum) {
             const uint32_t change = gfo_momentum_end(solver);
-            residual = dual ? residual : change; /* the dual map's change is its gradient z+ - z^ */
+            /* the dual map's change is its gradient z+ - z^ and its step z+ - z, whichever is larger */
+            residual = dual && residual > change ? residual : change;
         }
         ++steps;
         if (residual <= tol) {
