@@ -24,8 +24,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from circuit.problem import GraspProblem
-from fixedpoint.constants import PARABOLOID, FixedPointProblem, prepare_setup, problem_arrays
+from fixedpoint.constants import FixedPointProblem, prepare_setup, problem_arrays
 from fixedpoint.core import DEFAULT_MAX_STEPS, deadband
+from fixedpoint.core_facts import PARABOLOID, PYRAMID, PYRAMID_DUAL
+from fixedpoint.dual_model import DualFixedProblem
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits
 from fixedpoint.qformat import DEFAULT_FRAC_BITS, FormatError
 from fixedpoint.scaling import ScaledSetup, Scaling
@@ -163,11 +165,15 @@ def _header(physical: GraspProblem, setup: ScaledSetup, fixed: FixedPointProblem
     return "\n".join(out) + "\n"
 
 
-def c_problem(prefix: str, fixed: FixedPointProblem, limits: CoreLimits = NO_LIMITS) -> list[str]:
+MODEL_NAMES = {PARABOLOID: "GFO_PARABOLOID", PYRAMID: "GFO_PYRAMID", PYRAMID_DUAL: "GFO_PYRAMID_DUAL"}
+
+
+def c_problem(prefix: str, fixed: FixedPointProblem | DualFixedProblem, limits: CoreLimits = NO_LIMITS) -> list[str]:
     """C definitions of the constant arrays ``{prefix}_<field>`` and the ``gfo_problem``
     ``{prefix}_problem`` that points to them, one string each (rails and envelope when given)."""
-    arrays = {**problem_arrays(fixed), **limits.arrays()}
-    model = "GFO_PARABOLOID" if fixed.model == PARABOLOID else "GFO_PYRAMID"
+    own = fixed.arrays() if isinstance(fixed, DualFixedProblem) else problem_arrays(fixed)
+    arrays = {**own, **limits.arrays()}
+    model = MODEL_NAMES[fixed.model]
     fields = "".join(f"    .{field} = {prefix}_{field},\n" for field in arrays)
     fields += "    .momentum = 1,\n" if fixed.momentum else ""  # left out: 0
     return [c_array(f"{prefix}_{field}", values) for field, values in arrays.items()] + [

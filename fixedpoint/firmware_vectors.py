@@ -44,6 +44,9 @@ from circuit.problem import GraspProblem, ProblemError, paper_example, paper_wre
 from fixedpoint.codegen import c_array, c_problem
 from fixedpoint.constants import FixedPointProblem, prepare, prepare_from_envelope
 from fixedpoint.core import deadband
+from fixedpoint.core_facts import PYRAMID_DUAL
+from fixedpoint.dual_model import DualBitTrueModel, DualFixedProblem
+from fixedpoint.dual_setup import design_dual
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits, envelope_bounds, rails_from_bounds
 from fixedpoint.model import BitTrueModel
 from fixedpoint.qformat import FormatError
@@ -64,7 +67,7 @@ class Case:
 
     name: str
     description: str
-    fixed: FixedPointProblem
+    fixed: FixedPointProblem | DualFixedProblem
     rows: np.ndarray  # (T, 6) raw scaled wrenches
     first_steps: int
     steps_per_row: int
@@ -159,6 +162,37 @@ def _momentum_case(rng) -> Case:
         deadband(fixed),
         float(np.max(np.abs(setup.scaling.forces(np.ones(3 * fixed.m))))),  # the largest contact unit
         physical.length_scale,
+        setup.limits,
+    )
+
+
+def _dual_case(rng) -> Case:
+    """A seeded 4-contact pyramid:8 grasp on the core's dual map with momentum, set up from its
+    envelope (rail_z and the envelope test): the design load, 3 times it, the design load again,
+    then a run to the convergence test."""
+    while True:
+        physical = real_grasp(rng, 4, "pyramid:8", "box")
+        try:
+            setup = design_dual(physical, FRAC_BITS, momentum=True)
+        except (FormatError, ProblemError):
+            continue
+        break
+    fixed = setup.fixed
+    rows = fixed.format.quantise(
+        setup.scaling.wrench(np.stack([physical.wrench, 3 * physical.wrench, physical.wrench]))
+    )
+    return Case(
+        "grasp4_dual",
+        "a seeded 4-contact pyramid:8 grasp on the dual map with momentum, rail_z and an envelope (envelope "
+        "setup): the design load, 3 times it, then the design load again",
+        fixed,
+        rows,
+        60,
+        40,
+        3000,
+        deadband(fixed),
+        setup.scaling.force,
+        setup.scaling.length,
         setup.limits,
     )
 
@@ -258,12 +292,21 @@ def build_cases() -> list[Case]:
         )
     )
     cases.append(_momentum_case(np.random.default_rng(SEED + 1)))  # its own draws: the others stay as they were
+    cases.append(_dual_case(np.random.default_rng(SEED + 2)))
     return cases
 
 
 # ---- storage -----------------------------------------------------------------------------------
 
 _ARRAYS = ("Q", "q", "G", "mu", "facet_cos", "facet_sin", "step_x", "step_y", "step_z")
+# the dual map's raw constants (DualFixedProblem's arrays, by field)
+_DUAL_ARRAYS = tuple(
+    name for name in DualFixedProblem.__dataclass_fields__ if name not in ("frac_bits", "facets", "momentum")
+)
+
+
+def _array_names(model: int) -> tuple[str, ...]:
+    return _DUAL_ARRAYS if model == PYRAMID_DUAL else _ARRAYS
 
 
 def save_cases(cases, path=JSON_PATH) -> None:
@@ -274,7 +317,7 @@ def save_cases(cases, path=JSON_PATH) -> None:
             "frac_bits": c.fixed.frac_bits,
             "model": c.fixed.model,
             "facets": c.fixed.facets,
-            **{k: np.asarray(getattr(c.fixed, k)).tolist() for k in _ARRAYS},
+            **{k: np.asarray(getattr(c.fixed, k)).tolist() for k in _array_names(c.fixed.model)},
             "momentum": c.fixed.momentum,
             "rows": c.rows.tolist(),
             "first_steps": c.first_steps,
@@ -293,10 +336,13 @@ def save_cases(cases, path=JSON_PATH) -> None:
 def load_cases(path=JSON_PATH) -> list[Case]:
     cases = []
     for d in json.loads(Path(path).read_text()):
-        arrays: dict[str, Any] = {k: np.asarray(d[k], dtype=np.int64) for k in _ARRAYS}
-        fixed = FixedPointProblem(
-            d["frac_bits"], d["model"], d["facets"], **arrays, momentum=bool(d.get("momentum", False))
-        )
+        arrays: dict[str, Any] = {k: np.asarray(d[k], dtype=np.int64) for k in _array_names(d["model"])}
+        momentum = bool(d.get("momentum", False))
+        fixed: FixedPointProblem | DualFixedProblem
+        if d["model"] == PYRAMID_DUAL:
+            fixed = DualFixedProblem(d["frac_bits"], d["facets"], **arrays, momentum=momentum)
+        else:
+            fixed = FixedPointProblem(d["frac_bits"], d["model"], d["facets"], **arrays, momentum=momentum)
         cases.append(
             Case(
                 d["name"],
@@ -373,7 +419,11 @@ def _info_words(info) -> list[int]:
 
 def expected_case(case: Case) -> str:
     """The firmware's lines for one case, from the bit-true model."""
-    model = BitTrueModel(case.fixed, case.limits)
+    model = (
+        DualBitTrueModel(case.fixed, case.limits)
+        if isinstance(case.fixed, DualFixedProblem)
+        else BitTrueModel(case.fixed, case.limits)
+    )
     digest, hashed = FNV_OFFSET, 0
     for row_index, row in enumerate(case.rows):
         model.set_wrench(row)

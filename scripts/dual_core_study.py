@@ -15,8 +15,8 @@ degrees per tick about the vertical, x3 for the second sixth of the ticks from a
 from two thirds on, nominal at the end (benchmarks/convergence_benchmark.control_loop's schedule);
 per tick set_wrench (the state kept: a warm start) and steps until the forces are within LOOP_TOL
 of the tick's reference optimum or the core's convergence test passes (benchmarks'
-``_tick``): steps per tick median / max, the largest error at the end of a tick, and divergences
-(error > 1e-2). Nothing here is a test; the numbers are in the dual-core report.
+``_tick``): steps per tick median / max, the ticks that ended (by the core's test) above LOOP_TOL,
+the largest error at the end of a tick, and divergences (error > 1e-2). Nothing here is a test; the numbers are in the dual-core report.
 """
 
 from __future__ import annotations
@@ -110,8 +110,9 @@ def loop_table(ticks: int) -> list[str]:
     grasps, _ = draw_grasps(np.random.default_rng(2026 + 4), "pyramid:20", 4, 12)
     accepted = [p for p, _ in grasps if all(make(p, setup) is not None for setup in SETUPS)][:3]
     lines = [
-        f"| setup | grasps | ticks | steps per tick to {LOOP_TOL:g} median / max | error max | divergences |",
-        "|---|---|---|---|---|---|",
+        f"| setup | grasps | ticks | steps per tick to {LOOP_TOL:g} median / max | ticks ending above {LOOP_TOL:g} | "
+        "error max | divergences |",
+        "|---|---|---|---|---|---|---|",
     ]
     for setup in SETUPS:
         runs = [loop_run(p, setup, ticks) or [] for p in accepted]
@@ -119,8 +120,8 @@ def loop_table(ticks: int) -> list[str]:
         steps = [s for s, _ in ticks_run]
         errors = np.array([e for _, e in ticks_run])
         lines.append(
-            f"| {setup} | {len(accepted)} | {len(ticks_run)} | {spread(steps, '.0f')} | {errors.max():.1e} | "
-            f"{int(np.sum(errors > 1e-2))} |"
+            f"| {setup} | {len(accepted)} | {len(ticks_run)} | {spread(steps, '.0f')} | "
+            f"{int(np.sum(errors > LOOP_TOL))} | {errors.max():.1e} | {int(np.sum(errors > 1e-2))} |"
         )
     return lines
 
@@ -130,9 +131,11 @@ def main(argv=None) -> int:
     parser.add_argument("--grasps", type=int, default=12, help="grasps per m")
     parser.add_argument("--m", type=int, nargs="+", default=[3, 4, 6, 8, 12, 16, 30], help="contact counts")
     parser.add_argument("--ticks", type=int, default=60, help="control-loop ticks per grasp")
+    parser.add_argument("--loop-only", action="store_true", help="only the control loop")
     args = parser.parse_args(argv)
-    print("\n".join(cold_table(args.m, args.grasps)))
-    print()
+    if not args.loop_only:
+        print("\n".join(cold_table(args.m, args.grasps)))
+        print()
     print("\n".join(loop_table(args.ticks)))
     return 0
 

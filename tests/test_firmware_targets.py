@@ -71,7 +71,8 @@ def test_the_cases_cover_cold_warm_saturated_and_both_models(cases, expected):
     assert len(track.rows) > 50 and track.steps_per_row > 0
     assert len({tuple(r) for r in track.rows}) == len(track.rows) - 1  # theta = 0 and 2 pi coincide
     assert np.array_equal(track.rows[0], track.rows[-1])
-    assert {c.fixed.model for c in cases} == {1, 2} and any(not c.fixed.q_diagonal for c in cases)
+    # the paraboloid, the pyramid and the pyramid's dual map (gfo_model 1, 2, 3)
+    assert {c.fixed.model for c in cases} == {1, 2, 3} and any(not c.fixed.q_diagonal for c in cases)
     assert max(c.fixed.m for c in cases) == 10
     finals = {line.split()[1]: line for line in expected.splitlines() if line.startswith("case ")}
     assert set(finals) == set(by_name)

@@ -2,8 +2,8 @@
  * fuzz_gfo.c - libFuzzer harness of the gfo core, under AddressSanitizer and
  * UndefinedBehaviorSanitizer (make -C firmware_c fuzz).
  *
- * Each input is read as a small problem (1 to 4 contacts, paraboloid or pyramid with 3 to 8
- * facets, dense or diagonal Q, rails and envelope or not, momentum or not), every constant a 32-bit word of a
+ * Each input is read as a small problem (1 to 4 contacts, paraboloid, pyramid with 3 to 8 facets or
+ * the pyramid's dual map, dense or diagonal Q, rails and envelope or not, momentum or not), every constant a 32-bit word of a
  * magnitude the input also chooses, a state, a wrench, a tolerance and a number of steps. The
  * harness calls gfo_init (which may refuse: every error must be a gfo_error code), then runs the
  * core one step at a time and checks each step bit for bit against a model written here from
@@ -153,6 +153,94 @@ static void fz_step(const gfo_problem *p, const gfo_q wrench[6], fz_state *s, fz
     *s = next;
 }
 
+/* The dual map's projection of v onto one contact's pyramid, by the rule gfo.h and gfo.c's
+ * gfo_project state: facet j of largest cos_j v1 + sin_j v2 (the first on a tie); v when that is
+ * at most c v3; else the side k (j + 1 when its value is at least j - 1's), the plane point
+ * p = [v 2^F - s n_j] with s = [[d_j - c v3] gain_f], n_j = (cos_j, sin_j, -c), kept when
+ * cos_k p1 + sin_k p2 - c p3 <= 0; else the edge e between j and k (e = j or j - 1):
+ * a = [mu [cos_e v1 + sin_e v2] + v3 2^F], along = a > 0 ? [a gain_e] : 0, u = [along mu],
+ * x = ([u cos_e], [u sin_e], along). Every [.] one rounding half up of an exact value. */
+static void fz_project(const gfo_problem *p, int contact, const wide v[3], wide x[3], fz_counts *c)
+{
+    const int k = p->facets, F = GFO_FRAC_BITS;
+    const wide one = (wide)1 << F, cc = p->mu[contact], mu = p->edge_mu[contact];
+    wide d[GFO_MAX_FACETS], best, scaled, plane[3], along;
+    int i, j = 0, side, edge;
+    for (i = 0; i < k; ++i) {
+        d[i] = p->facet_cos[i] * v[0] + p->facet_sin[i] * v[1];
+        j = d[i] > d[j] ? i : j;
+    }
+    best = d[j] - cc * v[2];
+    if (best <= 0) {
+        x[0] = v[0], x[1] = v[1], x[2] = v[2];
+        return;
+    }
+    side = d[(j + 1) % k] >= d[(j + k - 1) % k] ? (j + 1) % k : (j + k - 1) % k;
+    scaled = fz_narrow(fz_narrow(best, F, c) * p->facet_gain[contact], F, c);
+    plane[0] = fz_narrow(v[0] * one - scaled * p->facet_cos[j], F, c);
+    plane[1] = fz_narrow(v[1] * one - scaled * p->facet_sin[j], F, c);
+    plane[2] = fz_narrow(v[2] * one + scaled * cc, F, c);
+    if (p->facet_cos[side] * plane[0] + p->facet_sin[side] * plane[1] - cc * plane[2] <= 0) {
+        x[0] = plane[0], x[1] = plane[1], x[2] = plane[2];
+        return;
+    }
+    edge = side == (j + 1) % k ? j : (j + k - 1) % k;
+    along = fz_narrow(mu * fz_narrow(p->edge_cos[edge] * v[0] + p->edge_sin[edge] * v[1], F, c) + v[2] * one, F, c);
+    along = along > 0 ? fz_narrow(along * p->edge_gain[contact], F, c) : 0;
+    scaled = fz_narrow(along * mu, F, c);
+    x[0] = fz_narrow(scaled * p->edge_cos[edge], F, c);
+    x[1] = fz_narrow(scaled * p->edge_sin[edge], F, c);
+    x[2] = along;
+}
+
+/* One step of the dual map (gfo.h, "The dual map") from z (z^ with momentum): v = [G~' z], x = P(v),
+ * z+ = [z 2^F + Wzx x - L^-1 f_ext] held at rail_z. */
+static void fz_dual_step(const gfo_problem *p, const gfo_q wrench[6], fz_state *s, fz_counts *c)
+{
+    const int m = p->contacts, n = 3 * m, F = GFO_FRAC_BITS;
+    int i, j, r;
+    for (i = 0; i < m; ++i) {
+        wide v[3];
+        for (j = 0; j < 3; ++j) {
+            wide acc = 0;
+            for (r = 0; r < 6; ++r) {
+                acc += (wide)p->weight_xz[(3 * i + j) * 6 + r] * s->z[r];
+            }
+            v[j] = fz_narrow(acc, F, c);
+        }
+        fz_project(p, i, v, &s->x[3 * i], c);
+    }
+    for (r = 0; r < 6; ++r) {
+        const wide rail = p->rail_z != NULL ? p->rail_z[r] : GFO_Q_MAX;
+        wide acc = s->z[r] * ((wide)1 << F);
+        for (j = 0; j < n; ++j) {
+            acc += (wide)p->weight_zx[r * n + j] * s->x[j];
+        }
+        for (j = 0; j < 6; ++j) {
+            acc -= (wide)p->whiten[r * 6 + j] * wrench[j];
+        }
+        s->z[r] = fz_narrow(acc, F, c);
+        if (s->z[r] > rail || s->z[r] < -rail) {
+            ++c->clamps;
+            s->z[r] = s->z[r] > 0 ? rail : -rail;
+        }
+    }
+}
+
+/* The dual map's change: the larger of |z+ - z^| and |z+ - z| over the six z (gfo.h). */
+static wide fz_dual_change(const fz_state *before, const wide *hat, const fz_state *after)
+{
+    wide largest = 0;
+    int r;
+    for (r = 0; r < 6; ++r) {
+        const wide a = after->z[r] - before->z[r], b = after->z[r] - hat[r];
+        const wide change = a > 0 ? a : -a, gradient = b > 0 ? b : -b;
+        largest = change > largest ? change : largest;
+        largest = gradient > largest ? gradient : largest;
+    }
+    return largest;
+}
+
 /* Momentum (gfo.h): the delay elements, the counter, and the extrapolated duals of the step. */
 typedef struct {
     wide prev[FZ_NG + 6], hat[FZ_NG + 6];
@@ -167,7 +255,7 @@ static wide *fz_dual(fz_state *s, int j, int n_g)
 /* d^ = [d + beta (d - d_prev)] within [-rail, rail] (and y^ >= 0); d_prev takes d, d takes d^. */
 static void fz_extrapolate(const gfo_problem *p, fz_state *s, fz_momentum *mo, fz_counts *c)
 {
-    const int n_g = p->contacts * p->facets;
+    const int n_g = p->model == GFO_PYRAMID_DUAL ? 0 : p->contacts * p->facets;
     const wide one = (wide)1 << GFO_FRAC_BITS;
     const uint32_t k = mo->since_restart + 1 < GFO_MOMENTUM_STEPS ? mo->since_restart + 1 : GFO_MOMENTUM_STEPS;
     const wide beta = one - (3 * one) / (k + 2); /* both positive: the quotient is the floor */
@@ -199,7 +287,7 @@ static wide fz_clip(wide difference)
  * GFO_MOMENTUM_QUIET, sets the counter to 0. */
 static void fz_restart(const gfo_problem *p, fz_state *s, fz_momentum *mo)
 {
-    const int n_g = p->contacts * p->facets;
+    const int n_g = p->model == GFO_PYRAMID_DUAL ? 0 : p->contacts * p->facets;
     wide sum = 0, largest = 0;
     int j;
     for (j = 0; j < n_g + 6; ++j) {
@@ -237,7 +325,8 @@ static int fz_outside(const gfo_q *part, gfo_q bound)
 
 static gfo_q weight_xx[FZ_N * FZ_N], q[FZ_N], weight_xz[FZ_N * 6], weight_zx[6 * FZ_N], mu[GFO_MAX_CONTACTS],
     step_mu[GFO_MAX_CONTACTS], facet_cos[GFO_MAX_FACETS], facet_sin[GFO_MAX_FACETS], step_x[FZ_N], step_y[FZ_NG],
-    step_z[6], rail_y[FZ_NG], rail_z[6], envelope[2];
+    step_z[6], rail_y[FZ_NG], rail_z[6], envelope[2], whiten[36], edge_cos[GFO_MAX_FACETS],
+    edge_sin[GFO_MAX_FACETS], edge_mu[GFO_MAX_CONTACTS], facet_gain[GFO_MAX_CONTACTS], edge_gain[GFO_MAX_CONTACTS];
 static gfo_solver solver;
 
 static void fz_fill(fz_reader *r, gfo_q *values, int count)
@@ -261,12 +350,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     gfo_error e;
 
     memset(&p, 0, sizeof p);
-    p.model = (flags & 1u) ? GFO_PYRAMID : GFO_PARABOLOID;
+    p.model = (flags & 32u) ? GFO_PYRAMID_DUAL : (flags & 1u) ? GFO_PYRAMID : GFO_PARABOLOID;
     p.contacts = 1 + (int32_t)(fz_byte(&r) % GFO_MAX_CONTACTS);
-    p.facets = p.model == GFO_PYRAMID ? 3 + (int32_t)(fz_byte(&r) % (GFO_MAX_FACETS - 2)) : 1;
+    p.facets = p.model != GFO_PARABOLOID ? 3 + (int32_t)(fz_byte(&r) % (GFO_MAX_FACETS - 2)) : 1;
     p.q_diagonal = (flags & 2u) != 0;
     n = 3 * p.contacts;
-    n_g = p.contacts * p.facets;
+    n_g = p.model == GFO_PYRAMID_DUAL ? 0 : p.contacts * p.facets;
     fz_fill(&r, weight_xx, p.q_diagonal ? n : n * n);
     fz_fill(&r, q, n);
     fz_fill(&r, weight_xz, n * 6);
@@ -275,6 +364,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fz_fill(&r, step_mu, p.contacts);
     fz_fill(&r, facet_cos, p.facets);
     fz_fill(&r, facet_sin, p.facets);
+    fz_fill(&r, whiten, 36);
+    fz_fill(&r, edge_cos, p.facets);
+    fz_fill(&r, edge_sin, p.facets);
+    for (i = 0; i < p.contacts; ++i) { /* the dual map's: mostly accepted (mu >= 0, gains in (0, 1]) */
+        edge_mu[i] = fz_positive(&r, GFO_Q_MAX);
+        facet_gain[i] = fz_positive(&r, GFO_Q_ONE);
+        edge_gain[i] = fz_positive(&r, GFO_Q_ONE);
+        mu[i] = p.model == GFO_PYRAMID_DUAL && mu[i] < 0 ? -mu[i] : mu[i];
+    }
     for (i = 0; i < n; ++i) {
         step_x[i] = fz_positive(&r, GFO_Q_MAX);
     }
@@ -299,14 +397,20 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     p.step_x = step_x;
     p.step_y = step_y;
     p.step_z = step_z;
-    p.rail_y = (flags & 4u) ? rail_y : NULL;
+    p.whiten = whiten;
+    p.edge_cos = edge_cos;
+    p.edge_sin = edge_sin;
+    p.edge_mu = edge_mu;
+    p.facet_gain = facet_gain;
+    p.edge_gain = edge_gain;
+    p.rail_y = (flags & 4u) && p.model != GFO_PYRAMID_DUAL ? rail_y : NULL;
     p.rail_z = (flags & 4u) ? rail_z : NULL;
     p.envelope = (flags & 8u) ? envelope : NULL;
     p.momentum = (flags & 16u) != 0;
 
     e = gfo_init(&solver, &p);
     if (e != GFO_OK) {
-        if (e > GFO_ERR_NULL || e < GFO_ERR_ENVELOPE) {
+        if (e > GFO_ERR_NULL || e < GFO_ERR_FRICTION) {
             abort(); /* not a gfo_error code */
         }
         return 0;
@@ -345,17 +449,25 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     for (; steps > 0; --steps) {
         fz_counts counts = {0, 0};
         gfo_info info;
-        wide residual;
+        wide residual, hat[6];
         gfo_status status;
         before = model;
         if (p.momentum) {
             fz_extrapolate(&p, &model, &memory, &counts);
         }
-        fz_step(&p, wrench, &model, &counts);
+        for (i = 0; i < 6; ++i) {
+            hat[i] = model.z[i];
+        }
+        if (p.model == GFO_PYRAMID_DUAL) {
+            fz_dual_step(&p, wrench, &model, &counts);
+        } else {
+            fz_step(&p, wrench, &model, &counts);
+        }
         if (p.momentum) {
             fz_restart(&p, &model, &memory);
         }
-        residual = fz_change(&before, &model, n, n_g); /* from the state before the step, not d^ */
+        /* from the state before the step, not d^; the dual map's also from z^ */
+        residual = p.model == GFO_PYRAMID_DUAL ? fz_dual_change(&before, hat, &model) : fz_change(&before, &model, n, n_g);
         status = residual <= tolerance ? GFO_CONVERGED : GFO_MAX_STEPS;
         if (counts.clips > 0 || counts.clamps > 0) {
             status = GFO_SATURATED;

@@ -249,8 +249,9 @@ gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo
 /* Copy the 3m contact forces x (contact by contact, [t1, t2, n] in the contact frame). */
 gfo_error gfo_get_forces(const gfo_solver *solver, gfo_q *forces, size_t length);
 
-/* The whole state u = (x, y, z), length 3m + n_g + 6; setting it checks y >= 0, no value is -2^31,
- * and y and z within their rails; it forgets the momentum (d_prev = the new duals). */
+/* The whole state u = (x, y, z), length 3m + n_g + 6 (the dual map: (x, z), 3m + 6); setting it
+ * checks y >= 0, no value is -2^31, and y and z within their rails; it forgets the momentum
+ * (d_prev = the new duals). */
 gfo_error gfo_get_state(const gfo_solver *solver, gfo_q *state, size_t length);
 gfo_error gfo_set_state(gfo_solver *solver, const gfo_q *state, size_t length);
 

@@ -488,6 +488,13 @@ static uint32_t gfo_step(gfo_solver *s, uint32_t *clips)
 
 /* ---- the dual map (gfo.h, "The dual map") ---------------------------------------------------- */
 
+/* [acc] out of line: the projection's roundings share one copy (code size; the projection runs
+ * once per contact and step) */
+GFO_OUT_OF_LINE gfo_q gfo_narrow_once(int64_t acc, uint32_t *clips)
+{
+    return gfo_narrow(acc, clips);
+}
+
 /* cos v1 + sin v2, exact with 2F fraction bits (|cos| + |sin| <= 2^31: below 2^62) */
 GFO_INLINE int64_t gfo_lean(gfo_q cos, gfo_q sin, const gfo_q v[3])
 {
@@ -497,7 +504,7 @@ GFO_INLINE int64_t gfo_lean(gfo_q cos, gfo_q sin, const gfo_q v[3])
 /* [a 2^F - s b]: a signal less a product, one rounding (below 2^62 + 2^60, see gfo_check_dual) */
 GFO_INLINE gfo_q gfo_less(gfo_q a, gfo_q s, gfo_q b, uint32_t *clips)
 {
-    return gfo_narrow((int64_t)a * GFO_Q_ONE - (int64_t)s * b, clips);
+    return gfo_narrow_once((int64_t)a * GFO_Q_ONE - (int64_t)s * b, clips);
 }
 
 /* x = the nearest point of contact `contact`'s pyramid to v, by circuit/dual_network.py's rule:
@@ -530,7 +537,7 @@ static void gfo_project(const gfo_problem *p, int32_t contact, const gfo_q v[3],
     side = gfo_lean(p->facet_cos[next], p->facet_sin[next], v) >= gfo_lean(p->facet_cos[prev], p->facet_sin[prev], v)
                ? next
                : prev;
-    scaled = gfo_mul(gfo_narrow(best, clips), p->facet_gain[contact], clips);
+    scaled = gfo_narrow_once((int64_t)gfo_narrow_once(best, clips) * p->facet_gain[contact], clips);
     plane[0] = gfo_less(v[0], scaled, p->facet_cos[j], clips);
     plane[1] = gfo_less(v[1], scaled, p->facet_sin[j], clips);
     plane[2] = gfo_less(v[2], scaled, -c, clips); /* safe: c >= 0 */
@@ -539,13 +546,13 @@ static void gfo_project(const gfo_problem *p, int32_t contact, const gfo_q v[3],
         return;
     }
     edge = side == next ? j : prev; /* edge e lies between facets e and e + 1 */
-    along = gfo_narrow((int64_t)mu * gfo_narrow(gfo_lean(p->edge_cos[edge], p->edge_sin[edge], v), clips) +
+    along = gfo_narrow_once((int64_t)mu * gfo_narrow_once(gfo_lean(p->edge_cos[edge], p->edge_sin[edge], v), clips) +
                            (int64_t)v[2] * GFO_Q_ONE,
                        clips);
-    along = along > 0 ? gfo_mul(along, p->edge_gain[contact], clips) : 0;
-    scaled = gfo_mul(along, mu, clips);
-    x[0] = gfo_mul(scaled, p->edge_cos[edge], clips);
-    x[1] = gfo_mul(scaled, p->edge_sin[edge], clips);
+    along = along > 0 ? gfo_narrow_once((int64_t)along * p->edge_gain[contact], clips) : 0;
+    scaled = gfo_narrow_once((int64_t)along * mu, clips);
+    x[0] = gfo_narrow_once((int64_t)scaled * p->edge_cos[edge], clips);
+    x[1] = gfo_narrow_once((int64_t)scaled * p->edge_sin[edge], clips);
     x[2] = along;
 }
 
@@ -563,7 +570,7 @@ static uint32_t gfo_dual_step(gfo_solver *s, uint32_t *clips)
             for (r = 0; r < 6; ++r) {
                 acc += (int64_t)weights[r] * z[r];
             }
-            v[i] = gfo_narrow(acc, clips);
+            v[i] = gfo_narrow_once(acc, clips);
         }
         gfo_project(p, contact, v, &s->x[3 * contact], clips);
     }

@@ -43,7 +43,7 @@ static uint32_t fw_fold(uint32_t digest, uint32_t word)
 
 static size_t fw_state_size(const gfo_problem *p)
 {
-    return (size_t)(3 * p->contacts + p->contacts * p->facets + 6);
+    return (size_t)(3 * p->contacts + (p->model == GFO_PYRAMID_DUAL ? 0 : p->contacts * p->facets) + 6);
 }
 
 /* The digest of the state and of the outcome after one step. */

@@ -706,7 +706,7 @@ static const gfo_q fw_case7_rail_z[6] = {
 };
 
 static const gfo_q fw_case7_envelope[2] = {
-    651990045, 88321333,
+    651990046, 88321334,
 };
 
 static const gfo_problem fw_case7_problem = {
@@ -833,7 +833,98 @@ static const gfo_problem fw_case8_problem = {
     .momentum = 1,
 };
 
-#define FW_CASE_COUNT 9
+/* grasp4_dual: a seeded 4-contact pyramid:8 grasp on the dual map with momentum, rail_z and an envelope (envelope setup): the design load, 3 times it, then the design load again */
+static const gfo_q fw_case9_rows[18] = {
+    -1576528, -510989, -377808, -25026, -67630, -169318, -4729584, -1532968, -1133425, -75078,
+    -202890, -507954, -1576528, -510989, -377808, -25026, -67630, -169318,
+};
+
+static const gfo_q fw_case9_weight_xz[72] = {
+    0, 8388608, 0, 8872713, -3799017, -5740781, 0, 0, 8388608, -224974, 8823037, -810554, 8388608,
+    0, 0, 0, -3146778, 344767, 0, 8388608, 0, -6923358, 2964365, 8136951, 0, 0, -8388608, 571484,
+    10353238, -728833, -8388608, 0, 0, 0, -2455424, 13246, 0, 8388608, 0, -5556972, 2379321,
+    -10105810, 0, 0, 8388608, 7822104, 5377531, 1623715, 8388608, 0, 0, 0, 1970824, -2845882,
+    8388608, 0, 0, 0, -1279470, 2514361, 0, 0, -8388608, 7025645, 3847330, 1541993, 0, 8388608, 0,
+    3607617, -1544668, 7709640,
+};
+
+static const gfo_q fw_case9_weight_zx[72] = {
+    0, 0, -8388608, 0, 0, 8388608, 0, 0, -8388608, -8388608, 0, 0, -8388608, 0, 0, -8388608, 0, 0,
+    -8388608, 0, 0, 0, 0, -8388608, 0, -8388608, 0, 0, 8388608, 0, 0, -8388608, 0, 0, 8388608, 0,
+    -8872713, 224974, 0, 6923358, -571484, 0, 5556972, -7822104, 0, 0, -7025645, -3607617, 3799017,
+    -8823037, 3146778, -2964365, -10353238, 2455424, -2379321, -5377531, -1970824, 1279470,
+    -3847330, 1544668, 5740781, 810554, -344767, -8136951, 728833, -13246, 10105810, -1623715,
+    2845882, -2514361, -1541993, -7709640,
+};
+
+static const gfo_q fw_case9_whiten[36] = {
+    8388608, 0, 0, 0, 0, 0, 0, 8388608, 0, 0, 0, 0, 0, 0, 8388608, 0, 0, 0, 0, -641130, 4444199,
+    29232737, 0, 0, 227382, 274512, -2838476, -12516541, 10367622, 0, -1540989, 709298, 1423990,
+    8843004, -882113, 10008951,
+};
+
+static const gfo_q fw_case9_mu[4] = {
+    10026928, 14390471, 9801951, 12292784,
+};
+
+static const gfo_q fw_case9_edge_mu[4] = {
+    10853068, 15576133, 10609555, 13305613,
+};
+
+static const gfo_q fw_case9_facet_gain[4] = {
+    12361755, 9665876, 12507817, 10916558,
+};
+
+static const gfo_q fw_case9_edge_gain[4] = {
+    11827677, 9010587, 11984557, 10299278,
+};
+
+static const gfo_q fw_case9_facet_cos[8] = {
+    16777216, 11863283, 0, -11863283, -16777216, -11863283, 0, 11863283,
+};
+
+static const gfo_q fw_case9_facet_sin[8] = {
+    0, 11863283, 16777216, 11863283, 0, -11863283, -16777216, -11863283,
+};
+
+static const gfo_q fw_case9_edge_cos[8] = {
+    15500126, 6420363, -6420363, -15500126, -15500126, -6420363, 6420363, 15500126,
+};
+
+static const gfo_q fw_case9_edge_sin[8] = {
+    6420363, 15500126, 15500126, 6420363, -6420363, -15500126, -15500126, -6420363,
+};
+
+static const gfo_q fw_case9_rail_z[6] = {
+    1073741824, 1073741824, 1073741824, 1073741824, 1073741824, 1073741824,
+};
+
+static const gfo_q fw_case9_envelope[2] = {
+    5099375, 552105,
+};
+
+static const gfo_problem fw_case9_problem = {
+    .model = GFO_PYRAMID_DUAL,
+    .contacts = 4,
+    .facets = 8,
+    .q_diagonal = 0,
+    .weight_xz = fw_case9_weight_xz,
+    .weight_zx = fw_case9_weight_zx,
+    .whiten = fw_case9_whiten,
+    .mu = fw_case9_mu,
+    .edge_mu = fw_case9_edge_mu,
+    .facet_gain = fw_case9_facet_gain,
+    .edge_gain = fw_case9_edge_gain,
+    .facet_cos = fw_case9_facet_cos,
+    .facet_sin = fw_case9_facet_sin,
+    .edge_cos = fw_case9_edge_cos,
+    .edge_sin = fw_case9_edge_sin,
+    .rail_z = fw_case9_rail_z,
+    .envelope = fw_case9_envelope,
+    .momentum = 1,
+};
+
+#define FW_CASE_COUNT 10
 static const fw_case fw_cases[FW_CASE_COUNT] = {
     {"paper_cold", &fw_case0_problem, fw_case0_rows, 1, 200, 0, 1000, 0},
     {"paper_track", &fw_case1_problem, fw_case1_rows, 96, 200, 8, 500, 16},
@@ -844,6 +935,7 @@ static const fw_case fw_cases[FW_CASE_COUNT] = {
     {"grasp10", &fw_case6_problem, fw_case6_rows, 1, 40, 0, 3000, 16},
     {"grasp4_rails", &fw_case7_problem, fw_case7_rows, 3, 300, 400, 3000, 16},
     {"grasp4_momentum", &fw_case8_problem, fw_case8_rows, 3, 400, 300, 3000, 3},
+    {"grasp4_dual", &fw_case9_problem, fw_case9_rows, 3, 60, 40, 3000, 1},
 };
 
 #endif /* GFO_FW_VECTORS_H */
