@@ -28,6 +28,7 @@ from fixedpoint.constants import FixedPointProblem, prepare_setup, problem_array
 from fixedpoint.core import DEFAULT_MAX_STEPS, deadband
 from fixedpoint.core_facts import PARABOLOID, PYRAMID, PYRAMID_DUAL
 from fixedpoint.dual_model import DualFixedProblem
+from fixedpoint.dual_setup import DualSetup, design_dual
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits
 from fixedpoint.qformat import DEFAULT_FRAC_BITS, FormatError
 from fixedpoint.scaling import ScaledSetup, Scaling
@@ -42,8 +43,8 @@ class GeneratedCode:
     """The generated files (name -> text) and what they were made from."""
 
     files: dict[str, str]
-    setup: ScaledSetup
-    fixed: FixedPointProblem
+    setup: ScaledSetup | DualSetup
+    fixed: FixedPointProblem | DualFixedProblem
     tolerance: int  # LSBs of the increment
 
 
@@ -68,8 +69,16 @@ def _defines(prefix: str, rows) -> list[str]:
     return [f"#define {f'{prefix}_{key} {value}'.ljust(width)} /* {comment} */" for key, value, comment in rows]
 
 
-def _units_text(setup: ScaledSetup, upper: str) -> list[str]:
-    """The header's words on the units, for the uniform scaling or the improved network."""
+def _units_text(setup: ScaledSetup | DualSetup, upper: str) -> list[str]:
+    """The header's words on the units, for the dual map, the uniform scaling or the improved network."""
+    if isinstance(setup, DualSetup):
+        return [
+            " * The pyramid's dual map (GFO_PYRAMID_DUAL), set up from the problem's data and its design",
+            ' * envelope alone (docs/fixedpoint.md, "The dual map"). Every gfo_q holds value * 2^GFO_FRAC_BITS',
+            f" * of the scaled problem: forces in units of {upper}_FORCE_UNIT newtons, lengths in units of",
+            f" * {upper}_LENGTH_UNIT metres; the core whitens the wrench itself. rail_z and the envelope test",
+            " * are in the problem: a load beyond the envelope ends gfo_run with GFO_OUTSIDE_ENVELOPE.",
+        ]
     if isinstance(setup.scaling, Scaling):
         return [
             " * Every gfo_q holds value * 2^GFO_FRAC_BITS of the scaled problem: forces in units of",
@@ -88,7 +97,7 @@ def _units_text(setup: ScaledSetup, upper: str) -> list[str]:
     ]
 
 
-def _unit_defines(setup: ScaledSetup) -> list[tuple[str, str, str]]:
+def _unit_defines(setup: ScaledSetup | DualSetup) -> list[tuple[str, str, str]]:
     """#define rows of the uniform units (none for the improved network's per-contact units)."""
     scaling = setup.scaling
     if not isinstance(scaling, Scaling):
@@ -99,13 +108,13 @@ def _unit_defines(setup: ScaledSetup) -> list[tuple[str, str, str]]:
     ]
 
 
-def _force_units(setup: ScaledSetup, m: int) -> list[float]:
+def _force_units(setup: ScaledSetup | DualSetup, m: int) -> list[float]:
     """Newtons per unit of each contact's scaled force."""
     scaling = setup.scaling
     return [scaling.force] * m if isinstance(scaling, Scaling) else [float(s) for s in scaling.contact_scale]
 
 
-def integer_units(setup: ScaledSetup, frac_bits: int) -> IntegerUnits:
+def integer_units(setup: ScaledSetup | DualSetup, frac_bits: int) -> IntegerUnits:
     """The integer conversions of a setup (fixedpoint.units), in micro-newtons and micro-newton-metres."""
     scaling = setup.scaling
     if isinstance(scaling, Scaling):
@@ -113,7 +122,13 @@ def integer_units(setup: ScaledSetup, frac_bits: int) -> IntegerUnits:
     return IntegerUnits.for_matrix(np.linalg.inv(scaling.whitening), scaling.contact_scale, frac_bits)
 
 
-def _header(physical: GraspProblem, setup: ScaledSetup, fixed: FixedPointProblem, tolerance: int, name: str) -> str:
+def _header(
+    physical: GraspProblem,
+    setup: ScaledSetup | DualSetup,
+    fixed: FixedPointProblem | DualFixedProblem,
+    tolerance: int,
+    name: str,
+) -> str:
     fmt = fixed.format
     upper = name.upper()
     guard = f"{upper}_PROBLEM_H"
@@ -182,7 +197,7 @@ def c_problem(prefix: str, fixed: FixedPointProblem | DualFixedProblem, limits: 
     ]
 
 
-def _main_c(setup: ScaledSetup, fixed: FixedPointProblem, name: str) -> str:
+def _main_c(setup: ScaledSetup | DualSetup, fixed: FixedPointProblem | DualFixedProblem, name: str) -> str:
     upper = name.upper()
     units = ", ".join(repr(u) for u in _force_units(setup, fixed.m))
     return f"""\
@@ -257,6 +272,7 @@ def generate(
     ``name`` (lower case C identifier) prefixes every generated symbol and the header's file name.
     ``network`` ('improved' or 'paper') sets the core up from the data and the design envelope
     alone (``fixedpoint.scaling.design_for_format``: no solver, rails and envelope test included);
+    'dual' the pyramid's dual map, from the envelope too (``fixedpoint.dual_setup.design_dual``);
     None scales at the optimum, ``u_star`` (the physical optimum as a state) or the reference
     solver's. ``momentum`` (with ``network``, the pyramid only) turns the core's momentum on, with
     the constant-step momentum map's steps (``fixedpoint.scaling.momentum_steps``).
@@ -264,7 +280,13 @@ def generate(
     format that fits) or ``name`` is not a usable identifier."""
     if not isinstance(name, str) or not _IDENTIFIER.fullmatch(name) or name.startswith("gfo"):
         raise FormatError(f"name: expected a lower-case C identifier not starting with 'gfo', got {name!r}")
-    setup, fixed = prepare_setup(physical, frac_bits, u_star, network, momentum)
+    setup: ScaledSetup | DualSetup
+    fixed: FixedPointProblem | DualFixedProblem
+    if network == "dual":
+        setup = design_dual(physical, frac_bits, momentum)
+        fixed = setup.fixed
+    else:
+        setup, fixed = prepare_setup(physical, frac_bits, u_star, network, momentum)
     tolerance = deadband(fixed)
     files = {
         f"{name}_problem.h": _header(physical, setup, fixed, tolerance, name),

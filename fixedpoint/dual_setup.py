@@ -60,7 +60,8 @@ def dual_bounds(physical: GraspProblem) -> DualBounds:
     bounds = problem_bounds(unit_objective)
     largest = float(np.max(bounds.multiplier))
     c_max = float(np.max(physical.mu)) * np.cos(np.pi / pyramid_facets(physical))
-    return DualBounds(bounds.force, largest, bounds.force + largest * float(np.sqrt(1 + c_max**2)))
+    force = float(bounds.force)
+    return DualBounds(force, largest, force + largest * float(np.sqrt(1 + c_max**2)))
 
 
 @dataclass(frozen=True)

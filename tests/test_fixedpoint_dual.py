@@ -12,6 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from test_cli import compile_and_run
 
 from circuit.dual_network import project_pyramid
 from circuit.errors import InputError
@@ -19,6 +20,7 @@ from circuit.grasps import real_grasp
 from circuit.problem import GraspProblem, ProblemError, paper_example
 from circuit.reference import reference_solve
 from fixedpoint.binding import COMPILED_FRAC_BITS, CCore, CoreError
+from fixedpoint.codegen import generate
 from fixedpoint.core import FixedPointSolver
 from fixedpoint.dual_model import DualBitTrueModel, check_dual_range
 from fixedpoint.dual_setup import design_dual
@@ -230,3 +232,21 @@ def test_a_batch_needs_dual_problems_of_one_shape():
         DualBitTrueModel([fixed, object()])
     with pytest.raises(InputError, match=r"problems\[1\]"):
         DualBitTrueModel([fixed, other])
+
+
+def test_generated_code_compiles_runs_and_matches_the_core(tmp_path):
+    """fixedpoint.codegen.generate(network='dual'): the header holds the dual map's problem, the
+    example compiles with the core, converges in the steps FixedPointSolver takes, and prints
+    forces within 1e-4 of Clarabel's optimum."""
+    problem, ref = _real(41, 4)
+    code = generate(problem, F, network="dual", momentum=True)
+    header = code.files["grasp_problem.h"]
+    assert ".model = GFO_PYRAMID_DUAL" in header and ".whiten = grasp_whiten" in header
+    assert ".rail_y" not in header and ".rail_z = grasp_rail_z" in header and "#define GRASP_STATE 18" in header
+    for name, text in code.files.items():
+        (tmp_path / name).write_text(text)
+    status, stdout, x = compile_and_run(tmp_path, F)
+    assert status == 0 and stdout.startswith("converged"), stdout
+    result = FixedPointSolver(problem, network="dual", momentum=True).solve()
+    assert f"after {result.steps} steps" in stdout
+    assert np.linalg.norm(x - ref.x) <= 1e-4 * np.linalg.norm(ref.x)
