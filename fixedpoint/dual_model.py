@@ -11,6 +11,7 @@ a change is the larger of the gradient z+ - z^ and the step z+ - z.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,7 +23,7 @@ from circuit.problem import GraspProblem, ProblemError
 from fixedpoint.core_facts import ACC_LIMIT, PYRAMID_DUAL
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits
 from fixedpoint.model import BitTrueModel
-from fixedpoint.qformat import Q_MAX, FormatError, QFormat, round_shift, saturate
+from fixedpoint.qformat import MIN_FRAC_BITS, Q_MAX, FormatError, QFormat, round_shift, saturate
 
 
 def pyramid_facets(problem: GraspProblem) -> int:
@@ -117,10 +118,12 @@ def dual_coefficient_sums(p: DualFixedProblem) -> dict[str, float]:
     ACC_LIMIT: the v rows, the facets' and edges' dot products, the z rows (z, -G~ x and L^-1 f_ext)."""
     facets = np.abs(p.facet_cos) + np.abs(p.facet_sin)
     return {
-        "weight": float(np.abs(p.weight).sum(axis=0).max()),
-        "mu": float(facets.max() + np.abs(p.mu).max()),
-        "edge_cos": float((np.abs(p.edge_cos) + np.abs(p.edge_sin)).max()),
-        "whiten": float(((1 << p.frac_bits) + np.abs(p.weight).sum(axis=1) + np.abs(p.whiten).sum(axis=1)).max()),
+        "weight (a v row)": float(np.abs(p.weight).sum(axis=0).max()),
+        "mu (a facet's d_j - c v3)": float(facets.max() + np.abs(p.mu).max()),
+        "edge_cos, edge_sin (an edge's dot product)": float((np.abs(p.edge_cos) + np.abs(p.edge_sin)).max()),
+        "weight, whiten (a z row)": float(
+            ((1 << p.frac_bits) + np.abs(p.weight).sum(axis=1) + np.abs(p.whiten).sum(axis=1)).max()
+        ),
     }
 
 
@@ -133,9 +136,12 @@ def check_dual_range(p: DualFixedProblem) -> None:
             raise FormatError(f"{name}: raw values must lie in {low} .. {high} in {p.format.name}")
     for name, total in dual_coefficient_sums(p).items():
         if total > ACC_LIMIT:
+            # the sums scale as 2^F: F - ceil(log2(total / 2^31)) fraction bits would hold them
+            bits = p.frac_bits - math.ceil(math.log2(total / ACC_LIMIT))
+            hint = f"; {QFormat(bits).name} (frac_bits <= {bits}) would fit" if bits >= MIN_FRAC_BITS else ""
             raise FormatError(
-                f"{name}: an accumulation's coefficients sum to {total * 2.0**-p.frac_bits:.4g}, beyond the "
-                f"{2.0 ** (31 - p.frac_bits):.4g} that {p.format.name} can accumulate without overflow"
+                f"{name}: the coefficients sum to {total * 2.0**-p.frac_bits:.4g}, beyond the "
+                f"{2.0 ** (31 - p.frac_bits):.4g} that {p.format.name} can accumulate without overflow{hint}"
             )
 
 

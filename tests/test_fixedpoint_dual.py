@@ -202,6 +202,10 @@ def test_refusals_name_the_field():
             check_dual_range(bad)
         with pytest.raises(CoreError, match="-14"):
             CCore(bad)
+    # a z row's 1 + |G~ row|_1 + |L^-1 row|_1 is 6.8 on this m = 16 grasp: beyond Q2.29's 4, within Q3.28's 8
+    with pytest.raises(FormatError, match=r"whiten \(a z row\).*Q3\.28 \(frac_bits <= 28\) would fit"):
+        design_dual(_real(316, 16)[0], 29)
+    assert design_dual(_real(316, 16)[0], 28).fixed.frac_bits == 28
     huge = replace(fixed, whiten=np.full((6, 6), Q_MAX // 4, np.int64))
     with pytest.raises(FormatError, match="whiten"):
         check_dual_range(huge)
