@@ -204,12 +204,12 @@ static gfo_error gfo_check_limits(const gfo_problem *p)
     return GFO_OK;
 }
 
-/* sum_j |v_j| of each of `rows` rows of `count` values, against GFO_ACC_LIMIT less `extra` */
-static int gfo_rows_fit(const gfo_q *v, int32_t rows, int32_t count, int64_t extra)
+/* sum_j |v_j| of each of `rows` rows of `count` values at most GFO_ACC_LIMIT */
+static int gfo_rows_fit(const gfo_q *v, int32_t rows, int32_t count)
 {
     int32_t r;
     for (r = 0; r < rows; ++r) {
-        if (extra + gfo_abs_sum(&v[(size_t)r * (size_t)count], count) > GFO_ACC_LIMIT) {
+        if (gfo_abs_sum(&v[(size_t)r * (size_t)count], count) > GFO_ACC_LIMIT) {
             return 0;
         }
     }
@@ -273,7 +273,7 @@ static gfo_error gfo_check_dual(const gfo_problem *p)
             return GFO_ERR_RANGE;
         }
     }
-    return gfo_rows_fit(p->weight_xz, n, 6, 0) ? GFO_OK : GFO_ERR_RANGE;
+    return gfo_rows_fit(p->weight_xz, n, 6) ? GFO_OK : GFO_ERR_RANGE;
 }
 
 static gfo_error gfo_check_problem(const gfo_problem *p)
