@@ -52,14 +52,15 @@ def dual_bounds(physical: GraspProblem) -> DualBounds:
     ``circuit.dual_network``) for a problem the dual map does not solve."""
     from circuit.preconditioning import envelope_bounds as problem_bounds
 
-    dual_network(physical)  # refuses the paraboloid, the cone, Q != d I, q != 0 and rank below 6
+    facets = pyramid_facets(physical)  # the core's dual map runs the pyramid alone
+    dual_network(physical)  # refuses Q != d I, q != 0 and a G of rank below 6
     d = float(physical.Q[0, 0])
     unit_objective = GraspProblem(
         physical.contacts, physical.wrench, physical.friction, physical.Q / d, physical.q, physical.design_envelope
     )
     bounds = problem_bounds(unit_objective)
     largest = float(np.max(bounds.multiplier))
-    c_max = float(np.max(physical.mu)) * np.cos(np.pi / pyramid_facets(physical))
+    c_max = float(np.max(physical.mu)) * np.cos(np.pi / facets)
     force = float(bounds.force)
     return DualBounds(force, largest, force + largest * float(np.sqrt(1 + c_max**2)))
 
