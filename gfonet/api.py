@@ -119,7 +119,8 @@ def solve(
     the paper's network with the scaling and steps tuned at the reference optimum (a solver first;
     the finest resolution at this one load, docs/fixedpoint.md). None: 'network' and 'discrete' run
     the dual network where it applies, else the improved network where its setup exists;
-    'fixed' the improved network where its setup exists in the compiled format; where it does not,
+    'fixed' the core's dual map for the pyramid, else the improved network, where the setup
+    exists in the compiled format; where it does not,
     'network' runs the problem as given and 'discrete' and 'fixed' the tuned network, said in the
     message.
 
@@ -214,7 +215,7 @@ NETWORK_CHOICES = ("improved", "dual", "paper", "tuned")
 def check_network_choice(network, method: str, momentum) -> None:
     """``network`` of ``solve``: None, 'improved' or 'paper' (set up from the envelope: methods
     'network', 'discrete', 'fixed'), 'dual' (the dual network, from the data alone: 'network',
-    'discrete') or 'tuned' (the paper's network with the scaling and steps tuned at the
+    'discrete', and 'fixed' for the pyramid) or 'tuned' (the paper's network with the scaling and steps tuned at the
     reference optimum: 'discrete' and 'fixed', without momentum)."""
     if network is None:
         return
@@ -369,9 +370,10 @@ def _tuned_discrete(problem, options):
 
 
 def _fixed(problem, options):
-    """The default of method 'fixed': the C core set up from the data and the envelope (the
-    improved network, rails and envelope test included) where that setup exists in the compiled
-    format, else scaled and stepped at the reference optimum, saying why."""
+    """The default of method 'fixed': the C core set up from the data and the envelope, rails and
+    envelope test included, where that setup exists in the compiled format: the dual map with
+    momentum for the pyramid (Q = d I, q = 0), else the improved network; else scaled and stepped
+    at the reference optimum, saying why."""
     from fixedpoint.binding import COMPILED_FRAC_BITS
     from fixedpoint.constants import check_supported
     from fixedpoint.qformat import FormatError
@@ -380,6 +382,10 @@ def _fixed(problem, options):
         check_supported(problem, COMPILED_FRAC_BITS)
     except FormatError as err:
         raise ProblemError(str(err)) from None
+    return _dual_first(_dual_fixed, _primal_fixed, problem, options)
+
+
+def _primal_fixed(problem, options):
     try:
         return _designed_fixed(problem, replace(options, network="improved"))
     except ProblemError as err:
@@ -424,6 +430,21 @@ def _dual_map(problem, options):
     result = run_dual_map(net, momentum=momentum, max_steps=options.max_steps or DEFAULT_MAX_STEPS)
     details = {"message": result.message, "steps": int(result.time), "network": "dual", "momentum": momentum}
     return _map_outcome(result), result.forces, details
+
+
+def _dual_fixed(problem, options):
+    """The C core's dual map set up from the envelope alone (``fixedpoint.dual_setup``), with the
+    core's momentum unless switched off."""
+    from fixedpoint.core import DEFAULT_MAX_STEPS, FixedPointSolver
+    from fixedpoint.qformat import FormatError
+
+    momentum = options.momentum is not False
+    try:
+        solver = FixedPointSolver(problem, network="dual", momentum=momentum)
+    except FormatError as err:
+        raise ProblemError(str(err)) from None
+    status, x, details = fixed_outcome(solver, solver.solve(options.max_steps or DEFAULT_MAX_STEPS))
+    return status, x, {**details, "network": "dual", "momentum": momentum}
 
 
 def _design(problem, network):
@@ -527,7 +548,7 @@ def fixed_outcome(solver, result):
 
 _DESIGNED_RUNNERS = {"network": _designed_network, "discrete": _designed_discrete, "fixed": _designed_fixed}
 _TUNED_RUNNERS = {"discrete": _tuned_discrete, "fixed": _tuned_fixed}
-_DUAL_RUNNERS = {"network": _dual_circuit, "discrete": _dual_map}
+_DUAL_RUNNERS = {"network": _dual_circuit, "discrete": _dual_map, "fixed": _dual_fixed}
 _RUNNERS = {"network": _network, "discrete": _discrete, "reference": _reference, "fixed": _fixed}
 
 

@@ -229,7 +229,7 @@ def cmd_codegen(args):
         return EXIT_NOT_SOLVED
     if refusal:
         print(
-            f"gfonet: codegen: the improved network's setup was refused ({refusal}); generating the paper's "
+            f"gfonet: codegen: the setups from the envelope were refused ({refusal}); generating the paper's "
             "network scaled and stepped at the reference optimum",
             file=sys.stderr,
         )
@@ -244,9 +244,10 @@ def cmd_codegen(args):
 
 
 def _generated(problem, args):
-    """(the generated code, which network it holds, why the improved one was refused or ""):
-    ``--network`` as given; by default the improved network from the envelope, or, where that
-    setup is refused, the paper's network scaled and stepped at the reference optimum."""
+    """(the generated code, which network it holds, why the setups from the envelope were refused
+    or ""): ``--network`` as given; by default the dual map with momentum (the pyramid), else the
+    improved network from the envelope, else the paper's network scaled and stepped at the
+    reference optimum."""
     from fixedpoint.codegen import generate
     from fixedpoint.core import default_momentum
     from fixedpoint.qformat import FormatError
@@ -254,6 +255,16 @@ def _generated(problem, args):
     check_network_choice(args.network, "fixed", args.momentum)  # codegen sets the fixed method's core up
     if args.network == "tuned":
         return generate(problem, args.frac_bits, args.name), "paper network tuned at the optimum", ""
+    dual_refusal = ""
+    if args.network in (None, "dual"):
+        momentum = args.momentum is not False
+        try:
+            code = generate(problem, args.frac_bits, args.name, network="dual", momentum=momentum)
+            return code, f"dual network{' with momentum' if momentum else ''}", ""
+        except (FormatError, ProblemError) as err:
+            if args.network == "dual":
+                raise
+            dual_refusal = f"the dual network's: {err}; "
     momentum = default_momentum(problem) if args.momentum is None else args.momentum
     with_momentum = " with momentum" if momentum else ""
     if args.network is not None:
@@ -265,7 +276,7 @@ def _generated(problem, args):
     except FormatError as err:
         if args.momentum:
             raise FormatError(f"momentum: needs a network set up from the envelope, which is refused: {err}") from None
-        refusal = str(err)
+        refusal = f"{dual_refusal}the improved network's: {err}"
     return generate(problem, args.frac_bits, args.name), "paper network tuned at the optimum", refusal
 
 

@@ -401,15 +401,21 @@ def test_codegen_defaults_to_the_envelope_setup_with_momentum_and_falls_back_say
     problem_file = tmp_path / "grasp.json"
     problem.save(problem_file)
     assert main(["codegen", str(problem_file), "--out", str(tmp_path / "default")]) == 0
-    assert "improved network with momentum" in capsys.readouterr().out
+    assert "dual network with momentum" in capsys.readouterr().out
     header = (tmp_path / "default" / "grasp_problem.h").read_text()
-    assert ".momentum = 1" in header and ".envelope = grasp_envelope" in header
+    assert ".model = GFO_PYRAMID_DUAL" in header and ".momentum = 1" in header
+    assert ".envelope = grasp_envelope" in header
     assert main(["codegen", str(problem_file), "--out", str(tmp_path / "plain"), "--no-momentum"]) == 0
     assert ".momentum" not in (tmp_path / "plain" / "grasp_problem.h").read_text()
-    # the paper's paraboloid example cannot hold every load of its default envelope: the tuned setup
+    assert main(["codegen", str(problem_file), "--out", str(tmp_path / "improved"), "--network", "improved"]) == 0
+    assert "improved network with momentum" in capsys.readouterr().out
+    assert ".model = GFO_PYRAMID," in (tmp_path / "improved" / "grasp_problem.h").read_text()
+    # the paper's paraboloid example: no dual map in the core for the paraboloid, and it cannot
+    # hold every load of its default envelope: the tuned setup
     assert main(["codegen", str(paper_file), "--out", str(tmp_path / "paper")]) == 0
     out, err = capsys.readouterr()
-    assert "paper network tuned at the optimum" in out and "improved network's setup was refused (envelope" in err
+    assert "paper network tuned at the optimum" in out
+    assert "refused (the dual network's: friction" in err and "the improved network's: envelope" in err
     assert ".envelope" not in (tmp_path / "paper" / "grasp_problem.h").read_text()
 
 
@@ -425,8 +431,8 @@ def _designed(problem) -> bool:
 
 def test_the_table_says_which_network_ran(capsys, paper_file):
     # the paper's paraboloid example cannot hold every load of its default envelope: the fixed
-    # method falls back to the tuned network; its pyramid:20 version runs the improved one
+    # method falls back to the tuned network; its pyramid:20 version runs the core's dual map
     assert main(["solve", str(paper_file), "--method", "fixed"]) == 0
     assert "network tuned\n" in capsys.readouterr().out
     assert main(["solve", str(paper_file), "--method", "fixed", "--friction", "pyramid:20"]) == 0
-    assert "network improved, with momentum\n" in capsys.readouterr().out
+    assert "network dual, with momentum\n" in capsys.readouterr().out

@@ -123,7 +123,7 @@ def test_solve_runs_the_paper_network_where_the_envelope_setup_is_refused(method
         gfonet.solve(problem, method="discrete", momentum=True)
 
 
-@pytest.mark.parametrize("method, network, tol", [("discrete", "dual", 1e-5), ("fixed", "improved", CORE_FORCE_TOL)])
+@pytest.mark.parametrize("method, network, tol", [("discrete", "dual", 1e-5), ("fixed", "dual", CORE_FORCE_TOL)])
 def test_solve_runs_its_default_network_with_momentum_on_the_pyramid(method, network, tol, request):
     problem, _ = _pyramid_grasp()
     ref = reference_solve(problem)
@@ -133,8 +133,7 @@ def test_solve_runs_its_default_network_with_momentum_on_the_pyramid(method, net
     assert result.diagnostics["network"] == network and result.diagnostics["momentum"] is True
     plain = gfonet.solve(problem, method=method, momentum=False)
     assert plain.status == "solved" and plain.diagnostics["momentum"] is False
-    if method == "discrete":  # on this grasp the core's momentum takes 241 steps against 229
-        assert result.diagnostics["steps"] < plain.diagnostics["steps"]
+    assert result.diagnostics["steps"] < plain.diagnostics["steps"]
     for answer in (result, plain):
         assert np.linalg.norm(answer.forces.ravel() - ref.x) <= tol * np.linalg.norm(ref.x)
 

@@ -265,5 +265,7 @@ def test_solve_refuses_the_dual_network_where_it_does_not_run():
     weighted = GraspProblem(plate.contacts, plate.wrench, plate.friction, Q=np.diag(np.arange(1.0, 10.0)))
     with pytest.raises(ProblemError, match="^Q:"):
         gfonet.solve(weighted, method="discrete", network="dual")
+    with pytest.raises(ProblemError, match="^friction:"):  # the core's dual map: the pyramid only
+        gfonet.solve(plate.with_friction("cone"), method="fixed", network="dual")
     with pytest.raises(InputError, match="^network:"):
-        gfonet.solve(plate, method="fixed", network="dual")
+        gfonet.solve(plate, method="reference", network="dual")
