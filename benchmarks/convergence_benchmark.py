@@ -19,7 +19,8 @@ brackets those of them whose 36 probe loads the reference holds:
   restart;
 - the float map's steps until the relative force error is <= 1e-6 (cold start, cap MAX_STEPS),
   setup time of each rule, the C core (Q7.24; tuned at the optimum, improved from the envelope
-  alone, and improved with the core's momentum, the pyramid only) time per cold solve and its error;
+  alone, improved with the core's momentum, the pyramid only, and the core's dual map for the
+  pyramid, without and with momentum) time per cold solve and its error;
 - Clarabel, ECOS (both models) and OSQP (pyramid) times and relative force errors against the
   refined reference;
 - ``gfonet.solve(problem, 'network')`` as a user runs it (continuous time, default weights) on the
@@ -256,13 +257,19 @@ def grasp_row(problem: GraspProblem, ref, index: int = 0) -> dict:
     return row
 
 
-CORE_SETUPS = ("tuned", "improved", "improved + momentum")
+CORE_SETUPS = ("tuned", "improved", "improved + momentum", "dual", "dual + momentum")
 NETWORK_GRASPS = 5  # per cell: the continuous-time method runs on the first five (seconds each)
 LOOP_GRASPS = 3  # per setup: the first m = 4 grasps the setup accepts
 
 
 def _core_key(setup: str) -> str:
-    return {"tuned": "core", "improved": "core_improved", "improved + momentum": "core_momentum"}[setup]
+    return {
+        "tuned": "core",
+        "improved": "core_improved",
+        "improved + momentum": "core_momentum",
+        "dual": "core_dual",
+        "dual + momentum": "core_dual_momentum",
+    }[setup]
 
 
 def core_row(problem: GraspProblem, ref, setup: str) -> dict:
@@ -390,7 +397,8 @@ def _core_solver(problem: GraspProblem, ref, setup: str):
 
     if setup == "tuned":
         return FixedPointSolver(problem, u_star=ref.state)
-    return FixedPointSolver(problem, network="improved", momentum=setup == "improved + momentum")
+    network = "dual" if setup.startswith("dual") else "improved"
+    return FixedPointSolver(problem, network=network, momentum=setup.endswith("momentum"))
 
 
 def _tick(solver, truth) -> tuple[int, float, bool]:
@@ -531,8 +539,8 @@ def main(argv=None) -> int:
             "",
             *network_method_table(cells),
             "",
-            "### Control loop (m = 4; the C core tuned at the optimum, or improved from the envelope with rails, "
-            "without and with the core's momentum; the dual network's float map with momentum)",
+            "### Control loop (m = 4; the C core tuned at the optimum, or from the envelope with rails: improved "
+            "or dual, without and with the core's momentum; the dual network's float map with momentum)",
             "",
             *loop_table({k: v for k, v in loops.items() if v}),
         ]

@@ -26,10 +26,10 @@ def test_one_grasp_row_and_its_table_rows():
     steps = bench.grasp_table(cells)
     peers = bench.peer_table(cells)
     network = bench.network_method_table(cells)
-    # tuned, paper, improved, improved + momentum, dual and dual + momentum; the core in three
+    # tuned, paper, improved, improved + momentum, dual and dual + momentum; the core in five
     # setups; one network row
     assert len(steps) == 2 + 6 and all(line.count("|") == steps[0].count("|") for line in steps)
-    assert len(peers) == 2 + 3 and all(line.count("|") == peers[0].count("|") for line in peers)
+    assert len(peers) == 2 + 5 and all(line.count("|") == peers[0].count("|") for line in peers)
     assert len(network) == 2 + 1 and all(line.count("|") == network[0].count("|") for line in network)
 
 
