@@ -124,11 +124,12 @@ def solve(
     'network' runs the problem as given and 'discrete' and 'fixed' the tuned network, said in the
     message.
 
-    ``momentum`` (methods 'discrete' and 'fixed', on a network set up from the data) adds momentum
-    and restart on the dual integrators (docs/float_model.md, "Momentum on the dual integrators",
-    and docs/fixedpoint.md; same equilibria, fewer steps); None uses it where the friction model
-    allows it (the float maps: pyramid and paraboloid; the C core: the pyramid up to
-    ``fixedpoint.core.MOMENTUM_DEFAULT_CONTACTS`` contacts).
+    ``momentum`` (methods 'discrete' and 'fixed' on a network set up from the data, 'network' on
+    the dual network: its second-order circuit) adds momentum and restart on the dual integrators (docs/float_model.md, "Momentum on the dual integrators",
+    and docs/fixedpoint.md; same equilibria, fewer steps); None uses it wherever the network
+    has it (the dual network always; the improved network's float map for the pyramid and the
+    paraboloid, its C core for the pyramid up to ``fixedpoint.core.MOMENTUM_DEFAULT_CONTACTS``
+    contacts).
     ``progress(seconds, residual)`` is called after every chunk of a 'network' run (simulated time
     and natural residual).
 
@@ -139,8 +140,8 @@ def solve(
     problem, lam, max_steps = _checked_arguments(problem, method, friction, lam, max_steps, network)
     if momentum is not None and not isinstance(momentum, bool):
         raise InputTypeError(f"momentum: expected True, False or None, got {momentum!r}")
-    if momentum is not None and method not in ("discrete", "fixed"):
-        raise InputError(f"momentum: runs with method 'discrete' or 'fixed', not {method!r}")
+    if momentum is not None and method == "reference":
+        raise InputError("momentum: runs with method 'network', 'discrete' or 'fixed', not 'reference'")
     if progress is not None and not callable(progress):
         raise InputTypeError(
             f"progress: expected a function (seconds, residual) or None, got {type(progress).__name__}"
@@ -226,6 +227,8 @@ def check_network_choice(network, method: str, momentum) -> None:
         raise InputError(f"network: {network!r} runs with method {' or '.join(map(repr, runners))}, not {method!r}")
     if network == "tuned" and momentum:
         raise InputError("momentum: runs on a network set up from the envelope, not on 'tuned'")
+    if method == "network" and momentum and network not in (None, "dual"):
+        raise InputError("momentum: the continuous-time circuit has it for the dual network only")
 
 
 def _certificate(problem):
@@ -283,6 +286,8 @@ def _dual_first(dual_runner, primal_runner, problem, options):
     try:
         return dual_runner(problem, options)
     except ProblemError as err:
+        if options.momentum and primal_runner is _primal_network:
+            raise ProblemError(f"momentum: needs the dual network, which is refused: {err}") from None
         status, x, details = primal_runner(problem, options)
         details["message"] += f" (the dual network's setup was refused: {err.field})"
         return status, x, details
@@ -413,11 +418,20 @@ def _tuned_fixed(problem, options):
 
 
 def _dual_circuit(problem, options):
-    """The dual network in continuous time (circuit.dual_network), one time constant 1/lam."""
+    """The dual network in continuous time (circuit.dual_network), one time constant 1/lam, as the
+    second-order circuit with restart unless momentum is switched off."""
     from circuit.dual_network import dual_network, settle_dual
 
-    result = settle_dual(dual_network(problem), lam=options.lam, progress=options.progress)
-    details = {"message": result.message, "settle_time_s": result.time, "lam": options.lam, "network": "dual"}
+    momentum = options.momentum is not False
+    net = dual_network(problem)
+    result = settle_dual(net, lam=options.lam, progress=options.progress, momentum=momentum)
+    details = {
+        "message": result.message,
+        "settle_time_s": result.time,
+        "lam": options.lam,
+        "network": "dual",
+        "momentum": momentum,
+    }
     return _map_outcome(result), result.forces, details
 
 

@@ -381,9 +381,10 @@ def build_parser():
         "--momentum",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="--method discrete or fixed: momentum and restart on the dual integrators (same equilibria, "
-        "fewer steps); default: on wherever the network is set up from the data and the model allows "
-        "it (discrete: pyramid and paraboloid; fixed: pyramid up to 16 contacts)",
+        help="--method network, discrete or fixed: momentum and restart on the dual integrators (same "
+        "equilibria, fewer steps; for network the dual network's second-order circuit); default: on "
+        "wherever the network has it (the dual network always; the improved network's discrete map for "
+        "the pyramid and the paraboloid, its fixed core for the pyramid up to 16 contacts)",
     )
     solve.add_argument("--json", action="store_true", help="print exactly one strict JSON object, errors too")
     solve.set_defaults(run=cmd_solve)

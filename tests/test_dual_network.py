@@ -15,6 +15,7 @@ from scipy.optimize import nnls
 
 import gfonet
 from circuit.dual_network import (
+    advance_circuit,
     dual_network,
     project_cone,
     project_paraboloid,
@@ -181,13 +182,32 @@ def test_the_map_with_momentum_settles_from_random_starts(seed, friction):
     [(4, "box", "pyramid:20"), (12, "cylinder", "pyramid:20"), (6, "sphere", "paraboloid"), (5, "box", "cone")],
 )
 def test_the_circuit_settles_in_continuous_time(m, shape, friction):
+    """The first-order circuit and the second-order one with restart (``momentum``)."""
     rng = np.random.default_rng(m)
     problem = solvable_grasp(rng, m, friction, shape)
-    heard = []
-    run = settle_dual(dual_network(problem), lam=1000.0, progress=lambda seconds, residual: heard.append(residual))
-    assert run.success, run.message
-    assert relative(run.forces, reference_solve(problem).x) <= FORCE_TOL
-    assert heard and heard[-1] == run.residual
+    x_star = reference_solve(problem).x
+    for momentum in (False, True):
+        heard: list[float] = []
+        run = settle_dual(
+            dual_network(problem), 1000.0, progress=lambda _s, res, h=heard: h.append(res), momentum=momentum
+        )
+        assert run.success, run.message
+        assert relative(run.forces, x_star) <= FORCE_TOL
+        assert heard and heard[-1] == run.residual
+
+
+def test_the_second_order_circuit_never_gains_energy():
+    """1/2 |u|^2 - D(z) never rises along the second-order circuit: the damping takes energy out
+    and the restart, which discharges u, takes out the rest (sampled every time constant)."""
+    problem = solvable_grasp(np.random.default_rng(3), 4, "paraboloid", "sphere")
+    net = dual_network(problem)
+    state, energies = np.zeros(12), []
+    for tau in range(300):
+        state, failure = advance_circuit(net, problem.wrench, state, (float(tau), tau + 1.0), 1e-10)
+        assert not failure
+        energies.append(0.5 * state[6:] @ state[6:] - dual_value(net, state[:6]))
+    assert np.all(np.diff(energies) <= 1e-9 * np.abs(energies[:-1]))
+    assert energies[-1] < energies[0]
 
 
 def fingers_underneath(wrench) -> GraspProblem:
@@ -269,3 +289,5 @@ def test_solve_refuses_the_dual_network_where_it_does_not_run():
         gfonet.solve(plate.with_friction("cone"), method="fixed", network="dual")
     with pytest.raises(InputError, match="^network:"):
         gfonet.solve(plate, method="reference", network="dual")
+    with pytest.raises(InputError, match="^momentum:"):  # the primal circuit has no second order
+        gfonet.solve(plate, method="network", network="improved", momentum=True)
