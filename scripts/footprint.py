@@ -19,9 +19,10 @@ What it measures, per target (fixedpoint/targets.py), for the -Os build and for 
   known length (2 instructions per iteration) run in the same firmware;
 - the libgcc helpers the core calls on each target and their code size in the firmware;
 - a cold solve and a warm control tick of a real grasp (4 fingertips on a 5 cm sphere holding
-  1 kg; paraboloid and pyramid:20 with the steps tuned at the optimum, and pyramid:20 set up from
-  the envelope without and with the core's momentum) on Cortex-M4 and RV32: solve_bench.elf, with the constants
-  fixedpoint.constants.prepare chooses, the steps of the warm tick from the bit-true model.
+  1 kg; paraboloid and pyramid:20 with the steps tuned at the optimum, pyramid:20 set up from the
+  envelope without and with the core's momentum, and the pyramid's dual map without and with it)
+  on Cortex-M4 and RV32: solve_bench.elf, with the constants the setup chooses, the steps of the
+  warm tick from the bit-true model.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,9 +41,12 @@ from circuit.problem import Contact, GraspProblem
 from circuit.reference import reference_solve
 from fixedpoint import targets
 from fixedpoint.codegen import c_array, c_problem
-from fixedpoint.constants import prepare, prepare_from_envelope
+from fixedpoint.constants import FixedPointProblem, prepare, prepare_from_envelope
 from fixedpoint.core import deadband
+from fixedpoint.dual_model import DualBitTrueModel, DualFixedProblem
+from fixedpoint.dual_setup import DualSetup, design_dual
 from fixedpoint.model import BitTrueModel
+from fixedpoint.scaling import ScaledSetup
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS_DIR = ROOT / "firmware_c" / "targets"
@@ -53,13 +58,16 @@ WARNINGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror")
 # the footprint budget (Cortex-M4, m = 3): 4 kB of core text, 1 kB of RAM, 1500 instructions per step
 TARGET_TEXT, TARGET_RAM, TARGET_INSTRUCTIONS = 4096, 1024, 1500
 # the real grasp: targets for a cold solve and a warm tick on Cortex-M4
-# (friction, network, momentum): network None is `prepare` (steps tuned at the optimum), a network
-# name the envelope setup `prepare_from_envelope` (rails included), with or without the core's momentum
+# (friction, network, momentum): network None is `prepare` (steps tuned at the optimum), "dual" the
+# core's dual map (`design_dual`), another network name the envelope setup `prepare_from_envelope`
+# (rails included); with or without the core's momentum
 REAL_SETUPS = (
     ("paraboloid", None, False),
     ("pyramid:20", None, False),
     ("pyramid:20", "improved", False),
     ("pyramid:20", "improved", True),
+    ("pyramid:20", "dual", False),
+    ("pyramid:20", "dual", True),
 )
 REAL_TARGETS = ("m4", "rv32")
 REAL_SEED, REAL_MU, REAL_RADIUS, REAL_MASS, GRAVITY = 20261215, 0.6, 0.05, 1.0, 9.81
@@ -134,7 +142,9 @@ def helpers(target, build: Path) -> dict[str, tuple[str, int]]:
     undefined = _output(
         [_tool(target, "nm"), "--undefined-only", "--format=just-symbols", str(build / "gfo.o")]
     ).split()
-    member_of, size_of, member = {}, {}, None
+    member_of: dict[str, str] = {}
+    size_of: dict[str, int] = {}
+    member = None
     section = re.compile(r"^ \.text\S*\s+0x[0-9a-f]+\s+0x([0-9a-f]+)\s+\S*libgcc\.a\((\S+)\)$")
     symbol = re.compile(r"^\s+0x[0-9a-f]+\s+(\S+)$")
     for line in (build / "firmware.elf.map").read_text().splitlines():
@@ -145,7 +155,7 @@ def helpers(target, build: Path) -> dict[str, tuple[str, int]]:
             member_of[match.group(1)] = member
         else:
             member = None
-    return {name: (member_of.get(name, "?"), size_of.get(member_of.get(name), 0)) for name in sorted(undefined)}
+    return {name: (member_of.get(name, "?"), size_of.get(member_of.get(name, "?"), 0)) for name in sorted(undefined)}
 
 
 TRACE_STEPS = 10
@@ -164,7 +174,9 @@ def traced_costs(name: str, opt: str, work: Path) -> dict[str, dict[str, float]]
     if status != 0:
         raise RuntimeError(f"traced bench on {name} ended with status {status}:\n{output}")
     cases = [line.split()[1] for line in output.splitlines() if line.startswith("bench ")]
-    blocks, current, inside = {}, None, False
+    blocks: dict[int, int] = {}
+    current: list[int] | None = None
+    inside = False
     costs: list[dict[str, int]] = []
     address = re.compile(r"^0x([0-9a-f]+):")
     with log.open() as lines:
@@ -199,7 +211,7 @@ def instruction_counts(name: str, build: Path) -> dict[str, tuple[int, int, int,
     status, output = targets.run(name, build / "bench.elf", icount=True, timeout=120)
     if status != 0:
         raise RuntimeError(f"bench on {name} ended with status {status}:\n{output}")
-    per_count = None
+    per_count: float | None = None
     counts = {}
     for line in output.splitlines():
         words = line.split()
@@ -208,6 +220,8 @@ def instruction_counts(name: str, build: Path) -> dict[str, tuple[int, int, int,
             # RV32: the counter is minstret (instructions already); Arm: SysTick ticks
             per_count = 1.0 if name == "rv32" else 2 * iterations / count
         elif words[0] == "bench":
+            if per_count is None:
+                raise RuntimeError(f"bench on {name}: a count before the calibration line:\n{output}")
             m, facets, steps, count = (int(w) for w in words[2:6])
             counts[words[1]] = (m, facets, steps, count * per_count / steps)
     return counts
@@ -238,18 +252,29 @@ def real_label(friction: str, network: str | None, momentum: bool) -> str:
     return friction + ("" if network is None else f"/{network}") + ("+momentum" if momentum else "")
 
 
+def real_setup(physical: GraspProblem, network: str | None, momentum: bool):
+    """(setup, raw constants, bit-true model) of one row of REAL_SETUPS."""
+    setup: ScaledSetup | DualSetup
+    fixed: FixedPointProblem | DualFixedProblem
+    if network is None:
+        setup, fixed = prepare(physical, FRAC_BITS)
+    elif network == "dual":
+        setup = design_dual(physical, FRAC_BITS, momentum)
+        fixed = setup.fixed
+    else:
+        setup, fixed = prepare_from_envelope(physical, FRAC_BITS, network, momentum)
+    model_class = DualBitTrueModel if isinstance(fixed, DualFixedProblem) else BitTrueModel
+    return setup, fixed, model_class(fixed, setup.limits)
+
+
 def real_case(friction: str, network: str | None = None, momentum: bool = False) -> dict:
     """The grasp's constants and schedule, and what the bit-true model says of it: the cold
     solve's steps, and the steps a warm tick needs to bring the forces within TICK_ERROR
     (relative, largest component) of the new load's optimum."""
     physical = real_grasp(friction)
-    if network is None:
-        setup, fixed = prepare(physical, FRAC_BITS)
-    else:
-        setup, fixed = prepare_from_envelope(physical, FRAC_BITS, network, momentum)
+    setup, fixed, model = real_setup(physical, network, momentum)
     fmt, scaling = fixed.format, setup.scaling
     cold, warm = (fmt.quantise(scaling.wrench(w)) for w in (physical.wrench, tick_wrench(physical.wrench)))
-    model = BitTrueModel(fixed, setup.limits)
     model.set_wrench(cold)
     info = model.run(COLD_CAP, deadband(fixed))
     target = np.asarray(reference_solve(physical.with_wrench(tick_wrench(physical.wrench))).x)
@@ -324,7 +349,7 @@ def measure(names) -> dict:
         for name in names:
             target = targets.TARGETS[name]
             arch = _arch_flags(name)
-            entry = {"description": target.description, "arch": arch, "opts": {}}
+            entry: dict[str, Any] = {"description": target.description, "arch": arch, "opts": {}}
             for opt in OPTS:
                 build = targets.build(name, work / f"{name}{opt}", opt=opt)
                 entry["opts"][opt] = {
@@ -516,11 +541,12 @@ def render_real(real) -> list[str]:
         f"4 fingertips on a {REAL_RADIUS * 100:.0f} cm sphere (seeded, mu = {REAL_MU}) holding {REAL_MASS:g} kg "
         "against gravity, m = 4, with the constants and steps `fixedpoint.constants.prepare` chooses",
         "(model name alone), or set up from the design envelope alone (`prepare_from_envelope`, rails",
-        "included: `/improved`), with the core's momentum (`+momentum`, docs/fixedpoint.md)",
-        "(Q7.24). Cold: one gfo_run from the cold start to the convergence test (tolerance = `deadband`), at",
-        f"most {COLD_CAP} steps. Warm tick: the load turned by {TICK_DEGREES:g} degree, from the converged state,",
-        f"as many steps as the bit-true model needs to bring the forces within {TICK_ERROR:g} (relative,",
-        "largest component) of the new load's optimum (Clarabel); executed instructions measured as above",
+        "included: `/improved`; the pyramid's dual map, `fixedpoint.dual_setup.design_dual`: `/dual`),",
+        "with the core's momentum (`+momentum`, docs/fixedpoint.md) (Q7.24). Cold: one gfo_run from the",
+        f"cold start to the convergence test (tolerance = `deadband`), at most {COLD_CAP} steps. Warm tick:",
+        f"the load turned by {TICK_DEGREES:g} degree, from the converged state, as many steps as the bit-true",
+        f"model needs to bring the forces within {TICK_ERROR:g} (relative, largest component) of the new",
+        "load's optimum (Clarabel); executed instructions measured as above",
         f"(-Os, QEMU -icount). Targets on Cortex-M4: cold <= {TARGET_COLD:,}, warm <= {TARGET_WARM:,}.",
         "",
         "| model | steps cold (C / model) | steps warm | "
