@@ -322,8 +322,8 @@ def advance_circuit(net: DualNetwork, wrench, state, span, tol: float) -> tuple[
     def rhs(_t, y):
         return np.concatenate([y[6:], gradient(y[:6]) - DAMPING * y[6:]])
 
-    def downhill(_t, y):
-        return y[6:] @ gradient(y[:6])
+    def downhill(_t, y):  # offset by the squared accuracy: at the optimum u . grad D is rounding noise
+        return y[6:] @ gradient(y[:6]) + tight * tight
 
     downhill.terminal, downhill.direction = True, -1  # type: ignore[attr-defined]
     start = span[0]
