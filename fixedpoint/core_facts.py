@@ -10,6 +10,8 @@ from fixedpoint._gfo import lib
 PARABOLOID = int(lib.GFO_PARABOLOID)  # gfo_model
 PYRAMID = int(lib.GFO_PYRAMID)
 PYRAMID_DUAL = int(lib.GFO_PYRAMID_DUAL)  # the dual map (gfo.h, "The dual map")
+PARABOLOID_DUAL = int(lib.GFO_PARABOLOID_DUAL)  # the paraboloid's dual map (gfo.h)
+PARABOLOID_SCALES = int(lib.GFO_PARABOLOID_SCALES)  # its projection's largest scale e (gain down to 2^-31)
 ACC_LIMIT = int(lib.GFO_ACC_LIMIT)  # largest coefficient magnitude sum of an accumulation
 CYCLE_FACTOR = int(lib.GFO_CYCLE_FACTOR)  # gfo_run's rule (b): largest change <= CYCLE_FACTOR * tolerance
 MOMENTUM_STEPS = int(lib.GFO_MOMENTUM_STEPS)  # momentum: beta_k held from this k on

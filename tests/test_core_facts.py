@@ -24,6 +24,8 @@ def enum_value(name: str) -> int:
 def test_the_facts_equal_the_header():
     assert core_facts.PARABOLOID == enum_value("GFO_PARABOLOID")
     assert core_facts.PYRAMID == enum_value("GFO_PYRAMID")
+    assert core_facts.PARABOLOID_DUAL == enum_value("GFO_PARABOLOID_DUAL")
+    assert core_facts.PARABOLOID_SCALES == int(re.search(r"#define GFO_PARABOLOID_SCALES (\d+)", HEADER).group(1))
     for name in ("CONVERGED", "MAX_STEPS", "SATURATED", "OUTSIDE_ENVELOPE"):
         assert getattr(core_facts, name) == enum_value(f"GFO_{name}")
     assert core_facts.CYCLE_FACTOR == int(re.search(r"#define GFO_CYCLE_FACTOR (\d+)", HEADER).group(1))

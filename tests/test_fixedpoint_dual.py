@@ -190,7 +190,7 @@ def test_an_outside_load_is_reported_and_held():
 
 def test_refusals_name_the_field():
     with pytest.raises(ProblemError, match="friction"):
-        design_dual(paper_example("paraboloid"), F)
+        design_dual(paper_example("cone"), F)
     problem, _ = _real(23, 4)
     weighted = GraspProblem(problem.contacts, problem.wrench, problem.friction, np.diag(np.arange(12) + 1.0))
     with pytest.raises(ProblemError, match="Q"):

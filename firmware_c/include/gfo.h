@@ -76,6 +76,17 @@
  * Read: weight_xz, weight_zx, mu (c_i), facet_cos, facet_sin and the six fields at the end of
  * gfo_problem; rail_y must be NULL, rail_z may be given alone; weight_xx, q, step_* are not read.
  *
+ * The paraboloid's dual map (GFO_PARABOLOID_DUAL: |t|^2 <= mu n with Q = I, q = 0, facets = 0): the
+ * same map with x_i = P_i(v_i) the nearest point of contact i's paraboloid, computed in integers
+ * (gfo.c, gfo_project_paraboloid): v inside (|w|^2 <= mu s, exact) is kept; outside, x = (g w, n)
+ * with the gain g = 1 / (1 + 2 l) in (0, 1] the root of the cubic 2 R g^3 + (mu - 2 s) g - mu = 0,
+ * R = floor(|w|^2 / mu) (one 64-bit division), found by a fixed search: the scale e (g in
+ * (2^-(e+1), 2^-e], at most GFO_PARABOLOID_SCALES tests) and then 29 halvings of a 30-bit mantissa,
+ * so every g is known to about 2^-29 of itself; t = [g w], n = [R g^2] (clipped at the range,
+ * counted). At most 59 tests of the cubic per contact and step, each a few 64-bit products, no
+ * overflow (gfo.c). Read: weight_xz,
+ * weight_zx, whiten, mu (each >= 1); rail_z may be given alone.
+ *
  * Friction models: GFO_PARABOLOID, g_i = x_i1^2 + x_i2^2 - mu_i x_i3 (mu is the scaled mu/s), and
  * GFO_PYRAMID, g_ij = cos_j x_i1 + sin_j x_i2 - c_i x_i3 with c_i = mu_i cos(pi/K). The smoothed
  * cone is not offered: see firmware_c/README.md.
@@ -112,6 +123,7 @@ typedef int32_t gfo_q;
 #define GFO_CYCLE_FACTOR 4 /* the convergence test's cycle rule (b): see gfo_run */
 #define GFO_MOMENTUM_STEPS 4096u /* momentum: beta_k is held from this k on */
 #define GFO_RESTART_CLIP ((int64_t)1 << 25) /* momentum: the restart test's differences, in LSBs */
+#define GFO_PARABOLOID_SCALES 30 /* GFO_PARABOLOID_DUAL: the projection's gain is found down to 2^-31 */
 #define GFO_MOMENTUM_QUIET 1u /* momentum: a step with no dual change above this (LSBs) restarts */
 #if GFO_MAX_CONTACTS * GFO_MAX_FACETS + 6 > 8192
 #error "the restart test's sum holds at most 8192 terms of 2^50 each"
@@ -135,7 +147,8 @@ typedef enum {
     GFO_ERR_NOT_READY = -11,  /* the solver was not initialised with gfo_init */
     GFO_ERR_RAIL = -12,       /* a rail <= 0, or only one of rail_y and rail_z given */
     GFO_ERR_ENVELOPE = -13,   /* an envelope bound < 0 */
-    GFO_ERR_FRICTION = -14    /* GFO_PYRAMID_DUAL: a mu or c below 0, or a gain outside (0, GFO_Q_ONE] */
+    GFO_ERR_FRICTION = -14    /* GFO_PYRAMID_DUAL: a mu or c below 0, or a gain outside (0, GFO_Q_ONE];
+                                 GFO_PARABOLOID_DUAL: a mu below 1 LSB */
 } gfo_error;
 
 /* Outcomes: how a run that did run ended. */
@@ -148,20 +161,22 @@ typedef enum {
                                 hold the state), the forces are not the optimum for this load */
 } gfo_status;
 
-typedef enum { GFO_PARABOLOID = 1, GFO_PYRAMID = 2, GFO_PYRAMID_DUAL = 3 } gfo_model;
+typedef enum { GFO_PARABOLOID = 1, GFO_PYRAMID = 2, GFO_PYRAMID_DUAL = 3, GFO_PARABOLOID_DUAL = 4 } gfo_model;
 
 /* The scaled problem: all arrays belong to the caller (they can be const data in flash) and must
  * outlive the solver. Sizes: n = 3 * contacts, n_g = contacts * facets. */
 typedef struct {
     gfo_model model;
     int32_t contacts;       /* m, 1 .. GFO_MAX_CONTACTS */
-    int32_t facets;         /* K for GFO_PYRAMID (3 .. GFO_MAX_FACETS); must be 1 for GFO_PARABOLOID */
+    int32_t facets;         /* K for GFO_PYRAMID(_DUAL) (3 .. GFO_MAX_FACETS); 1 for GFO_PARABOLOID, 0 for
+                               GFO_PARABOLOID_DUAL */
     int32_t q_diagonal;     /* nonzero: Q is diagonal, and weight_xx holds only its n diagonal entries */
     const gfo_q *weight_xx; /* 1 - hx_i Q_ii on the diagonal, -hx_i Q_ij off it: n x n row-major (or n) */
     const gfo_q *q;         /* n */
     const gfo_q *weight_xz; /* hx_i G_ri: n x 6 row-major (G' with row i scaled by hx_i) */
     const gfo_q *weight_zx; /* -hz_r G_rj: 6 x n row-major (-G with row r scaled by hz_r) */
-    const gfo_q *mu;        /* m: the paraboloid's mu_i, or the pyramid's mu_i cos(pi/K) */
+    const gfo_q *mu;        /* m: the paraboloid's mu_i (scaled: mu / force unit), or the pyramid's
+                               mu_i cos(pi/K) */
     const gfo_q *step_mu;   /* m: hx_(3i+2) mu_i, the normal row's step times mu_i */
     const gfo_q *facet_cos; /* K: cos(2 pi j / K); pyramid only (may be NULL otherwise) */
     const gfo_q *facet_sin; /* K: sin(2 pi j / K); pyramid only (may be NULL otherwise) */

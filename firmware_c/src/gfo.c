@@ -119,10 +119,16 @@ GFO_INLINE uint32_t gfo_larger_change(uint32_t largest, gfo_q before, gfo_q afte
 
 /* ---- sizes and checks ----------------------------------------------------------------------- */
 
-/* n_g, the number of multipliers y: m K for the pyramid, m for the paraboloid, none for the dual map */
+/* Nonzero for the dual maps (GFO_PYRAMID_DUAL, GFO_PARABOLOID_DUAL) */
+static int gfo_is_dual(const gfo_problem *p)
+{
+    return p->model == GFO_PYRAMID_DUAL || p->model == GFO_PARABOLOID_DUAL;
+}
+
+/* n_g, the number of multipliers y: m K for the pyramid, m for the paraboloid, none for the dual maps */
 static int32_t gfo_multipliers(const gfo_problem *p)
 {
-    return p->model == GFO_PYRAMID_DUAL ? 0 : p->contacts * p->facets;
+    return gfo_is_dual(p) ? 0 : p->contacts * p->facets;
 }
 
 
@@ -235,10 +241,9 @@ static int gfo_within(const gfo_q *v, int32_t count, gfo_q low, gfo_q high)
  * signal, below 2^62 + 2^60 for any constants, and the other products are single: no check. */
 static gfo_error gfo_check_dual(const gfo_problem *p)
 {
-    const int32_t m = p->contacts, k = p->facets, n = 3 * m;
+    const int32_t m = p->contacts, k = p->facets;
     int32_t contact, j;
-    if (p->weight_xz == NULL || p->weight_zx == NULL || p->mu == NULL || p->facet_cos == NULL ||
-        p->facet_sin == NULL || p->whiten == NULL || p->edge_cos == NULL || p->edge_sin == NULL ||
+    if (p->facet_cos == NULL || p->facet_sin == NULL || p->edge_cos == NULL || p->edge_sin == NULL ||
         p->edge_mu == NULL || p->facet_gain == NULL || p->edge_gain == NULL) {
         return GFO_ERR_NULL;
     }
@@ -248,12 +253,6 @@ static gfo_error gfo_check_dual(const gfo_problem *p)
     if (!gfo_within(p->mu, m, 0, GFO_Q_MAX) || !gfo_within(p->edge_mu, m, 0, GFO_Q_MAX) ||
         !gfo_within(p->facet_gain, m, 1, GFO_Q_ONE) || !gfo_within(p->edge_gain, m, 1, GFO_Q_ONE)) {
         return GFO_ERR_FRICTION;
-    }
-    if (p->rail_y != NULL || (p->rail_z != NULL && gfo_check_steps(p->rail_z, 6, GFO_Q_MAX) != GFO_OK)) {
-        return GFO_ERR_RAIL; /* no multipliers, so no rail_y */
-    }
-    if (p->envelope != NULL && (p->envelope[0] < 0 || p->envelope[1] < 0)) {
-        return GFO_ERR_ENVELOPE;
     }
     for (contact = 0; contact < m; ++contact) {
         for (j = 0; j < k; ++j) {
@@ -267,20 +266,49 @@ static gfo_error gfo_check_dual(const gfo_problem *p)
             return GFO_ERR_RANGE;
         }
     }
+    return GFO_OK;
+}
+
+/* What both dual maps read: the weights, mu, whiten, rail_z alone and the envelope; the v rows and
+ * the z rows (z, its weight_zx row times x, its whiten row times the wrench) within GFO_ACC_LIMIT.
+ * Then the model's own: the pyramid's (gfo_check_dual), or the paraboloid's facets = 0 and every
+ * mu >= 1 (gfo_project_paraboloid divides by it; its other products need no check). */
+static gfo_error gfo_check_dual_maps(const gfo_problem *p)
+{
+    const int32_t n = 3 * p->contacts;
+    int32_t j;
+    if (p->weight_xz == NULL || p->weight_zx == NULL || p->mu == NULL || p->whiten == NULL) {
+        return GFO_ERR_NULL;
+    }
+    if (p->rail_y != NULL || (p->rail_z != NULL && gfo_check_steps(p->rail_z, 6, GFO_Q_MAX) != GFO_OK)) {
+        return GFO_ERR_RAIL; /* no multipliers, so no rail_y */
+    }
+    if (p->envelope != NULL && (p->envelope[0] < 0 || p->envelope[1] < 0)) {
+        return GFO_ERR_ENVELOPE;
+    }
     for (j = 0; j < 6; ++j) {
         if (GFO_Q_ONE + gfo_abs_sum(&p->weight_zx[(size_t)j * (size_t)n], n) + gfo_abs_sum(&p->whiten[j * 6], 6) >
             GFO_ACC_LIMIT) {
             return GFO_ERR_RANGE;
         }
     }
-    return gfo_rows_fit(p->weight_xz, n, 6) ? GFO_OK : GFO_ERR_RANGE;
+    if (!gfo_rows_fit(p->weight_xz, n, 6)) {
+        return GFO_ERR_RANGE;
+    }
+    if (p->model == GFO_PYRAMID_DUAL) {
+        return gfo_check_dual(p);
+    }
+    if (p->facets != 0) {
+        return GFO_ERR_FACETS;
+    }
+    return gfo_within(p->mu, p->contacts, 1, GFO_Q_MAX) ? GFO_OK : GFO_ERR_FRICTION;
 }
 
 static gfo_error gfo_check_problem(const gfo_problem *p)
 {
     gfo_error e;
-    if (p->model == GFO_PYRAMID_DUAL) {
-        return p->contacts < 1 || p->contacts > GFO_MAX_CONTACTS ? GFO_ERR_CONTACTS : gfo_check_dual(p);
+    if (gfo_is_dual(p)) {
+        return p->contacts < 1 || p->contacts > GFO_MAX_CONTACTS ? GFO_ERR_CONTACTS : gfo_check_dual_maps(p);
     }
     if (p->weight_xx == NULL || p->q == NULL || p->weight_xz == NULL || p->weight_zx == NULL || p->mu == NULL ||
         p->step_mu == NULL || p->step_x == NULL || p->step_y == NULL || p->step_z == NULL) {
@@ -556,6 +584,86 @@ static void gfo_project(const gfo_problem *p, int32_t contact, const gfo_q v[3],
     x[2] = along;
 }
 
+/* ---- the paraboloid's projection (gfo.h, "The paraboloid's dual map") -------------------------- */
+
+#define GFO_GAIN_BITS 30
+#define GFO_GAIN_ONE ((int64_t)1 << GFO_GAIN_BITS)
+
+/* a / 2^k rounded toward zero, for |a| < 2^63 and 0 <= k <= 62 (no negative number is shifted) */
+GFO_INLINE int64_t gfo_toward_zero(int64_t a, int k)
+{
+    return a < 0 ? -(int64_t)((uint64_t)-a >> k) : (int64_t)((uint64_t)a >> k);
+}
+
+/* The cubic's test at g = gain 2^-(30 + e) (gain in [2^29, 2^30], e <= GFO_PARABOLOID_SCALES):
+ * nonzero when 2 R g^3 + (mu - 2 s) g >= mu, i.e. when g is at or beyond the root. Times 2^30 and
+ * with r = R >> 2e, g3 = [[gain^2 / 2^30] gain / 2^30] (floors, <= 2^30):
+ *     2 r g3 / 2^e >= need = mu 2^30 - trunc(slope gain / 2^e),   slope = mu - 2 s,
+ * where |slope gain| < 3 2^61 and need lies in (-3 2^61, 2^63). r g3 is formed from r's high and low
+ * 31 bits: r >> 31 < 2^32, so (r >> 31) g3 < 2^62; when it reaches 2^31, r g3 >= 2^62 and R g^2 >=
+ * 2^32 raw, beyond the n = R g*^2 <= |v| < 2^32 of the root: g is beyond it, the test holds. Else
+ * r g3 < 2^62 + 2^61 and the comparison is exact. */
+GFO_INLINE int gfo_beyond_root(int64_t r, int64_t slope, gfo_q mu, int64_t gain, int e)
+{
+    const int64_t g3 = (((gain * gain) >> GFO_GAIN_BITS) * gain) >> GFO_GAIN_BITS;
+    const int64_t need = ((int64_t)mu << GFO_GAIN_BITS) - gfo_toward_zero(slope * gain, e);
+    const int64_t high = (r >> 31) * g3;
+    int64_t cubic;
+    if (need <= 0 || high >= ((int64_t)1 << 31)) {
+        return 1;
+    }
+    cubic = (high << 31) + (r & 0x7fffffff) * g3;
+    return e == 0 ? cubic >= (need + 1) >> 1 : (cubic >> (e - 1)) >= need;
+}
+
+/* [g w] for g = gain 2^-(30 + e): |w| gain / 2^(30 + e) rounded half away from zero, w's sign
+ * (|w| gain + 2^(29 + e) < 2^61 + 2^59) */
+GFO_INLINE gfo_q gfo_shrink(gfo_q w, int64_t gain, int e)
+{
+    const int64_t size = ((gfo_abs64(w) * gain) + ((int64_t)1 << (GFO_GAIN_BITS - 1 + e))) >> (GFO_GAIN_BITS + e);
+    return (gfo_q)(w < 0 ? -size : size);
+}
+
+/* x = the nearest point of the paraboloid |t|^2 <= mu n to v = (w, s) (gfo.h, "The paraboloid's
+ * dual map"), mu >= 1. |w|^2 < 2^63 and mu s are exact: v inside is kept. Outside, R = |w|^2 / mu;
+ * the scale e is the largest (up to GFO_PARABOLOID_SCALES) with the test true at g = 2^-e (true at
+ * e = 0: R >= s as |w|^2 > mu s), then 29 halvings of the gain in [2^29, 2^30] keep the test false
+ * at lo and true at hi, and x = ([g w], [r gain^2 / 2^60]) at g = hi 2^-(30 + e): the root's
+ * n = R g^2 = r (gain / 2^30)^2, with r = R >> 2e and g2 = [gain^2 / 2^30] in [2^28, 2^30], formed
+ * as t's r g3 is (r's high part times g2 below 2^62; from 2^31 on, n is beyond the range: clipped,
+ * counted, as an n above GFO_Q_MAX is). */
+static void gfo_project_paraboloid(gfo_q mu, const gfo_q v[3], gfo_q *x, uint32_t *clips)
+{
+    const int64_t squares = (int64_t)v[0] * v[0] + (int64_t)v[1] * v[1];
+    const int64_t slope = (int64_t)mu - 2 * (int64_t)v[2];
+    int64_t r, lo = GFO_GAIN_ONE >> 1, hi = GFO_GAIN_ONE, g2, high, normal;
+    int e = 0, i;
+    if (squares <= (int64_t)mu * v[2]) {
+        x[0] = v[0], x[1] = v[1], x[2] = v[2];
+        return;
+    }
+    r = (int64_t)((uint64_t)squares / (uint64_t)mu);
+    while (e < GFO_PARABOLOID_SCALES && gfo_beyond_root(r >> (2 * e + 2), slope, mu, GFO_GAIN_ONE, e + 1)) {
+        ++e;
+    }
+    r >>= 2 * e;
+    for (i = 0; i < GFO_GAIN_BITS - 1; ++i) {
+        const int64_t mid = (lo + hi) >> 1;
+        if (gfo_beyond_root(r, slope, mu, mid, e)) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    x[0] = gfo_shrink(v[0], hi, e);
+    x[1] = gfo_shrink(v[1], hi, e);
+    g2 = (hi * hi) >> GFO_GAIN_BITS;
+    high = (r >> 31) * g2;
+    normal = high < ((int64_t)1 << 31) ? (high << 1) + (((r & 0x7fffffff) * g2 + (GFO_GAIN_ONE >> 1)) >> GFO_GAIN_BITS)
+                                       : (int64_t)GFO_Q_MAX + 1;
+    x[2] = normal > GFO_Q_MAX ? gfo_clip(1, clips) : (gfo_q)normal;
+}
+
 /* One step of the dual map from z (z^ with momentum): v = [G~' z] and x = P(v) per contact, then
  * the z rows. Returns the largest |gradient| z+ - z, in LSBs. */
 static uint32_t gfo_dual_step(gfo_solver *s, uint32_t *clips)
@@ -572,7 +680,11 @@ static uint32_t gfo_dual_step(gfo_solver *s, uint32_t *clips)
             }
             v[i] = gfo_narrow_once(acc, clips);
         }
-        gfo_project(p, contact, v, &s->x[3 * contact], clips);
+        if (p->model == GFO_PYRAMID_DUAL) {
+            gfo_project(p, contact, v, &s->x[3 * contact], clips);
+        } else {
+            gfo_project_paraboloid(p->mu[contact], v, &s->x[3 * contact], clips);
+        }
     }
     s->x_change = 0; /* no x integrators: the momentum's change is the duals' alone */
     return gfo_z_rows(s, 0, clips);
@@ -706,7 +818,7 @@ static void gfo_store_wrench(gfo_solver *solver, const gfo_q wrench[6])
     int32_t j;
     for (i = 0; i < 6; ++i) {
         solver->wrench[i] = wrench[i];
-        if (solver->problem->model != GFO_PYRAMID_DUAL) {
+        if (!gfo_is_dual(solver->problem)) {
             solver->z_bias[i] = gfo_bias(solver->problem->step_z[i], wrench[i]);
             continue;
         }
@@ -742,7 +854,7 @@ gfo_error gfo_init(gfo_solver *solver, const gfo_problem *problem)
         solver->z_span[i] = 2u * rail;
     }
     gfo_zero_state(solver);
-    for (i = 0; problem->model != GFO_PYRAMID_DUAL && i < 3 * problem->contacts; ++i) {
+    for (i = 0; !gfo_is_dual(problem) && i < 3 * problem->contacts; ++i) {
         solver->x_bias[i] = gfo_bias(problem->step_x[i], problem->q[i]);
     }
     gfo_store_wrench(solver, no_wrench);
@@ -821,7 +933,7 @@ gfo_error gfo_run(gfo_solver *solver, uint32_t max_steps, int32_t tolerance, gfo
         return e;
     }
     momentum = solver->problem->momentum;
-    dual = solver->problem->model == GFO_PYRAMID_DUAL;
+    dual = gfo_is_dual(solver->problem);
     if (max_steps < 1) {
         return GFO_ERR_MAX_STEPS;
     }

@@ -22,7 +22,7 @@ const char *gfo_error_message(gfo_error error)
     case GFO_ERR_NOT_READY: return "not initialised: call gfo_init";
     case GFO_ERR_RAIL: return "a rail <= 0, or rail_y without rail_z";
     case GFO_ERR_ENVELOPE: return "an envelope bound < 0";
-    case GFO_ERR_FRICTION: return "dual map: mu and c must be >= 0, every gain in (0, GFO_Q_ONE]";
+    case GFO_ERR_FRICTION: return "dual map: mu, c >= 0 (the paraboloid's mu >= 1 LSB), gains in (0, GFO_Q_ONE]";
     }
     return "unknown error code";
 }

@@ -648,6 +648,116 @@ static void test_dual_at_the_range_ends(int32_t momentum)
     }
 }
 
+/* The paraboloid's projection (gfo.h, "The paraboloid's dual map") against points derived by hand:
+ * for v = (w, s) outside |t|^2 <= mu n, x = (w / (1 + 2 l), s + mu l) with l > 0 the root of
+ * |w|^2 / (1 + 2 l)^2 = mu (s + mu l); each case picks x on the paraboloid and l, then
+ * w = (1 + 2 l) t and s = n - mu l. Every value is given in units of 1/160 (all formats hold |v| < 8;
+ * in Q.8 some are rounded, within the 3 LSBs of `near`). */
+static void check_paraboloid(int64_t mu, int64_t a, int64_t b, int64_t c, int64_t t0, int64_t t1, int64_t n)
+{
+    const gfo_q v[3] = {(gfo_q)(a * ONE / 160), (gfo_q)(b * ONE / 160), (gfo_q)(c * ONE / 160)};
+    gfo_q x[3];
+    uint32_t clips = 0;
+    gfo_project_paraboloid((gfo_q)(mu * ONE / 160), v, x, &clips);
+    CHECK(clips == 0);
+    CHECK(near(x[0], t0 * ONE / 160) && near(x[1], t1 * ONE / 160) && near(x[2], n * ONE / 160));
+}
+
+static void test_paraboloid_projection_by_hand(void)
+{
+    const gfo_q big[3] = {GFO_Q_MAX, GFO_Q_MAX, GFO_Q_MAX}, far[3] = {GFO_Q_MAX, 0, 0};
+    gfo_q x[3];
+    uint32_t clips = 0;
+    check_paraboloid(160, 160, 0, 320, 160, 0, 320);     /* inside, mu = 1: |w|^2 = 1 <= 2 */
+    check_paraboloid(160, 160, 0, 160, 160, 0, 160);     /* on the boundary: kept (the test is exact) */
+    check_paraboloid(160, 320, 0, 80, 160, 0, 160);      /* l = 1/2, g = 1/2: (2, 0, 1/2) -> (1, 0, 1) */
+    check_paraboloid(160, 480, 0, 0, 160, 0, 160);       /* l = 1, g = 1/3 (scale e = 1): (3, 0, 0) -> (1, 0, 1) */
+    check_paraboloid(160, 640, 0, -80, 160, 0, 160);     /* l = 3/2, g = 1/4 exactly 2^-2 (e = 2) */
+    check_paraboloid(320, 480, 640, -560, 96, 128, 80);  /* mu = 2, l = 2, g = 1/5: (3, 4, -7/2) */
+    check_paraboloid(10, 640, 0, 85, 40, 0, 160);        /* mu = 1/16, l = 15/2, g = 1/16 (e = 4) */
+    check_paraboloid(160, 0, 0, -160, 0, 0, 0);          /* w = 0, s < 0: the origin */
+    check_paraboloid(160, 0, -320, 80, 0, -160, 160);    /* the sign of w kept: (0, -2, 1/2) -> (0, -1, 1) */
+    /* mu = 1 LSB and v = (W, 0, 0), W = 2^31 - 1 LSBs: t (1 + 2 n / mu) = W and n = t^2 / mu give,
+     * in LSBs, t^3 = (W - t) / 2, t = 1023.99983 and n = t^2 = 1048575.65 in every format */
+    gfo_project_paraboloid(1, far, x, &clips);
+    CHECK(clips == 0 && near(x[0], 1024) && x[1] == 0 && near(x[2], 1048576));
+    /* v = (M, M, M), mu = M = 2^31 - 1 LSBs: n > s = M, beyond the range: clipped once; t = g w keeps
+     * t1 = t2 > 0 */
+    gfo_project_paraboloid(GFO_Q_MAX, big, x, &clips);
+    CHECK(clips == 1 && x[2] == GFO_Q_MAX && x[0] == x[1] && x[0] > 0);
+}
+
+/* The paraboloid's dual map in the solver: the dual map's one contact (G~ = [I3; 0], L^-1 = I) with
+ * mu = 1; its argument checks, and one step from z = v that gives x = P(v) and z+ = z - x. */
+static void test_paraboloid_dual(void)
+{
+    static dual_contact d;
+    static gfo_solver solver;
+    gfo_q state[9] = {0, 0, 0, (gfo_q)(2 * ONE), 0, (gfo_q)(ONE / 2), 0, 0, 0};
+    gfo_info info;
+    dual_contact_setup(&d);
+    d.problem.model = GFO_PARABOLOID_DUAL;
+    d.problem.facets = 0;
+    d.c[0] = (gfo_q)ONE;
+    d.problem.facet_cos = d.problem.facet_sin = d.problem.edge_cos = d.problem.edge_sin = NULL;
+    d.problem.edge_mu = d.problem.facet_gain = d.problem.edge_gain = NULL; /* not read */
+    CHECK(gfo_init(&solver, &d.problem) == GFO_OK);
+    CHECK(gfo_set_state(&solver, state, 9) == GFO_OK && gfo_run(&solver, 1, 0, &info) == GFO_OK);
+    CHECK(gfo_get_state(&solver, state, 9) == GFO_OK && info.saturations == 0);
+    CHECK(near(state[0], ONE) && near(state[1], 0) && near(state[2], ONE)); /* (2, 0, 1/2) -> (1, 0, 1) */
+    CHECK(state[3] == 2 * ONE - state[0] && state[5] == ONE / 2 - state[2]);
+    CHECK(gfo_get_state(&solver, state, 9) == GFO_OK && gfo_get_state(&solver, state, 10) == GFO_ERR_SIZE);
+    d.c[0] = 0; /* gfo_project_paraboloid divides by mu */
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_FRICTION);
+    d.c[0] = (gfo_q)ONE;
+    d.problem.facets = 1;
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_FACETS);
+    d.problem.facets = 0;
+    d.problem.whiten = NULL;
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_NULL);
+    d.problem.whiten = d.whiten;
+    d.weight_xz[0] = GFO_Q_MAX; /* a v row sums to 2^31 - 1 + 2 */
+    d.weight_xz[1] = 2;
+    CHECK(gfo_init(&solver, &d.problem) == GFO_ERR_RANGE);
+}
+
+/* Every constant at the end the paraboloid's dual map allows (mu from 1 LSB to the range) and every
+ * signal at an end of the range, with and without momentum: no overflow, the state in range. */
+static void test_paraboloid_dual_at_the_range_ends(int32_t momentum)
+{
+    static dual_contact d;
+    static gfo_solver solver;
+    const gfo_q wrench[6] = {GFO_Q_MAX, -GFO_Q_MAX, GFO_Q_MAX, -GFO_Q_MAX, GFO_Q_MAX, -GFO_Q_MAX};
+    const gfo_q mus[3] = {1, (gfo_q)ONE, GFO_Q_MAX};
+    gfo_q state[9];
+    gfo_info info;
+    int32_t i, round;
+    dual_contact_setup(&d);
+    for (i = 0; i < 18; ++i) {
+        d.weight_xz[i] = (gfo_q)(GFO_ACC_LIMIT / 6 * (i % 2 ? -1 : 1));
+        d.weight_zx[i] = (gfo_q)((GFO_ACC_LIMIT - ONE) / 6 * (i % 3 ? 1 : -1));
+    }
+    for (i = 0; i < 36; ++i) {
+        d.whiten[i] = (gfo_q)((GFO_ACC_LIMIT - ONE) / 12 * (i % 5 ? 1 : -1));
+    }
+    d.problem.model = GFO_PARABOLOID_DUAL;
+    d.problem.facets = 0;
+    d.problem.momentum = momentum;
+    for (round = 0; round < 9; ++round) {
+        d.c[0] = mus[round % 3];
+        CHECK(gfo_init(&solver, &d.problem) == GFO_OK && gfo_set_wrench(&solver, wrench) == GFO_OK);
+        for (i = 0; i < 9; ++i) {
+            state[i] = (i + round) % 3 == 0 ? -GFO_Q_MAX : (i + round) % 3 == 1 ? GFO_Q_MAX : (gfo_q)(round - 3);
+        }
+        CHECK(gfo_set_state(&solver, state, 9) == GFO_OK);
+        CHECK(gfo_run(&solver, 4, 0, &info) == GFO_OK && info.saturations > 0 && info.status == GFO_SATURATED);
+        CHECK(gfo_get_state(&solver, state, 9) == GFO_OK);
+        for (i = 0; i < 9; ++i) {
+            CHECK(state[i] >= -GFO_Q_MAX);
+        }
+    }
+}
+
 int main(void)
 {
     test_round_narrow();
@@ -667,6 +777,10 @@ int main(void)
     test_dual_argument_checks();
     test_dual_at_the_range_ends(0);
     test_dual_at_the_range_ends(1);
+    test_paraboloid_projection_by_hand();
+    test_paraboloid_dual();
+    test_paraboloid_dual_at_the_range_ends(0);
+    test_paraboloid_dual_at_the_range_ends(1);
     printf("gfo unit tests (GFO_FRAC_BITS=%d): %d checks, %d failures\n", GFO_FRAC_BITS, checks, failures);
     return failures == 0 ? 0 : 1;
 }
