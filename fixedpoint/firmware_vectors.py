@@ -44,7 +44,7 @@ from circuit.problem import GraspProblem, ProblemError, paper_example, paper_wre
 from fixedpoint.codegen import c_array, c_problem
 from fixedpoint.constants import FixedPointProblem, prepare, prepare_from_envelope
 from fixedpoint.core import deadband
-from fixedpoint.core_facts import PYRAMID_DUAL
+from fixedpoint.core_facts import PARABOLOID_DUAL, PYRAMID_DUAL
 from fixedpoint.dual_model import DualBitTrueModel, DualFixedProblem
 from fixedpoint.dual_setup import design_dual
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits, envelope_bounds, rails_from_bounds
@@ -197,6 +197,37 @@ def _dual_case(rng) -> Case:
     )
 
 
+def _paraboloid_dual_case(rng) -> Case:
+    """A seeded 4-contact paraboloid grasp on the core's paraboloid dual map with momentum, set up
+    from its envelope (the first draw whose envelope the setup holds): the design load, 3 times it,
+    the design load again, then a run to the convergence test."""
+    while True:
+        physical = real_grasp(rng, 4, "paraboloid", "box")
+        try:
+            setup = design_dual(physical, FRAC_BITS, momentum=True)
+        except (FormatError, ProblemError):
+            continue
+        break
+    fixed = setup.fixed
+    rows = fixed.format.quantise(
+        setup.scaling.wrench(np.stack([physical.wrench, 3 * physical.wrench, physical.wrench]))
+    )
+    return Case(
+        "grasp4_paraboloid_dual",
+        "a seeded 4-contact paraboloid grasp on the paraboloid's dual map with momentum, rail_z and an "
+        "envelope (envelope setup): the design load, 3 times it, then the design load again",
+        fixed,
+        rows,
+        60,
+        40,
+        3000,
+        deadband(fixed),
+        setup.scaling.force,
+        setup.scaling.length,
+        setup.limits,
+    )
+
+
 def design_limits(physical: GraspProblem, setup, fixed: FixedPointProblem) -> CoreLimits:
     """Rails at twice the design load's largest multiplier and |z|, and an envelope of twice the
     design load's force and torque: a test case's limits (the rails' rule is the scaling's)."""
@@ -293,6 +324,7 @@ def build_cases() -> list[Case]:
     )
     cases.append(_momentum_case(np.random.default_rng(SEED + 1)))  # its own draws: the others stay as they were
     cases.append(_dual_case(np.random.default_rng(SEED + 2)))
+    cases.append(_paraboloid_dual_case(np.random.default_rng(SEED + 3)))
     return cases
 
 
@@ -305,8 +337,11 @@ _DUAL_ARRAYS = tuple(
 )
 
 
+_PARABOLOID_DUAL_ARRAYS = ("weight", "whiten", "mu")  # the pyramid's arrays are empty
+
+
 def _array_names(model: int) -> tuple[str, ...]:
-    return _DUAL_ARRAYS if model == PYRAMID_DUAL else _ARRAYS
+    return {PYRAMID_DUAL: _DUAL_ARRAYS, PARABOLOID_DUAL: _PARABOLOID_DUAL_ARRAYS}.get(model, _ARRAYS)
 
 
 def save_cases(cases, path=JSON_PATH) -> None:
@@ -339,7 +374,7 @@ def load_cases(path=JSON_PATH) -> list[Case]:
         arrays: dict[str, Any] = {k: np.asarray(d[k], dtype=np.int64) for k in _array_names(d["model"])}
         momentum = bool(d.get("momentum", False))
         fixed: FixedPointProblem | DualFixedProblem
-        if d["model"] == PYRAMID_DUAL:
+        if d["model"] in (PYRAMID_DUAL, PARABOLOID_DUAL):
             fixed = DualFixedProblem(d["frac_bits"], d["facets"], **arrays, momentum=momentum)
         else:
             fixed = FixedPointProblem(d["frac_bits"], d["model"], d["facets"], **arrays, momentum=momentum)

@@ -71,8 +71,8 @@ def test_the_cases_cover_cold_warm_saturated_and_both_models(cases, expected):
     assert len(track.rows) > 50 and track.steps_per_row > 0
     assert len({tuple(r) for r in track.rows}) == len(track.rows) - 1  # theta = 0 and 2 pi coincide
     assert np.array_equal(track.rows[0], track.rows[-1])
-    # the paraboloid, the pyramid and the pyramid's dual map (gfo_model 1, 2, 3)
-    assert {c.fixed.model for c in cases} == {1, 2, 3} and any(not c.fixed.q_diagonal for c in cases)
+    # the paraboloid, the pyramid and both dual maps (gfo_model 1, 2, 3, 4)
+    assert {c.fixed.model for c in cases} == {1, 2, 3, 4} and any(not c.fixed.q_diagonal for c in cases)
     assert max(c.fixed.m for c in cases) == 10
     finals = {line.split()[1]: line for line in expected.splitlines() if line.startswith("case ")}
     assert set(finals) == set(by_name)
@@ -147,10 +147,20 @@ def test_target_exit_status_reaches_the_caller(name, build_root):
     assert (status, output) == (7, f"gfo-probe {name}\n")
 
 
-# The runtime helpers the core may call on each target (from libgcc): 64-bit multiply and 32-bit
-# division on ARMv6-M, which has neither instruction; nothing elsewhere. No floating point, no C
-# library (memset or memcpy would need one).
-ALLOWED_HELPERS = {"m0plus": {"__aeabi_lmul", "__aeabi_idiv", "__aeabi_idivmod", "__aeabi_uidiv", "__aeabi_uidivmod"}}
+# The runtime helpers the core may call on each target (from libgcc): 64-bit multiply, 32-bit
+# division and 64-bit shifts by a variable count on ARMv6-M, which has none of them as instructions
+# (the shifts are the paraboloid's dual map's, by its scale e; on RV32 too), and everywhere the unsigned 64-bit
+# division of that map (gfo_project_paraboloid's R = |w|^2 / mu; no 32-bit target divides 64 bits in
+# one instruction). No floating point, no C library (memset or memcpy would need one).
+_ARM_DIVISION = {"__aeabi_uldivmod"}
+_ARMV6M = {"__aeabi_lmul", "__aeabi_idiv", "__aeabi_idivmod", "__aeabi_uidiv", "__aeabi_uidivmod"}
+ALLOWED_HELPERS = {
+    "m0plus": _ARMV6M | {"__aeabi_llsl", "__aeabi_llsr", "__aeabi_lasr"} | _ARM_DIVISION,
+    "m3": _ARM_DIVISION,
+    "m4": _ARM_DIVISION,
+    "m7": _ARM_DIVISION,
+    "rv32": {"__udivdi3", "__ashldi3", "__lshrdi3", "__ashrdi3"},  # rv32imac shifts 32 bits at most too
+}
 
 
 @pytest.mark.parametrize("name", CROSS)

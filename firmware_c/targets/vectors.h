@@ -924,7 +924,62 @@ static const gfo_problem fw_case9_problem = {
     .momentum = 1,
 };
 
-#define FW_CASE_COUNT 10
+/* grasp4_paraboloid_dual: a seeded 4-contact paraboloid grasp on the paraboloid's dual map with momentum, rail_z and an envelope (envelope setup): the design load, 3 times it, then the design load again */
+static const gfo_q fw_case10_rows[18] = {
+    -863, 215, 198, -30, -129, 7, -2589, 645, 595, -89, -388, 21, -863, 215, 198, -30, -129, 7,
+};
+
+static const gfo_q fw_case10_weight_xz[72] = {
+    8388608, 0, 0, 0, -13632312, 18233, 0, 8388608, 0, 14298099, -69605, -51790, 0, 0, 8388608,
+    -36644, 623317, -701, 8388608, 0, 0, 0, 4544104, 1601421, 0, -8388608, 0, 4766033, -23202,
+    -12084846, 0, 0, -8388608, 633435, 4825862, 95654, 8388608, 0, 0, 0, 4544104, 4252079, 0,
+    -8388608, 0, 4766033, -23202, 7991204, 0, 0, -8388608, 1698069, -2867365, 171791, 8388608, 0, 0,
+    0, 4544104, -5871734, 0, -8388608, 0, 4766033, -23202, 4041851, 0, 0, -8388608, -2368148,
+    -1335181, -268145,
+};
+
+static const gfo_q fw_case10_weight_zx[72] = {
+    -8388608, 0, 0, -8388608, 0, 0, -8388608, 0, 0, -8388608, 0, 0, 0, -8388608, 0, 0, 8388608, 0,
+    0, 8388608, 0, 0, 8388608, 0, 0, 0, -8388608, 0, 0, 8388608, 0, 0, 8388608, 0, 0, 8388608, 0,
+    -14298099, 36644, 0, -4766033, -633435, 0, -4766033, -1698069, 0, -4766033, 2368148, 13632312,
+    69605, -623317, -4544104, 23202, -4825862, -4544104, 23202, 2867365, -4544104, 23202, 1335181,
+    -18233, 51790, 701, -1601421, 12084846, -95654, -4252079, -7991204, -171791, 5871734, -4041851,
+    268145,
+};
+
+static const gfo_q fw_case10_whiten[36] = {
+    8388608, 0, 0, 0, 0, 0, 0, 8388608, 0, 0, 0, 0, 0, 0, 8388608, 0, 0, 0, 0, 4766033, -738502,
+    11277737, 0, 0, -4544104, -23202, -2810552, -54901, 10752592, 0, 1814342, 7873821, -96441,
+    1242635, 57580, 28078608,
+};
+
+static const gfo_q fw_case10_mu[4] = {
+    187, 64, 173, 118,
+};
+
+static const gfo_q fw_case10_rail_z[6] = {
+    1073741824, 1073741824, 1073741824, 1073741824, 1073741824, 1073741824,
+};
+
+static const gfo_q fw_case10_envelope[2] = {
+    2735, 400,
+};
+
+static const gfo_problem fw_case10_problem = {
+    .model = GFO_PARABOLOID_DUAL,
+    .contacts = 4,
+    .facets = 0,
+    .q_diagonal = 0,
+    .weight_xz = fw_case10_weight_xz,
+    .weight_zx = fw_case10_weight_zx,
+    .whiten = fw_case10_whiten,
+    .mu = fw_case10_mu,
+    .rail_z = fw_case10_rail_z,
+    .envelope = fw_case10_envelope,
+    .momentum = 1,
+};
+
+#define FW_CASE_COUNT 11
 static const fw_case fw_cases[FW_CASE_COUNT] = {
     {"paper_cold", &fw_case0_problem, fw_case0_rows, 1, 200, 0, 1000, 0},
     {"paper_track", &fw_case1_problem, fw_case1_rows, 96, 200, 8, 500, 16},
@@ -936,6 +991,7 @@ static const fw_case fw_cases[FW_CASE_COUNT] = {
     {"grasp4_rails", &fw_case7_problem, fw_case7_rows, 3, 300, 400, 3000, 16},
     {"grasp4_momentum", &fw_case8_problem, fw_case8_rows, 3, 400, 300, 3000, 3},
     {"grasp4_dual", &fw_case9_problem, fw_case9_rows, 3, 60, 40, 3000, 1},
+    {"grasp4_paraboloid_dual", &fw_case10_problem, fw_case10_rows, 3, 60, 40, 3000, 1},
 };
 
 #endif /* GFO_FW_VECTORS_H */
