@@ -95,12 +95,15 @@ class DualSetup:
     bounds: DualBounds
 
 
-def design_dual(physical: GraspProblem, frac_bits: int, momentum: bool = False) -> DualSetup:
+def design_dual(
+    physical: GraspProblem, frac_bits: int, momentum: bool = False, bounds: DualBounds | None = None
+) -> DualSetup:
     """The dual map for the format with ``frac_bits`` fraction bits and every load of the problem's
-    design envelope, from the envelope's bounds alone (module docstring); ``momentum`` runs the
-    core's momentum. FormatError naming the field when a constant does not fit."""
+    design envelope, from the envelope's bounds alone (module docstring; ``bounds`` replaces them,
+    for a study of how tight they need to be); ``momentum`` runs the core's momentum. FormatError
+    naming the field when a constant does not fit."""
     fmt = QFormat(frac_bits)
-    bounds = dual_bounds(physical)
+    bounds = dual_bounds(physical) if bounds is None else bounds
     path = 2 * bounds.z
     if not (np.isfinite(path) and path > 0):
         raise FormatError(f"problem: the envelope's bound on |z| is {path:.4g}, not a finite positive number")

@@ -193,6 +193,55 @@ static void fz_project(const gfo_problem *p, int contact, const wide v[3], wide 
     x[2] = along;
 }
 
+/* The paraboloid's test at g = gain 2^-(30 + e) (gfo.h, "The paraboloid's dual map"), in 128 bits:
+ * true when need = mu 2^30 - trunc((mu - 2 s) gain / 2^e) <= 0, when (r >> 31) g3 reaches 2^31
+ * (gfo.c's rule: g is then beyond the root), or when 2 r g3 >= need 2^e, exactly. */
+static int fz_beyond(wide r, wide slope, wide mu, wide gain, int e)
+{
+    const wide g3 = (((gain * gain) >> 30) * gain) >> 30, product = slope * gain;
+    const wide need = (mu << 30) - (product < 0 ? -((-product) >> e) : product >> e);
+    return need <= 0 || (r >> 31) * g3 >= ((wide)1 << 31) || 2 * r * g3 >= need * ((wide)1 << e);
+}
+
+/* x = the nearest point of |t|^2 <= mu n as gfo.h states it: v inside kept; else R = |w|^2 / mu,
+ * the largest scale e <= GFO_PARABOLOID_SCALES with the test true at g = 2^-e, 29 halvings of the
+ * gain in [2^29, 2^30] (hi kept true), t = |w| hi / 2^(30 + e) rounded half away from zero with w's
+ * sign, n = (r [hi^2 / 2^30] + 2^29) / 2^30 rounded as gfo.c forms it, clipped at the range. */
+static void fz_paraboloid(wide mu, const wide v[3], wide x[3], fz_counts *c)
+{
+    const wide squares = v[0] * v[0] + v[1] * v[1], slope = mu - 2 * v[2];
+    wide r, lo = (wide)1 << 29, hi = (wide)1 << 30, g2, normal;
+    int e = 0, i;
+    if (squares <= mu * v[2]) {
+        x[0] = v[0], x[1] = v[1], x[2] = v[2];
+        return;
+    }
+    r = squares / mu;
+    while (e < GFO_PARABOLOID_SCALES && fz_beyond(r >> (2 * e + 2), slope, mu, (wide)1 << 30, e + 1)) {
+        ++e;
+    }
+    r >>= 2 * e;
+    for (i = 0; i < 29; ++i) {
+        const wide mid = (lo + hi) / 2;
+        if (fz_beyond(r, slope, mu, mid, e)) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    for (i = 0; i < 2; ++i) {
+        const wide size = ((v[i] < 0 ? -v[i] : v[i]) * hi + ((wide)1 << (29 + e))) >> (30 + e);
+        x[i] = v[i] < 0 ? -size : size;
+    }
+    g2 = (hi * hi) >> 30;
+    normal = 2 * (r >> 31) * g2 + (((r & 0x7fffffff) * g2 + ((wide)1 << 29)) >> 30);
+    if (normal > GFO_Q_MAX) {
+        ++c->clips;
+        normal = GFO_Q_MAX;
+    }
+    x[2] = normal;
+}
+
 /* One step of the dual map (gfo.h, "The dual map") from z (z^ with momentum): v = [G~' z], x = P(v),
  * z+ = [z 2^F + Wzx x - L^-1 f_ext] held at rail_z. */
 static void fz_dual_step(const gfo_problem *p, const gfo_q wrench[6], fz_state *s, fz_counts *c)
@@ -208,7 +257,11 @@ static void fz_dual_step(const gfo_problem *p, const gfo_q wrench[6], fz_state *
             }
             v[j] = fz_narrow(acc, F, c);
         }
-        fz_project(p, i, v, &s->x[3 * i], c);
+        if (p->model == GFO_PYRAMID_DUAL) {
+            fz_project(p, i, v, &s->x[3 * i], c);
+        } else {
+            fz_paraboloid(p->mu[i], v, &s->x[3 * i], c);
+        }
     }
     for (r = 0; r < 6; ++r) {
         const wide rail = p->rail_z != NULL ? p->rail_z[r] : GFO_Q_MAX;
@@ -345,17 +398,20 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fz_state model, before;
     fz_momentum memory;
     const uint32_t flags = fz_byte(&r);
-    int i, n, n_g, steps, outside;
+    int i, n, n_g, steps, outside, dual;
     int32_t tolerance;
     gfo_error e;
 
     memset(&p, 0, sizeof p);
-    p.model = (flags & 32u) ? GFO_PYRAMID_DUAL : (flags & 1u) ? GFO_PYRAMID : GFO_PARABOLOID;
+    p.model = (flags & 32u) ? ((flags & 1u) ? GFO_PARABOLOID_DUAL : GFO_PYRAMID_DUAL)
+                            : (flags & 1u) ? GFO_PYRAMID : GFO_PARABOLOID;
+    dual = p.model == GFO_PYRAMID_DUAL || p.model == GFO_PARABOLOID_DUAL;
     p.contacts = 1 + (int32_t)(fz_byte(&r) % GFO_MAX_CONTACTS);
-    p.facets = p.model != GFO_PARABOLOID ? 3 + (int32_t)(fz_byte(&r) % (GFO_MAX_FACETS - 2)) : 1;
+    p.facets = p.model == GFO_PARABOLOID ? 1 : p.model == GFO_PARABOLOID_DUAL ? 0
+                                         : 3 + (int32_t)(fz_byte(&r) % (GFO_MAX_FACETS - 2));
     p.q_diagonal = (flags & 2u) != 0;
     n = 3 * p.contacts;
-    n_g = p.model == GFO_PYRAMID_DUAL ? 0 : p.contacts * p.facets;
+    n_g = dual ? 0 : p.contacts * p.facets;
     fz_fill(&r, weight_xx, p.q_diagonal ? n : n * n);
     fz_fill(&r, q, n);
     fz_fill(&r, weight_xz, n * 6);
@@ -371,7 +427,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         edge_mu[i] = fz_positive(&r, GFO_Q_MAX);
         facet_gain[i] = fz_positive(&r, GFO_Q_ONE);
         edge_gain[i] = fz_positive(&r, GFO_Q_ONE);
-        mu[i] = p.model == GFO_PYRAMID_DUAL && mu[i] < 0 ? -mu[i] : mu[i];
+        mu[i] = dual && mu[i] < 0 ? -mu[i] : mu[i];
+        mu[i] = p.model == GFO_PARABOLOID_DUAL && mu[i] == 0 ? 1 : mu[i]; /* >= 1 LSB: mostly accepted */
     }
     for (i = 0; i < n; ++i) {
         step_x[i] = fz_positive(&r, GFO_Q_MAX);
@@ -403,7 +460,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     p.edge_mu = edge_mu;
     p.facet_gain = facet_gain;
     p.edge_gain = edge_gain;
-    p.rail_y = (flags & 4u) && p.model != GFO_PYRAMID_DUAL ? rail_y : NULL;
+    p.rail_y = (flags & 4u) && !dual ? rail_y : NULL;
     p.rail_z = (flags & 4u) ? rail_z : NULL;
     p.envelope = (flags & 8u) ? envelope : NULL;
     p.momentum = (flags & 16u) != 0;
@@ -458,7 +515,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         for (i = 0; i < 6; ++i) {
             hat[i] = model.z[i];
         }
-        if (p.model == GFO_PYRAMID_DUAL) {
+        if (dual) {
             fz_dual_step(&p, wrench, &model, &counts);
         } else {
             fz_step(&p, wrench, &model, &counts);
@@ -467,7 +524,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             fz_restart(&p, &model, &memory);
         }
         /* from the state before the step, not d^; the dual map's also from z^ */
-        residual = p.model == GFO_PYRAMID_DUAL ? fz_dual_change(&before, hat, &model) : fz_change(&before, &model, n, n_g);
+        residual = dual ? fz_dual_change(&before, hat, &model) : fz_change(&before, &model, n, n_g);
         status = residual <= tolerance ? GFO_CONVERGED : GFO_MAX_STEPS;
         if (counts.clips > 0 || counts.clamps > 0) {
             status = GFO_SATURATED;
