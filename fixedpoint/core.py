@@ -98,9 +98,9 @@ class FixedPointSolver:
     resolution: see docs/float_model.md ("In fixed point, measured") before relying on it.
     ``momentum`` runs the core's momentum with restart on the dual integrators, with the
     constant-step momentum map's steps (docs/fixedpoint.md, "Momentum"); it needs ``network`` and
-    the pyramid. ``network='dual'`` runs the core's dual map (GFO_PYRAMID_DUAL, the pyramid with
-    Q = d I and q = 0; ``fixedpoint.dual_setup.design_dual``, from the envelope alone), with or
-    without ``momentum``.
+    the pyramid. ``network='dual'`` runs the core's dual map (GFO_PYRAMID_DUAL for the pyramid,
+    GFO_PARABOLOID_DUAL for the paraboloid, with Q = d I and q = 0;
+    ``fixedpoint.dual_setup.design_dual``, from the envelope alone), with or without ``momentum``.
     """
 
     def __init__(
