@@ -120,7 +120,8 @@ def solve(
     the finest resolution at this one load, docs/fixedpoint.md). None: 'network' and 'discrete' run
     the dual network where it applies, else the improved network where its setup exists;
     'fixed' the core's dual map for the pyramid, else the improved network, where the setup
-    exists in the compiled format; where it does not,
+    exists in the compiled format (the core's paraboloid dual map only with network='dual'); where
+    it does not,
     'network' runs the problem as given and 'discrete' and 'fixed' the tuned network, said in the
     message.
 
@@ -378,7 +379,10 @@ def _fixed(problem, options):
     """The default of method 'fixed': the C core set up from the data and the envelope, rails and
     envelope test included, where that setup exists in the compiled format: the dual map with
     momentum for the pyramid (Q = d I, q = 0), else the improved network; else scaled and stepped
-    at the reference optimum, saying why."""
+    at the reference optimum, saying why. The paraboloid's dual map in the core runs only when asked
+    for (``network='dual'``): its envelope bounds are loose, so it is refused on most grasps and
+    resolves the forces to about 1e-4 where the tuned setup reaches 1e-7 (docs/fixedpoint.md)."""
+    from circuit.friction import Pyramid
     from fixedpoint.binding import COMPILED_FRAC_BITS
     from fixedpoint.constants import check_supported
     from fixedpoint.qformat import FormatError
@@ -387,6 +391,8 @@ def _fixed(problem, options):
         check_supported(problem, COMPILED_FRAC_BITS)
     except FormatError as err:
         raise ProblemError(str(err)) from None
+    if not isinstance(problem.friction, Pyramid):  # the paraboloid's dual core: --network dual
+        return _primal_fixed(problem, options)
     return _dual_first(_dual_fixed, _primal_fixed, problem, options)
 
 

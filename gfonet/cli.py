@@ -23,6 +23,7 @@ import numpy as np
 
 from circuit import limits
 from circuit.errors import GfonetError, InputError
+from circuit.friction import Pyramid
 from circuit.problem import ProblemError, load_problem, paper_example
 from gfonet import output
 from gfonet.api import METHODS, NETWORK_CHOICES, check_network_choice, solve
@@ -245,9 +246,9 @@ def cmd_codegen(args):
 
 def _generated(problem, args):
     """(the generated code, which network it holds, why the setups from the envelope were refused
-    or ""): ``--network`` as given; by default the dual map with momentum (the pyramid), else the
+    or ""): ``--network`` as given; by default the dual map with momentum for the pyramid, else the
     improved network from the envelope, else the paper's network scaled and stepped at the
-    reference optimum."""
+    reference optimum (the paraboloid's dual map only when asked for: see gfonet.api._fixed)."""
     from fixedpoint.codegen import generate
     from fixedpoint.core import default_momentum
     from fixedpoint.qformat import FormatError
@@ -256,7 +257,7 @@ def _generated(problem, args):
     if args.network == "tuned":
         return generate(problem, args.frac_bits, args.name), "paper network tuned at the optimum", ""
     dual_refusal = ""
-    if args.network in (None, "dual"):
+    if args.network == "dual" or (args.network is None and isinstance(problem.friction, Pyramid)):
         momentum = args.momentum is not False
         try:
             code = generate(problem, args.frac_bits, args.name, network="dual", momentum=momentum)

@@ -68,6 +68,7 @@ REAL_SETUPS = (
     ("pyramid:20", "improved", True),
     ("pyramid:20", "dual", False),
     ("pyramid:20", "dual", True),
+    ("paraboloid", "dual", True),
 )
 REAL_TARGETS = ("m4", "rv32")
 REAL_SEED, REAL_MU, REAL_RADIUS, REAL_MASS, GRAVITY = 20261215, 0.6, 0.05, 1.0, 9.81
@@ -541,7 +542,7 @@ def render_real(real) -> list[str]:
         f"4 fingertips on a {REAL_RADIUS * 100:.0f} cm sphere (seeded, mu = {REAL_MU}) holding {REAL_MASS:g} kg "
         "against gravity, m = 4, with the constants and steps `fixedpoint.constants.prepare` chooses",
         "(model name alone), or set up from the design envelope alone (`prepare_from_envelope`, rails",
-        "included: `/improved`; the pyramid's dual map, `fixedpoint.dual_setup.design_dual`: `/dual`),",
+        "included: `/improved`; the dual map (pyramid and paraboloid), `fixedpoint.dual_setup.design_dual`: `/dual`),",
         "with the core's momentum (`+momentum`, docs/fixedpoint.md) (Q7.24). Cold: one gfo_run from the",
         f"cold start to the convergence test (tolerance = `deadband`), at most {COLD_CAP} steps. Warm tick:",
         f"the load turned by {TICK_DEGREES:g} degree, from the converged state, as many steps as the bit-true",

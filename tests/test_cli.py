@@ -410,12 +410,12 @@ def test_codegen_defaults_to_the_envelope_setup_with_momentum_and_falls_back_say
     assert main(["codegen", str(problem_file), "--out", str(tmp_path / "improved"), "--network", "improved"]) == 0
     assert "improved network with momentum" in capsys.readouterr().out
     assert ".model = GFO_PYRAMID," in (tmp_path / "improved" / "grasp_problem.h").read_text()
-    # the paper's paraboloid example: no dual map in the core for the paraboloid, and it cannot
-    # hold every load of its default envelope: the tuned setup
+    # the paper's paraboloid example: the core's paraboloid dual map runs only when asked for, and it
+    # cannot hold every load of its default envelope: the tuned setup
     assert main(["codegen", str(paper_file), "--out", str(tmp_path / "paper")]) == 0
     out, err = capsys.readouterr()
     assert "paper network tuned at the optimum" in out
-    assert "refused (the dual network's: friction" in err and "the improved network's: envelope" in err
+    assert "refused (the improved network's: envelope" in err  # the paraboloid's dual core: --network dual
     assert ".envelope" not in (tmp_path / "paper" / "grasp_problem.h").read_text()
 
 

@@ -184,7 +184,9 @@ def test_the_fixed_point_solver_names_the_core_limits():
 def test_the_network_refuses_what_it_cannot_finish():
     d = _ring(8, "pyramid:20")  # 3 x 8 + 160 + 6 = 190 integrators
     problem = problem_from_dict(d)
-    assert "at most 150 integrators" in refused(lambda: solve(problem, method="network"), "method")
+    primal = lambda: solve(problem, method="network", network="improved")  # noqa: E731
+    assert "at most 150 integrators" in refused(primal, "method")
+    assert solve(problem, method="network").status == "solved"  # the dual network: six integrators
     sticky = problem_from_dict({**_ring(3), "contacts": [{**c, "mu": 100.0} for c in _ring(3)["contacts"]]})
     assert "mu in [0.01, 10]" in refused(lambda: solve(sticky, method="network"), "method")
     assert "mu in [0.01, 10]" in refused(lambda: solve(sticky, method="discrete"), "method")
