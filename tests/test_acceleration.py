@@ -177,7 +177,9 @@ def test_momentum_refuses_the_cone_by_name():
 def test_solve_refuses_momentum_for_other_methods_by_name():
     problem, _, _ = _designed_grasp("pyramid:20", seed=11)
     with pytest.raises(InputError, match="momentum"):
-        gfonet.solve(problem, method="network", momentum=True)
+        gfonet.solve(problem, method="reference", momentum=True)
+    with pytest.raises(InputError, match="momentum"):  # continuous time: the dual network's only
+        gfonet.solve(problem, method="network", network="improved", momentum=True)
     with pytest.raises(InputTypeError, match="momentum"):
         gfonet.solve(problem, method="discrete", network="improved", momentum="yes")
 
