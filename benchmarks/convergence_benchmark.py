@@ -306,6 +306,9 @@ def _converged(values) -> str:
     return f"{100 * ok / len(values):.0f}%" if values else "-"
 
 
+ENVELOPE_DESIGNS = ("paper", "improved", "momentum")  # the grasp table's rows set up by ``design``
+
+
 def grasp_table(rows_by_cell) -> list[str]:
     lines = [
         "| model | m | grasps (drawn) | envelope not holdable | network | no design (holdable) | converged |"
@@ -315,9 +318,10 @@ def grasp_table(rows_by_cell) -> list[str]:
     for (friction, m), (rows, drawn) in rows_by_cell.items():
         unholdable = sum(not r["holdable"] for r in rows)
         for network in ("tuned", "paper", "improved", "momentum", "dual", "dual plain"):
-            missing = sum(network != "tuned" and r.get("no_design", False) for r in rows)
-            refused = sum(network != "tuned" and r.get("no_design", False) and r["holdable"] for r in rows)
-            values = [r[network] for r in rows if network == "tuned" or not r.get("no_design", False)]
+            designed = network in ENVELOPE_DESIGNS  # the others need no envelope design
+            missing = sum(designed and r.get("no_design", False) for r in rows)
+            refused = sum(designed and r.get("no_design", False) and r["holdable"] for r in rows)
+            values = [r[network] for r in rows if not (designed and r.get("no_design", False))]
             med, p95, top = _stats(values)
             setups = [r[f"setup_{network}"] for r in rows if np.isfinite(r[f"setup_{network}"])]
             setup = f"{np.median(setups) * 1e3:.1f}" if setups else "-"
