@@ -257,11 +257,13 @@ def run_dual_map(
 
 
 # The second-order circuit's damping per time constant (``settle_dual(momentum=True)``). The
-# whitened gradient is 1-Lipschitz, so this is scale-free. On 20 seeded grasps of m = 3 and 4
-# (paraboloid and pyramid:20, 5 of each model and m) 0.05 reached a force error of 1e-6 in 30 to 810
-# time constants, 0.2 in 33 to 4,500 and 1.0 in 29 to more than 20,000 (the first-order circuit
-# alike); with the restart a light damping loses nothing on the easy grasps.
-DAMPING = 0.05
+# whitened gradient is 1-Lipschitz, so this is scale-free. With the restart the damping can be
+# light: on 60 seeded grasps (paraboloid and pyramid:20, 5 per m = 3 to 30) 0.002, 0.005, 0.02 and
+# 0.05 all settled every one within 630 to 1,270 time constants, but on a paraboloid grasp whose
+# optimum is 13 times its load (docs/performance.md's m = 4 cell) 0.05 was still at a force error of
+# 1e-3 after 20,000, 0.01 settled at 20,000, 0.005 within 10,230 and 0.002 within 5,110; damping 1
+# is about the first-order circuit (29 to more than 20,000 on 20 of the grasps).
+DAMPING = 0.002
 RESTARTS_PER_CHUNK = 100_000  # a bound on the restart events one chunk may hold (never reached)
 
 
