@@ -128,6 +128,23 @@ def project_cone(v: np.ndarray, mu: np.ndarray) -> np.ndarray:
     return np.where((rho <= mu * s)[..., None], v, x)
 
 
+# The paraboloid is not a cone: a tangential load T needs a normal force T^2 / mu, so the optimum,
+# and the duals the map must climb to, grow like (force scale)^2 / mu while each step moves them by
+# about the force scale. Beyond this ratio force_scale / mu (N over the coefficient, the paraboloid's
+# own units) the map needs of the order of that many steps: on the paper's example at 1e6 N (ratio
+# 1.7e6) it was still at residual 0.97 after 20,000 steps, and at 1e3 N (ratio 1.7e3) its map and
+# circuit took more than 10 s. The benchmark's real grasps (at most 3 kg, mu >= 0.3) stay below 100.
+PARABOLOID_DUAL_RATIO = 300.0
+
+
+def paraboloid_ratio(problem: GraspProblem) -> float:
+    """force_scale / min(mu) of a paraboloid problem (0 for the cone models): compare with
+    PARABOLOID_DUAL_RATIO."""
+    if not isinstance(problem.friction, Paraboloid):
+        return 0.0
+    return problem.force_scale / float(np.min(problem.mu))
+
+
 def _objective_scale(problem: GraspProblem) -> float:
     """sqrt(d) for Q = d I and q = 0, the objectives the dual network solves; else a ProblemError."""
     d = float(problem.Q[0, 0])

@@ -283,8 +283,17 @@ def _network(problem, options):
 
 def _dual_first(dual_runner, primal_runner, problem, options):
     """``dual_runner`` where the dual network applies, else ``primal_runner``, saying why the dual
-    network was refused."""
+    network was refused (by default also a paraboloid whose load is so large against mu that the
+    dual network would climb for that many steps, circuit.dual_network.PARABOLOID_DUAL_RATIO)."""
+    from circuit.dual_network import PARABOLOID_DUAL_RATIO, paraboloid_ratio
+
     try:
+        ratio = paraboloid_ratio(problem)
+        if ratio > PARABOLOID_DUAL_RATIO:
+            raise ProblemError(
+                f"friction: the paraboloid's load over mu is {ratio:.3g} N, above {PARABOLOID_DUAL_RATIO:g}: "
+                "its optimum grows with the load's square and the dual network would climb for as many steps"
+            )
         return dual_runner(problem, options)
     except ProblemError as err:
         if options.momentum and primal_runner is _primal_network:

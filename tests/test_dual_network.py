@@ -291,3 +291,14 @@ def test_solve_refuses_the_dual_network_where_it_does_not_run():
         gfonet.solve(plate, method="reference", network="dual")
     with pytest.raises(InputError, match="^momentum:"):  # the primal circuit has no second order
         gfonet.solve(plate, method="network", network="improved", momentum=True)
+
+
+def test_solve_leaves_a_paraboloid_loaded_far_beyond_mu_to_the_primal_networks():
+    """At 1e3 N on mu = 0.6 the paraboloid's optimum needs normal forces near 1e6 N: the dual
+    network would climb for thousands of steps (circuit.dual_network.PARABOLOID_DUAL_RATIO)."""
+    heavy = fingers_underneath([0.3, 0, -1e3, 0, 0.01, 0]).with_friction("paraboloid")
+    result = gfonet.solve(heavy, method="discrete")
+    assert result.diagnostics.get("network") != "dual"
+    assert "dual network's setup was refused: friction" in result.message
+    asked = gfonet.solve(heavy, method="discrete", network="dual")  # asked for, it runs (a pure squeeze)
+    assert asked.status == "solved" and asked.diagnostics["network"] == "dual"
