@@ -28,7 +28,7 @@ from fixedpoint.constants import FixedPointProblem, prepare_setup, problem_array
 from fixedpoint.core import DEFAULT_MAX_STEPS, deadband
 from fixedpoint.core_facts import PARABOLOID, PARABOLOID_DUAL, PYRAMID, PYRAMID_DUAL
 from fixedpoint.dual_model import DualFixedProblem
-from fixedpoint.dual_setup import DualSetup, design_dual
+from fixedpoint.dual_setup import DualSetup
 from fixedpoint.envelope_units import NO_LIMITS, CoreLimits
 from fixedpoint.qformat import DEFAULT_FRAC_BITS, FormatError
 from fixedpoint.scaling import ScaledSetup, Scaling
@@ -289,13 +289,7 @@ def generate(
     format that fits) or ``name`` is not a usable identifier."""
     if not isinstance(name, str) or not _IDENTIFIER.fullmatch(name) or name.startswith("gfo"):
         raise FormatError(f"name: expected a lower-case C identifier not starting with 'gfo', got {name!r}")
-    setup: ScaledSetup | DualSetup
-    fixed: FixedPointProblem | DualFixedProblem
-    if network == "dual":
-        setup = design_dual(physical, frac_bits, momentum)
-        fixed = setup.fixed
-    else:
-        setup, fixed = prepare_setup(physical, frac_bits, u_star, network, momentum)
+    setup, fixed = prepare_setup(physical, frac_bits, u_star, network, momentum)
     tolerance = deadband(fixed)
     files = {
         f"{name}_problem.h": _header(physical, setup, fixed, tolerance, name),

@@ -14,6 +14,7 @@ signal values whatever can overflow an accumulator.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,10 @@ from circuit.problem import GraspProblem
 from fixedpoint.core_facts import ACC_LIMIT, PARABOLOID, PYRAMID
 from fixedpoint.qformat import MIN_FRAC_BITS, Q_MAX, FormatError, QFormat, round_shift
 from fixedpoint.scaling import ScaledSetup, design_for_format, optimum_state, scale_for_format
+
+if TYPE_CHECKING:  # the dual map's setup builds on this module
+    from fixedpoint.dual_model import DualFixedProblem
+    from fixedpoint.dual_setup import DualSetup
 
 
 @dataclass(frozen=True)
@@ -253,12 +258,17 @@ def prepare_from_envelope(
 
 def prepare_setup(
     physical: GraspProblem, frac_bits: int, u_star=None, network: str | None = None, momentum: bool = False
-) -> tuple[ScaledSetup, FixedPointProblem]:
+) -> tuple[ScaledSetup | DualSetup, FixedPointProblem | DualFixedProblem]:
     """The core's setup: ``prepare`` (scaled and stepped at the optimum, ``u_star`` or the
-    reference solver's) when ``network`` is None, else ``prepare_from_envelope``; the core's
-    momentum needs a network set up from the envelope."""
+    reference solver's) when ``network`` is None, the dual map's ``design_dual`` for 'dual', else
+    ``prepare_from_envelope``; the core's momentum needs a network set up from the envelope."""
+    from fixedpoint.dual_setup import design_dual  # it builds on this module (see the imports)
+
     if momentum and network is None:
         raise InputError("momentum: the core's momentum needs a network set up from the envelope (network=...)")
     if network is None:
         return prepare(physical, frac_bits, u_star)
+    if network == "dual":
+        dual = design_dual(physical, frac_bits, momentum)
+        return dual, dual.fixed
     return prepare_from_envelope(physical, frac_bits, network, momentum)

@@ -22,7 +22,7 @@ from circuit.problem import GraspProblem
 from fixedpoint.binding import COMPILED_FRAC_BITS, MAX_CONTACTS, CCore, check_compiled_format, lib
 from fixedpoint.constants import FixedPointProblem, prepare_setup
 from fixedpoint.dual_model import DualFixedProblem
-from fixedpoint.dual_setup import DualSetup, design_dual
+from fixedpoint.dual_setup import DualSetup
 from fixedpoint.scaling import ScaledSetup
 
 DEFAULT_MAX_STEPS = 100_000
@@ -122,11 +122,7 @@ class FixedPointSolver:
         check_compiled_format(frac_bits)
         self.setup: ScaledSetup | DualSetup
         self.fixed: FixedPointProblem | DualFixedProblem
-        if network == "dual":
-            self.setup = design_dual(problem, frac_bits, momentum)
-            self.fixed = self.setup.fixed
-        else:
-            self.setup, self.fixed = prepare_setup(problem, frac_bits, u_star, network, momentum)
+        self.setup, self.fixed = prepare_setup(problem, frac_bits, u_star, network, momentum)
         self.core = CCore(self.fixed, self.setup.limits)
         self.tolerance = deadband(self.fixed) if tolerance is None else int(tolerance)
         self.set_wrench(problem.wrench)

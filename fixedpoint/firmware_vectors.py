@@ -166,12 +166,12 @@ def _momentum_case(rng) -> Case:
     )
 
 
-def _dual_case(rng) -> Case:
-    """A seeded 4-contact pyramid:8 grasp on the core's dual map with momentum, set up from its
-    envelope (rail_z and the envelope test): the design load, 3 times it, the design load again,
-    then a run to the convergence test."""
+def _dual_case(rng, friction: str, name: str, what: str) -> Case:
+    """A seeded 4-contact grasp on the core's dual map with momentum, set up from its envelope (the
+    first draw the setup holds; rail_z and the envelope test): the design load, 3 times it, the
+    design load again, then a run to the convergence test. ``what`` says which map, for the text."""
     while True:
-        physical = real_grasp(rng, 4, "pyramid:8", "box")
+        physical = real_grasp(rng, 4, friction, "box")
         try:
             setup = design_dual(physical, FRAC_BITS, momentum=True)
         except (FormatError, ProblemError):
@@ -182,40 +182,9 @@ def _dual_case(rng) -> Case:
         setup.scaling.wrench(np.stack([physical.wrench, 3 * physical.wrench, physical.wrench]))
     )
     return Case(
-        "grasp4_dual",
-        "a seeded 4-contact pyramid:8 grasp on the dual map with momentum, rail_z and an envelope (envelope "
+        name,
+        f"a seeded 4-contact {friction} grasp on {what} with momentum, rail_z and an envelope (envelope "
         "setup): the design load, 3 times it, then the design load again",
-        fixed,
-        rows,
-        60,
-        40,
-        3000,
-        deadband(fixed),
-        setup.scaling.force,
-        setup.scaling.length,
-        setup.limits,
-    )
-
-
-def _paraboloid_dual_case(rng) -> Case:
-    """A seeded 4-contact paraboloid grasp on the core's paraboloid dual map with momentum, set up
-    from its envelope (the first draw whose envelope the setup holds): the design load, 3 times it,
-    the design load again, then a run to the convergence test."""
-    while True:
-        physical = real_grasp(rng, 4, "paraboloid", "box")
-        try:
-            setup = design_dual(physical, FRAC_BITS, momentum=True)
-        except (FormatError, ProblemError):
-            continue
-        break
-    fixed = setup.fixed
-    rows = fixed.format.quantise(
-        setup.scaling.wrench(np.stack([physical.wrench, 3 * physical.wrench, physical.wrench]))
-    )
-    return Case(
-        "grasp4_paraboloid_dual",
-        "a seeded 4-contact paraboloid grasp on the paraboloid's dual map with momentum, rail_z and an "
-        "envelope (envelope setup): the design load, 3 times it, then the design load again",
         fixed,
         rows,
         60,
@@ -323,8 +292,10 @@ def build_cases() -> list[Case]:
         )
     )
     cases.append(_momentum_case(np.random.default_rng(SEED + 1)))  # its own draws: the others stay as they were
-    cases.append(_dual_case(np.random.default_rng(SEED + 2)))
-    cases.append(_paraboloid_dual_case(np.random.default_rng(SEED + 3)))
+    cases.append(_dual_case(np.random.default_rng(SEED + 2), "pyramid:8", "grasp4_dual", "the dual map"))
+    cases.append(
+        _dual_case(np.random.default_rng(SEED + 3), "paraboloid", "grasp4_paraboloid_dual", "the paraboloid's dual map")
+    )
     return cases
 
 

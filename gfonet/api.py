@@ -391,7 +391,6 @@ def _fixed(problem, options):
     at the reference optimum, saying why. The paraboloid's dual map in the core runs only when asked
     for (``network='dual'``): its envelope bounds are loose, so it is refused on most grasps and
     resolves the forces to about 1e-4 where the tuned setup reaches 1e-7 (docs/fixedpoint.md)."""
-    from circuit.friction import Pyramid
     from fixedpoint.binding import COMPILED_FRAC_BITS
     from fixedpoint.constants import check_supported
     from fixedpoint.qformat import FormatError
@@ -400,9 +399,17 @@ def _fixed(problem, options):
         check_supported(problem, COMPILED_FRAC_BITS)
     except FormatError as err:
         raise ProblemError(str(err)) from None
-    if not isinstance(problem.friction, Pyramid):  # the paraboloid's dual core: --network dual
+    if not core_dual_by_default(problem):
         return _primal_fixed(problem, options)
     return _dual_first(_dual_fixed, _primal_fixed, problem, options)
+
+
+def core_dual_by_default(problem: GraspProblem) -> bool:
+    """Whether the C core's default setup (method 'fixed', codegen) tries the dual map first: for
+    the pyramid; the paraboloid's dual core runs only with network='dual' (see ``_fixed``)."""
+    from circuit.friction import Pyramid
+
+    return isinstance(problem.friction, Pyramid)
 
 
 def _primal_fixed(problem, options):

@@ -23,10 +23,9 @@ import numpy as np
 
 from circuit import limits
 from circuit.errors import GfonetError, InputError
-from circuit.friction import Pyramid
 from circuit.problem import ProblemError, load_problem, paper_example
 from gfonet import output
-from gfonet.api import METHODS, NETWORK_CHOICES, check_network_choice, solve
+from gfonet.api import METHODS, NETWORK_CHOICES, check_network_choice, core_dual_by_default, solve
 
 EXIT_SOLVED, EXIT_NOT_SOLVED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -257,7 +256,7 @@ def _generated(problem, args):
     if args.network == "tuned":
         return generate(problem, args.frac_bits, args.name), "paper network tuned at the optimum", ""
     dual_refusal = ""
-    if args.network == "dual" or (args.network is None and isinstance(problem.friction, Pyramid)):
+    if args.network == "dual" or (args.network is None and core_dual_by_default(problem)):
         momentum = args.momentum is not False
         try:
             code = generate(problem, args.frac_bits, args.name, network="dual", momentum=momentum)

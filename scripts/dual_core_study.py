@@ -12,7 +12,7 @@ refuses a grasp (no squeeze, a constant that does not fit) is counted as refused
 
 Then a control loop on the first three m = 4 grasps every setup accepts: the load turns by 2
 degrees per tick about the vertical, x3 for the second sixth of the ticks from a third on, x1/3
-from two thirds on, nominal at the end (benchmarks/convergence_benchmark.control_loop's schedule);
+from two thirds on, nominal at the end (benchmarks/convergence_benchmark.loop_loads);
 per tick set_wrench (the state kept: a warm start) and steps until the forces are within LOOP_TOL
 of the tick's reference optimum or the core's convergence test passes (benchmarks'
 ``_tick``): steps per tick median / max, the ticks that ended (by the core's test) above LOOP_TOL,
@@ -29,9 +29,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.convergence_benchmark import LOOP_TOL, _tick, draw_grasps, relative  # noqa: E402
+from benchmarks.convergence_benchmark import LOOP_TOL, _tick, draw_grasps, loop_loads, relative  # noqa: E402
 from circuit.problem import ProblemError  # noqa: E402
-from circuit.reference import ReferenceSolverError, reference_solve  # noqa: E402
 from fixedpoint.core import FixedPointSolver  # noqa: E402
 from fixedpoint.qformat import FormatError  # noqa: E402
 
@@ -90,19 +89,10 @@ def loop_run(problem, setup: str, ticks: int):
         return None
     solver.solve(MAX_STEPS)
     out = []
-    for tick in range(ticks):
-        angle = np.radians(2.0 * tick)
-        turn = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
-        factor = 3.0 if ticks // 3 <= tick < ticks // 2 else 1 / 3 if 2 * ticks // 3 <= tick < 5 * ticks // 6 else 1.0
-        wrench = factor * np.concatenate([turn @ problem.wrench[:3], turn @ problem.wrench[3:]])
-        try:
-            truth = reference_solve(problem.with_wrench(wrench))
-        except ReferenceSolverError:
-            continue
-        if truth.success:
-            solver.set_wrench(wrench)
-            steps, error, _ = _tick(solver, truth.x)
-            out.append((steps, error))
+    for wrench, truth in loop_loads(problem, ticks):
+        solver.set_wrench(wrench)
+        steps, error, _ = _tick(solver, truth)
+        out.append((steps, error))
     return out
 
 

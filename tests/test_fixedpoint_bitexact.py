@@ -16,6 +16,7 @@ from circuit.testing import resistible_grasps
 from fixedpoint.binding import COMPILED_FRAC_BITS, CCore
 from fixedpoint.constants import prepare
 from fixedpoint.core import deadband
+from fixedpoint.dual_model import DualBitTrueModel, DualFixedProblem
 from fixedpoint.envelope_units import NO_LIMITS
 from fixedpoint.model import BitTrueModel
 from fixedpoint.qformat import Q_MAX
@@ -40,8 +41,10 @@ def paper_fixed(request):
 
 
 def assert_lockstep(fixed, wrench, steps, state=None, limits=NO_LIMITS):
-    """Step the core and the model side by side; compare state, saturations, clamps and residual."""
-    core, model = CCore(fixed, limits), BitTrueModel(fixed, limits)
+    """Step the core and the model side by side; compare state, saturations, clamps and residual.
+    The model is the bit-true model of the constants' map (the dual maps' for DualFixedProblem)."""
+    bit_true = DualBitTrueModel if isinstance(fixed, DualFixedProblem) else BitTrueModel
+    core, model = CCore(fixed, limits), bit_true(fixed, limits)
     core.set_wrench(wrench)
     model.set_wrench(wrench)
     if state is not None:

@@ -13,6 +13,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from test_cli import compile_and_run
+from test_fixedpoint_bitexact import assert_lockstep
 
 from circuit.dual_network import project_pyramid
 from circuit.errors import InputError
@@ -45,31 +46,13 @@ def _real(seed: int, m: int):
             return problem, ref
 
 
-def assert_dual_lockstep(fixed, wrench, steps, limits=NO_LIMITS, state=None):
-    """Step the core and the model side by side; compare state, saturations, clamps and residual."""
-    core, model = CCore(fixed, limits), DualBitTrueModel(fixed, limits)
-    core.set_wrench(wrench)
-    model.set_wrench(wrench)
-    if state is not None:
-        core.state = state
-        model.state = state
-    saturations = 0
-    for k in range(steps):
-        info = core.run(1, 0)
-        clips, clamps, largest = model.step()
-        assert np.array_equal(core.state, model.state[0]), f"states differ after step {k + 1}"
-        assert (info.saturations, info.clamps, info.last_residual) == (clips[0], clamps[0], largest[0]), k + 1
-        saturations += info.saturations
-    return core, saturations
-
-
 @pytest.mark.parametrize("m", [3, 4, 8, 16])
 @pytest.mark.parametrize("momentum", [False, True])
 def test_real_grasps_every_step(m, momentum):
     problem, _ = _real(100 + m, m)
     setup = design_dual(problem, F, momentum)
     wrench = setup.fixed.format.quantise(setup.scaling.wrench(problem.wrench))
-    core, saturations = assert_dual_lockstep(setup.fixed, wrench, 300, setup.limits)
+    core, saturations = assert_lockstep(setup.fixed, wrench, 300, limits=setup.limits)
     assert saturations == 0 and np.any(core.forces != 0)
 
 
@@ -88,7 +71,7 @@ def test_random_states_over_the_whole_range(momentum):
         limits = NO_LIMITS if rail is None else CoreLimits(np.zeros(0, np.int64), rail)
         if rail is not None:
             state[-6:] = np.clip(state[-6:], -rail, rail)
-        assert_dual_lockstep(fixed, wrench, 3, limits, state)
+        assert_lockstep(fixed, wrench, 3, state, limits)
 
 
 def test_the_integer_projection_is_the_float_one():

@@ -14,7 +14,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from test_cli import compile_and_run
-from test_fixedpoint_dual import assert_dual_lockstep
+from test_fixedpoint_bitexact import assert_lockstep
 
 from circuit.dual_network import project_paraboloid
 from circuit.grasps import real_grasp
@@ -55,7 +55,7 @@ def test_real_grasps_every_step(m, momentum):
     setup = design_dual(problem, F, momentum)
     assert setup.fixed.model == 4 and setup.fixed.facets == 0
     wrench = setup.fixed.format.quantise(setup.scaling.wrench(problem.wrench))
-    core, saturations = assert_dual_lockstep(setup.fixed, wrench, 200, setup.limits)
+    core, saturations = assert_lockstep(setup.fixed, wrench, 200, limits=setup.limits)
     assert saturations == 0 and np.any(core.forces != 0)
 
 
@@ -74,7 +74,7 @@ def test_random_states_over_the_whole_range(momentum):
         limits = NO_LIMITS if rail is None else CoreLimits(np.zeros(0, np.int64), rail)
         if rail is not None:
             state[-6:] = np.clip(state[-6:], -rail, rail)
-        assert_dual_lockstep(replace(fixed, mu=mu), wrench, 3, limits, state)
+        assert_lockstep(replace(fixed, mu=mu), wrench, 3, state, limits)
 
 
 def test_the_integer_projection_is_the_float_one():
