@@ -5,11 +5,13 @@ import math
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 from support import PAPER_MU, PAPER_NORMAL, PAPER_T, integrate_to_rest
 
 from circuit.diagram import fig1_diagram
 from circuit.hardware import tolerance
 from circuit.hardware.components import Scaling, design, nominal_parts, opamp_nonideal
+from circuit.hardware.real_grasps import real_grasps
 from circuit.hardware.tolerance import (
     IDEAL_PARTS,
     Tolerances,
@@ -153,3 +155,81 @@ def test_the_batched_circuit_is_the_block_diagram(friction):
     u[:8] *= 0.05  # half of them well inside the rails
     expected = np.clip(generic.rhs(u), -slew, slew)
     np.testing.assert_allclose(batched.rhs(u), expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+
+
+def _follow(motion, path, times, every=1):
+    """Feed ``tolerance._Motion`` one circuit's forces path(t) every ``every`` steps (1: as
+    ``_integrate`` does), checking every 5 steps; the check times at which it calls it settled."""
+    settled_at = []
+    for k, t in enumerate(times, start=1):
+        state = np.zeros((1, motion.d.problem.state_size))
+        state[0, : 3 * motion.d.problem.m] = path(t)
+        if k % every == 0:
+            motion.step(state)
+        if k % 5 == 0:
+            motion.check(t, np.array([0]))
+            if t >= tolerance.JUDGE_AFTER and motion.settled(np.array([0]))[0]:
+                settled_at.append(t)
+    return settled_at
+
+
+def test_remaining_motion_of_a_geometric_decay_and_of_an_oscillation(paper_design):
+    n_x = 3 * paper_design.problem.m
+    limit, away = np.full(n_x, 1.0 / math.sqrt(n_x)), np.eye(n_x)[0]  # |limit| = 1, one unit away at t = 0
+    times = np.arange(1.0, 4001.0)
+    slow = 400.0  # x(t) = limit + away exp(-t / slow): exp(-t / slow) still to go at t
+    decay = _follow(tolerance._Motion(paper_design, 1), lambda t: limit + away * math.exp(-t / slow), times)
+    # by hand: within 1e-3 once exp(-t / 400) <= 1e-3 (t >= 400 ln 1000 = 2763.1 RC), and the last
+    # tenth's move exp(-t / 400) (exp(t / 4000) - 1) <= 1e-3 too (t >= 2760.7 RC)
+    moved = brentq(lambda t: math.exp(-t / slow) * math.expm1(0.1 * t / slow) - 1e-3, 1000.0, 4000.0)
+    first = max(slow * math.log(1e3), moved)
+    assert decay and abs(decay[0] - first) <= 5.0  # the first check past it (path linear between checks)
+    assert decay == [t for t in times[4::5] if t >= decay[0]]  # and every check after
+
+    # a 1e-3 oscillation a little slower than the checks: seen only at the checks it is a slow
+    # swing that stops at its crest at 3000 RC, so it would look settled; followed at every step
+    # its path grows as fast in every window (ratio 1), so it never is
+    def ring(t):
+        return limit + 1e-3 * away * math.sin(2 * math.pi * t * (1 / 5 - 1 / 12000))
+
+    assert _follow(tolerance._Motion(paper_design, 1), ring, times, every=5)
+    assert _follow(tolerance._Motion(paper_design, 1), ring, times) == []
+
+
+def test_a_slow_circuit_is_settled_by_its_remaining_motion(monkeypatch):
+    # circuit 2 of these (the improved pyramid:6 network of the paper's grasp): at 4000 RC its rate
+    # is still above SETTLED_RATE; its forces' decay says it is within 1e-3 of its limit at about 2000 RC
+    d = design(paper_example("pyramid:6"), Scaling(friction_margin=0.1))
+    drawn = sample_parts(d, Tolerances(), 6, np.random.default_rng(7))
+    parts = tolerance._subset(drawn, [2])
+    u, settled, settle_time, _, _ = run_batch(d, parts)
+    assert settled[0] and tolerance.JUDGE_AFTER < settle_time[0] < tolerance.DEFAULT_MAX_TIME
+    rate = tolerance.BatchedCircuit(d.problem, opamp_nonideal(d, parts, rails=True), tolerance.slew_limit(d)).rhs(u)
+    assert np.linalg.norm(rate) / d.problem.force_scale > 1e3 * tolerance.SETTLED_RATE
+    # the same circuit alone, run 3 times as long by scipy's DOP853: where it ends is its limit
+    one = nominal_parts(d)
+    for name in vars(one):
+        value = np.asarray(getattr(drawn, name))
+        setattr(one, name, value[2] if value.ndim else value)
+    circuit = fig1_diagram(d.problem, lam=1.0, nonideal=opamp_nonideal(d, one, rails=True)).compile()
+    rest = integrate_to_rest(circuit, np.zeros(d.problem.state_size), 6000.0, rtol=1e-8, atol=1e-10)
+    n_x = 3 * d.problem.m
+    limit = d.forces(rest[:n_x])
+    assert np.linalg.norm(d.forces(u[0, :n_x]) - limit) <= tolerance.SETTLE_SHARE * np.linalg.norm(limit)
+    # by its rate alone it does not settle within DEFAULT_MAX_TIME
+    monkeypatch.setattr(tolerance, "JUDGE_AFTER", math.inf)
+    assert not run_batch(d, parts)[1][0]
+
+
+def test_circuits_that_keep_moving_are_not_settled():
+    # pyramid:20 real grasp #0 (its float network does not settle either): many circuits end with a
+    # rate above 1e-2 of the force scale per RC, some while their forces' path shrinks (the speed
+    # test is what keeps those unsettled)
+    d = design(real_grasps(50, 12, "pyramid:20")[0], Scaling(friction_margin=0.1))
+    parts = sample_parts(d, Tolerances(), 20, np.random.default_rng(0))
+    u, settled, _, diverged, _ = run_batch(d, parts)
+    generic = fig1_diagram(d.problem, lam=1.0, nonideal=opamp_nonideal(d, parts, rails=True)).compile()
+    speed = np.linalg.norm(np.clip(generic.rhs(u), -tolerance.slew_limit(d), tolerance.slew_limit(d)), axis=1)
+    moving = speed / d.problem.force_scale > 1e-2
+    assert moving.sum() >= 5 and not diverged.any()
+    assert not settled[moving].any()

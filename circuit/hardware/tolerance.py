@@ -6,8 +6,27 @@ random (``Tolerances``), turned into non-ideal Fig. 1 blocks by ``components.opa
 (``BatchedCircuit``: per-circuit weights, gains, leaks and offsets). The batch
 is integrated from zero (every capacitor discharged) with classical Runge-Kutta steps in the
 dimensionless time tau = lam t, so what is measured is what the circuit does: it settles or it
-does not. A circuit has settled when its rate |du/dtau| / force_scale is at most ``tol``; the
-time it first met that is its settling time (in time constants RC).
+does not. Every 5 time constants each circuit is checked; it has settled at the first check where
+
+- its rate |du/dtau| / force_scale is at most ``tol`` (SETTLED_RATE), or
+- from JUDGE_AFTER on, its remaining motion is small: the path its forces x (newtons,
+  ``Design.forces``) travelled, followed at every Runge-Kutta step, over the last WINDOW of the
+  elapsed time (d1) and the WINDOW before (d2) is a geometric decay r = d1 / d2 < 1 that leaves
+  d1 r / (1 - r) <= SETTLE_SHARE of the forces' size to go (``spice.remaining_motion``'s rule and
+  constants, on the path instead of the displacement, so that no oscillation between two checks
+  looks like rest); d1 itself is at most SETTLE_SHARE of that size; and the whole state's rate
+  now, over one more window, is at most SETTLE_SHARE of the size of x (so no integrator still
+  moves fast where the forces do not). Moves that do not shrink (r >= 1) are never settled.
+
+The windows are shares of the elapsed time (as for ``netlist --run``), so they grow with the run
+and outlast every mode faster than the one being extrapolated. A settled circuit is no longer
+integrated (the batch shrinks): its state at that check is kept, with no extrapolation to its
+limit, so one settled by its remaining motion is, by that estimate, within SETTLE_SHARE of its
+limit (force errors resolved to about 1e-3 relative, far below the 1e-2 .. 1e-1 the tolerances
+cause), one settled by its rate to about its rate times its slowest time constant. Its settling
+time (time constants RC) is that check's time: for the remaining motion an upper bound of when
+it came within SETTLE_SHARE of its limit, never below JUDGE_AFTER. A circuit that meets neither
+test by ``max_time`` has not settled.
 
 Measures, each against the ideal problem (the true G, the true load):
 
@@ -32,6 +51,7 @@ import numpy as np
 from circuit.diagram import fig1_diagram
 from circuit.hardware.components import Design, Parts, length_unit, network_line, nominal_parts, opamp_nonideal
 from circuit.hardware.parts import AD633, OPA4192
+from circuit.hardware.spice import SETTLE_SHARE, WINDOW
 from circuit.network import constraint_values, multiplier_pull, network_rhs
 from circuit.problem import ProblemError
 from circuit.reference import reference_solve
@@ -45,6 +65,12 @@ DIVERGED = 1e3  # a state this many times the optimum's largest value has run aw
 IDLE_SHARE = 0.02  # a contact with less force than this share of the force scale carries nothing (idle)
 RETRIES = 3  # a runaway circuit is run again with the step halved, this many times
 STEP_SAFETY = 1.5  # the step must stay stable for modes this much faster than the ideal circuit's
+# time constants before the remaining motion is judged: 94 % of the paper grasp's toleranced
+# circuits (10,000, the commands' 10 % margin; all of 500 without it) meet the rate test before
+# this and keep its finer resolution; the windows (0.1 of the elapsed time, >= 100 RC) then
+# outlast every mode but the slowest
+JUDGE_AFTER = 1000.0
+DROP_SHARE = 0.1  # the batch is recompiled without its finished circuits once they are this share of it
 
 
 @dataclass(frozen=True)
@@ -347,20 +373,87 @@ class BatchRun:
     ran_away: np.ndarray
 
 
+class _Motion:
+    """The path the forces of every circuit of an ``_integrate`` run have travelled (newtons,
+    ``Design.forces``, summed over every Runge-Kutta step, so no oscillation hides between two
+    checks), kept at each check, with the test of the module docstring on it."""
+
+    def __init__(self, d: Design, count: int) -> None:
+        self.d, self.n_x = d, 3 * d.problem.m
+        self.path = np.zeros(count)  # travelled so far, for the rows of the batch being integrated
+        self.forces = np.zeros((count, self.n_x))  # ... and where they are now (zero at the start)
+        self.times = [0.0]
+        self.paths = [np.zeros(count)]  # the path of every circuit at each check
+
+    def step(self, v: np.ndarray) -> None:
+        """Follow the batch's new states v (its rows as in the last ``keep``)."""
+        forces = self.d.forces(v[:, : self.n_x])
+        self.path += np.linalg.norm(forces - self.forces, axis=1)
+        self.forces = forces
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Only the batch's rows ``rows`` are integrated from now on."""
+        self.path, self.forces = self.path[rows], self.forces[rows]
+
+    def check(self, t: float, active: np.ndarray) -> None:
+        """Note the path at check time t (``active``: the circuits the batch's rows are); forget
+        the checks no window reaches any more (the windows start at (1 - 2 WINDOW) t, t grows)."""
+        path = self.paths[-1].copy()
+        path[active] = self.path
+        self.times.append(t)
+        self.paths.append(path)
+        while self.times[1] <= (1 - 2 * WINDOW) * t:
+            del self.times[0], self.paths[0]
+
+    def _path_at(self, t: float, active: np.ndarray) -> np.ndarray:
+        times = np.asarray(self.times)  # between two checks the path is taken as linear
+        j = min(max(int(np.searchsorted(times, t, side="right")) - 1, 0), len(times) - 2)
+        w = (t - times[j]) / (times[j + 1] - times[j])
+        return (1 - w) * self.paths[j][active] + w * self.paths[j + 1][active]
+
+    def settled(self, active: np.ndarray) -> np.ndarray:
+        """Which of the batch's rows have at most SETTLE_SHARE of their forces' size to go and
+        moved by at most that in the last window (module docstring)."""
+        t = self.times[-1]
+        before, middle = (self._path_at(t * (1 - k * WINDOW), active) for k in (2, 1))
+        d2, d1 = middle - before, self.path - middle
+        share = SETTLE_SHARE * np.linalg.norm(self.forces, axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(d2 > 0, d1 / d2, np.inf)
+            left = np.where(ratio < 1, d1 * ratio / (1 - ratio), np.inf)
+        return (left <= share) & (d1 <= share)
+
+
+def _slowing(motion: _Motion, active: np.ndarray, v: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """The remaining-motion test (module docstring) on the batch's rows: from JUDGE_AFTER on, the
+    forces' path says they are within SETTLE_SHARE of their limit, and the whole state's speed
+    |du/dtau| now, over one more window, is at most SETTLE_SHARE of the size of x (both in the
+    network's units, as for the rate test)."""
+    t = motion.times[-1]
+    if t < JUDGE_AFTER:
+        return np.zeros(len(active), dtype=bool)
+    ahead = speed * WINDOW * t <= SETTLE_SHARE * np.linalg.norm(v[:, : motion.n_x], axis=1)
+    return ahead & motion.settled(active)
+
+
 def _integrate(d: Design, parts: Parts, index: np.ndarray, how: Integration, progress=None) -> BatchRun:
-    """RK4 from zero for the circuits ``index`` of the batch ``parts``. Once most circuits have
-    settled, the rest are recompiled as a smaller batch (a settled circuit stays where it is)."""
+    """RK4 from zero for the circuits ``index`` of the batch ``parts``, looking every 5 time
+    constants at each circuit's rate and remaining motion (module docstring). A circuit that
+    settled or ran away is finished: its state is kept from that check on, and once finished
+    circuits are DROP_SHARE of the batch (or one ran away) the rest are recompiled without them."""
     p = d.problem
     count = len(index)
     state_rail = d.scaling.rail / d.state_scale() * (1.0 - 1e-12)
     h = how.step
     steps = int(math.ceil(how.max_time / h))
-    check_every = max(1, int(round(5.0 / h)))  # look at the rates every 5 time constants
+    check_every = max(1, int(round(5.0 / h)))  # every 5 time constants
     report_every = max(1, steps // 10)
     u = np.zeros((count, p.state_size))
     settled = np.zeros(count, dtype=bool)
     settle_time = np.full(count, np.nan)
     ran_away = np.zeros(count, dtype=bool)
+    finished = np.zeros(count, dtype=bool)
+    motion = _Motion(d, count)
 
     def compiled(rows):
         return BatchedCircuit(p, opamp_nonideal(d, _subset(parts, index[rows]), rails=True), slew_limit(d))
@@ -371,30 +464,37 @@ def _integrate(d: Design, parts: Parts, index: np.ndarray, how: Integration, pro
     for k in range(1, steps + 1):
         with np.errstate(over="ignore", invalid="ignore"):
             v = _rk4_step(circuit, v, h)
+            motion.step(v)
         if k % check_every == 0 or k == steps or not np.all(np.isfinite(v)):
-            runaway = ~np.all(np.abs(v) <= how.bound, axis=1)  # NaN counts as runaway
+            over = ~np.all(np.abs(v) <= how.bound, axis=1)  # NaN counts as runaway
             if how.rails_suspect:
-                runaway |= np.any(np.abs(v) >= state_rail, axis=1)
+                over |= np.any(np.abs(v) >= state_rail, axis=1)
+            v = np.where(over[:, None], 0.0, v)
+            open_rows = ~finished[active]
+            runaway = over & open_rows
             ran_away[active[runaway]] = True
-            v = np.where(runaway[:, None], 0.0, v)
-            rate = np.linalg.norm(circuit.rhs(v), axis=1) / p.force_scale
-            now = (rate <= how.settle_tol) & ~runaway
+            motion.check(k * h, active)
+            speed = np.linalg.norm(circuit.rhs(v), axis=1)  # |du/dtau|
+            slowing = _slowing(motion, active, v, speed)
+            now = open_rows & ~over & ((speed <= how.settle_tol * p.force_scale) | slowing)
             settle_time[active[now]] = k * h
             settled[active[now]] = True
-            u[active] = v
-            done = now | runaway
-            if done.all():
+            u[active[now]] = v[now]
+            finished[active[now | runaway]] = True
+            if finished.all():
                 break
-            if runaway.any() or now.mean() > 0.5:  # drop settled and runaway circuits from the batch
-                active = active[~done]
+            done = finished[active]
+            if runaway.any() or done.mean() >= DROP_SHARE:
+                active, v = active[~done], v[~done]
+                motion.keep(~done)
                 circuit = compiled(active)
-                v = u[active]
         if progress is not None and k % report_every == 0:
             progress(
                 f"tolerance: {100 * k // steps}% of {how.max_time:g} RC (step {h:.3g} RC), "
                 f"{int(settled.sum())}/{count} settled"
             )
-    u[active] = v
+    still = ~finished[active]
+    u[active[still]] = v[still]
     return BatchRun(u, settled, settle_time, ran_away)
 
 
