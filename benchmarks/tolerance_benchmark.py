@@ -10,7 +10,7 @@ Prints one row per case: the network built, the time for ``--samples`` circuits 
 budget, the share settled, the 99th-percentile force error and the share holding under Coulomb.
 ``--old-samples N`` (default 1000; 0 skips it) also times N circuits through the generic block
 diagram (``fig1_diagram(...).compile()``, the Monte Carlo's right-hand side before
-``BatchedCircuit``) and N through ``BatchedCircuit``, and prints the ratio.
+``built_circuit.BatchedCircuit``) and N through ``BatchedCircuit``, and prints the ratio.
 """
 
 from __future__ import annotations

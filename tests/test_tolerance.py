@@ -9,7 +9,7 @@ from scipy.optimize import brentq
 from support import PAPER_MU, PAPER_NORMAL, PAPER_T, integrate_to_rest
 
 from circuit.diagram import fig1_diagram
-from circuit.hardware import tolerance
+from circuit.hardware import built_circuit, tolerance
 from circuit.hardware.components import Scaling, design, nominal_parts, opamp_nonideal
 from circuit.hardware.real_grasps import real_grasps
 from circuit.hardware.tolerance import (
@@ -147,9 +147,9 @@ def test_the_batched_circuit_is_the_block_diagram(friction):
     d = design(paper_example(friction))
     parts = sample_parts(d, Tolerances(), 16, np.random.default_rng(5))
     nonideal = opamp_nonideal(d, parts, rails=True)
-    slew = tolerance.slew_limit(d)
+    slew = built_circuit.slew_limit(d)
     generic = fig1_diagram(d.problem, lam=1.0, nonideal=nonideal).compile()
-    batched = tolerance.BatchedCircuit(d.problem, nonideal, slew)
+    batched = built_circuit.BatchedCircuit(d.problem, nonideal, slew)
     rail = d.scaling.rail / d.state_scale()
     u = np.random.default_rng(6).uniform(-1.2, 1.2, size=(16, d.problem.state_size)) * rail
     u[:8] *= 0.05  # half of them well inside the rails
@@ -204,7 +204,9 @@ def test_a_slow_circuit_is_settled_by_its_remaining_motion(monkeypatch):
     parts = tolerance._subset(drawn, [2])
     u, settled, settle_time, _, _ = run_batch(d, parts)
     assert settled[0] and tolerance.JUDGE_AFTER < settle_time[0] < tolerance.DEFAULT_MAX_TIME
-    rate = tolerance.BatchedCircuit(d.problem, opamp_nonideal(d, parts, rails=True), tolerance.slew_limit(d)).rhs(u)
+    rate = built_circuit.BatchedCircuit(
+        d.problem, opamp_nonideal(d, parts, rails=True), built_circuit.slew_limit(d)
+    ).rhs(u)
     assert np.linalg.norm(rate) / d.problem.force_scale > 1e3 * tolerance.SETTLED_RATE
     # the same circuit alone, run 3 times as long by scipy's DOP853: where it ends is its limit
     one = nominal_parts(d)
@@ -229,7 +231,7 @@ def test_circuits_that_keep_moving_are_not_settled():
     parts = sample_parts(d, Tolerances(), 20, np.random.default_rng(0))
     u, settled, _, diverged, _ = run_batch(d, parts)
     generic = fig1_diagram(d.problem, lam=1.0, nonideal=opamp_nonideal(d, parts, rails=True)).compile()
-    speed = np.linalg.norm(np.clip(generic.rhs(u), -tolerance.slew_limit(d), tolerance.slew_limit(d)), axis=1)
+    speed = np.linalg.norm(np.clip(generic.rhs(u), -built_circuit.slew_limit(d), built_circuit.slew_limit(d)), axis=1)
     moving = speed / d.problem.force_scale > 1e-2
     assert moving.sum() >= 5 and not diverged.any()
     assert not settled[moving].any()
