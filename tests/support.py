@@ -63,6 +63,20 @@ def integrate_to_rest(circuit, u0, duration: float, rtol: float, atol: float) ->
     return sol.y[:, -1]
 
 
+def built_circuit_at_rest(d, parts, duration: float, rtol: float, atol: float, rails: bool = False) -> np.ndarray:
+    """The final state of the op-amp circuit of design ``d`` built from ``parts`` (one circuit, no
+    batch axis; circuit.hardware.built_circuit) integrated from zero for ``duration`` time
+    constants by ``integrate_to_rest``."""
+    from types import SimpleNamespace
+
+    from circuit.hardware.built_circuit import BatchedCircuit
+    from circuit.hardware.components import opamp_nonideal
+
+    built = BatchedCircuit(d.problem, opamp_nonideal(d, parts.batch_of_one(), rails=rails), np.inf)
+    one = SimpleNamespace(rhs=lambda u, t: built.rhs(u[None])[0])
+    return integrate_to_rest(one, np.zeros(d.problem.state_size), duration, rtol=rtol, atol=atol)
+
+
 def random_start(made, rng) -> np.ndarray:
     """A state of a design's equivalent problem (circuit.preconditioning.Design) drawn uniformly
     inside its bounds on the optimum's signals: |x~| <= x_max, 0 <= y~ <= y_max, |z~| <= z_max."""

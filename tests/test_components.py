@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from circuit.diagram import fig1_diagram
+from circuit.hardware.built_circuit import BatchedCircuit
 from circuit.hardware.components import (
     FRICTION_MARGIN,
     Scaling,
@@ -27,7 +27,8 @@ from circuit.hardware.components import (
     processor_scales,
     rail_check,
 )
-from circuit.network import network_rhs
+from circuit.hardware.tolerance import IDEAL_PARTS, sample_parts
+from circuit.network import constraint_values, network_rhs
 from circuit.problem import ProblemError, paper_example
 from gfonet.hardware_cli import add_commands
 
@@ -63,35 +64,47 @@ def test_resistors_counted_by_hand_from_the_grasp_matrix():
     m = p.m
     nonzero_G = int(np.count_nonzero(np.abs(G) > 1e-12))
     # each x integrator: Q_ii, the grad_g processor and the non-zero column of G;
-    # each z integrator: the non-zero row of G and f_ext; each y integrator: the limiter and itself
-    integrator_inputs = 3 * m + 3 * m + nonzero_G + nonzero_G + 6 + 2 * p.n_g
+    # each z integrator: the non-zero row of G and f_ext; each y integrator: its clamp node
+    integrator_inputs = 3 * m + 3 * m + nonzero_G + nonzero_G + 6 + p.n_g
     # inverters: x_j when some G_rj < 0 (weight -G_rj > 0), z_r when some G_rj > 0
     inverted = [f"x{j + 1}" for j in range(3 * m) if np.any(G[:, j] < -1e-12)]
     inverted += [f"z{r + 1}" for r in range(6) if np.any(G[r] > 1e-12)]
     assert d.inverted == inverted
-    assert len(d.resistors) == integrator_inputs + 2 * len(inverted) + 3 * p.n_g
-    assert len(d.resistors) == 95 and len(inverted) == 11  # the paper's example, from the numbers above
-    # R0 / |gain|: the connection weights' gains are Q's and G's entries, every other input is unity
-    # (a = b = 1 V per unit here)
+    assert len(d.resistors) == integrator_inputs + 2 * len(inverted) + p.n_g  # and one Rs per clamp
+    assert len(d.resistors) == 86 and len(inverted) == 11  # the paper's example, from the numbers above
+    # R0 / |gain|: the connection weights' gains are Q's and G's entries, a clamp's Rs is R0 / 10
+    # (R0 = 45 kOhm leaves it above R_MIN), every other input is unity (a = b = 1 V per unit here)
     for r in d.resistors:
         gain = 1.0
-        if r.amp.kind == "int" and r.signal[0] in "xz":
+        if r.amp.kind == "clamp":
+            gain = 10.0
+        elif r.amp.kind == "int" and r.signal[0] in "xz":
             row, column = int(r.amp.node[1:]) - 1, int(r.signal[1:]) - 1  # int:x3 from 'z6': row 2, column 5
             kinds = r.amp.node[0] + r.signal[0]
             gain = p.Q[row, column] if kinds == "xx" else G[column, row] if kinds == "xz" else G[row, column]
         assert r.ohms == pytest.approx(d.r0 / abs(gain), rel=1e-12), r
 
 
-def test_ideal_parts_are_the_ideal_circuit():
+def test_exact_parts_are_the_ideal_circuit_but_for_the_clamps_decay():
     p = paper_example()
     d = design(p)
     flaws = opamp_nonideal(d, nominal_parts(d))
+    k = 1 / (1 + 0.1)  # the clamp's divider R0 / (R0 + Rs), Rs = R0 / 10
     for name, ni in flaws.items():
         for field, value in ni.departures().items():
-            assert np.abs(value).max() <= 4e-16, (name, field)
-    circuit = fig1_diagram(p, lam=1.0, nonideal=flaws).compile()
+            expected = k - 1 if (name, field) == ("clamp", "gain_error") else 0.0
+            assert np.abs(value - expected).max() <= 4e-16, (name, field)
+    exact = sample_parts(d, IDEAL_PARTS, 1, np.random.default_rng(0))  # a batch of one circuit of exact parts
+    circuit = BatchedCircuit(p, opamp_nonideal(d, exact), np.inf)
     u = np.random.default_rng(0).normal(size=(20, p.state_size))
-    np.testing.assert_allclose(circuit.rhs(u), network_rhs(p, u), rtol=0, atol=1e-14)
+    rate, ideal = circuit.rhs(u), network_rhs(p, u)
+    y_rows = slice(3 * p.m, 3 * p.m + p.n_g)
+    keep = np.ones(p.state_size, dtype=bool)
+    keep[y_rows] = False
+    np.testing.assert_allclose(rate[:, keep], ideal[:, keep], rtol=0, atol=1e-14)
+    # the y rows by hand: max(g, -k y), where Fig. 1's max(y + g, 0) - y is max(g, -y)
+    g = constraint_values(p.constraints, u[:, : 3 * p.m])
+    np.testing.assert_allclose(rate[:, y_rows], np.maximum(g, -k * u[:, y_rows]), rtol=0, atol=1e-14)
 
 
 def test_finite_gain_leak_and_gain_error_by_hand():
@@ -103,13 +116,12 @@ def test_finite_gain_leak_and_gain_error_by_hand():
     # x integrator i: inputs Q_ii, grad_g and G'_i. (all |weight| as in G), so R0 * sum(1/R) = 2 + sum|G_ri|
     np.testing.assert_allclose(flaws["int_x"].leakage, (2 + np.abs(G).sum(axis=0)) / A, rtol=1e-12)
     np.testing.assert_allclose(flaws["int_z"].leakage, (np.abs(G).sum(axis=1) + 1) / A, rtol=1e-12)
-    np.testing.assert_allclose(flaws["int_y"].leakage, 2 / A, rtol=1e-12)
+    np.testing.assert_allclose(flaws["int_y"].leakage, 1 / A, rtol=1e-12)  # its one input, from the clamp
     np.testing.assert_allclose(flaws["int_x"].gain_error, A / (A + 1) - 1, rtol=0, atol=1e-15)
-    # a weight through a unity inverter (noise gain 2) loses 2/A; the y summer (noise gain 3) 3/A
+    # a weight through a unity inverter (noise gain 2) loses 2/A
     ge = flaws["G"].gain_error
     assert ge[0, 5] == pytest.approx(1 / (1 + 2 / A) - 1, rel=1e-12)  # G[0, 5] = -1: weight +1, x6 inverted
     assert ge[0, 0] == 0.0  # G[0, 0] = +1: weight -1, x1 directly
-    np.testing.assert_allclose(flaws["sum_y"].gain_error, 1 / (1 + 3 / A) - 1, rtol=1e-12)
 
 
 def test_offsets_follow_the_noise_gain():
@@ -126,8 +138,8 @@ def test_processor_scale_factors_by_hand():
     p = paper_example()
     d = design(p, Scaling(volts_per_newton=2.0, volts_per_multiplier=0.5, multiplier_scale=10.0))
     scales = {(s.output, s.input): s.gain for s in processor_scales(d)}
-    assert scales[("gp1", "(x1^2 + x2^2)/Vm")] == pytest.approx(0.5 * 10 / 4)  # b Vm / a^2
-    assert scales[("gp1", "x3")] == pytest.approx(-0.6 * 0.5 / 2)  # -mu b / a
+    assert scales[("gn1", "(x1^2 + x2^2)/Vm")] == pytest.approx(-0.5 * 10 / 4)  # gn = -b g: -b Vm / a^2
+    assert scales[("gn1", "x3")] == pytest.approx(0.6 * 0.5 / 2)  # mu b / a
     assert scales[("p1", "x1 y1/Vm")] == pytest.approx(2 * 10 / 0.5)  # 2 Vm / b
     assert scales[("p3", "y1")] == pytest.approx(-0.6 * 2 / 0.5)  # -mu a / b
 

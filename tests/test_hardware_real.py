@@ -42,9 +42,9 @@ def test_real_part_netlist_settles_at_the_optimum(grasp):
     assert "opamp vos=" in text and "ad633" in text.lower() and "D1N4148" in text
     comparison = against_optimum(d, run(d, text))
     # the real parts' own error (diode leakage, finite gain) is far inside the Monte Carlo's budget
-    # (a few per cent); a pyramid:20 grasp has the leakage of 20 rectifiers per contact (measured:
-    # 2.2e-3 at m = 4, 9.8e-3 at m = 5; its Monte Carlo's 99th percentile is 6e-2 at m = 4)
-    assert comparison.force_error < (2e-3 if grasp.friction.name == "paraboloid" else 2e-2), comparison.text()
+    # (a few per cent); a pyramid:20 grasp has the leakage of 20 clamp diodes per contact (measured:
+    # 1.4e-6 to 2.1e-5 for these paraboloids, 2.8e-7 to 4.2e-4 for the pyramids)
+    assert comparison.force_error < (2e-4 if grasp.friction.name == "paraboloid" else 5e-3), comparison.text()
     assert comparison.settled and comparison.settle_seconds > 0, comparison.text()  # within 80 % of the run
 
 

@@ -9,10 +9,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from support import examples, integrate_to_rest, relative_error
+from support import built_circuit_at_rest, examples, relative_error
 
-from circuit.diagram import fig1_diagram
-from circuit.hardware.components import Scaling, design, nominal_parts, opamp_nonideal
+from circuit.hardware.components import Scaling, design, nominal_parts
 from circuit.hardware.spice import SpiceError, netlist, run, simulate_spice
 from circuit.hardware.tolerance import IDEAL_PARTS, sample_parts
 from circuit.problem import Contact, GraspProblem, ProblemError, paper_example, paper_theta, paper_wrench
@@ -108,9 +107,8 @@ def test_moving_load_transient_agrees_with_the_continuous_simulation():
 
 
 def predicted_equilibrium(d, parts):
-    """Our non-ideal Fig. 1 model of the op-amp circuit, integrated to rest with LSODA."""
-    circuit = fig1_diagram(d.problem, lam=1.0, nonideal=opamp_nonideal(d, parts)).compile()
-    return integrate_to_rest(circuit, np.zeros(d.problem.state_size), 3000, rtol=1e-12, atol=1e-14)
+    """Our model of the op-amp circuit (circuit.hardware.built_circuit), integrated to rest."""
+    return built_circuit_at_rest(d, parts, 3000, rtol=1e-12, atol=1e-14)
 
 
 @pytest.mark.parametrize("gain, rounded", [(1e4, False), (1e5, True)])
@@ -145,8 +143,8 @@ def test_opamp_form_with_toleranced_resistors_matches_the_tolerance_model():
 
 def test_ngspice_failure_quotes_the_explaining_log_line():
     d = design(paper_example())
-    broken = netlist(d).replace("V=max(V(y", "V=maxx(V(y", 1)
-    with pytest.raises(SpiceError, match="no such function 'maxx'"):
+    broken = netlist(d).replace("V=min(V(gn", "V=minn(V(gn", 1)
+    with pytest.raises(SpiceError, match="no such function 'minn'"):
         run(d, broken)
 
 

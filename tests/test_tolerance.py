@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import brentq
-from support import PAPER_MU, PAPER_NORMAL, PAPER_T, integrate_to_rest
+from support import PAPER_MU, PAPER_NORMAL, PAPER_T, built_circuit_at_rest
 
 from circuit.diagram import fig1_diagram
 from circuit.hardware import built_circuit, tolerance
@@ -42,18 +42,16 @@ def test_ideal_parts_settle_at_the_reference_optimum(paper_design):
 
 def test_batch_equals_each_circuit_alone(paper_design):
     d = paper_design
-    p = d.problem
     tol = Tolerances(resistor=0.02, capacitor=0.1, opamp_gain_min=1e4, opamp_gain_max=1e5)
     parts = sample_parts(d, tol, 3, np.random.default_rng(4))
     u, settled, _, _, _ = run_batch(d, parts)
     assert settled.all()
-    for i in range(3):  # one circuit at a time, through scipy's LSODA
+    for i in range(3):  # one circuit at a time, through scipy's DOP853
         one = nominal_parts(d)
         for name in vars(one):
             value = np.asarray(getattr(parts, name))
             setattr(one, name, value[i] if value.ndim else value)
-        circuit = fig1_diagram(p, lam=1.0, nonideal=opamp_nonideal(d, one)).compile()
-        rest = integrate_to_rest(circuit, np.zeros(p.state_size), 3000, rtol=1e-11, atol=1e-13)
+        rest = built_circuit_at_rest(d, one, 3000, rtol=1e-11, atol=1e-13)
         np.testing.assert_allclose(u[i], rest, rtol=0, atol=1e-7)
 
 
@@ -141,20 +139,25 @@ def test_a_node_at_the_rail_is_reported(paper_design):
 
 
 @pytest.mark.parametrize("friction", ["paraboloid", "pyramid:6", "cone"])
-def test_the_batched_circuit_is_the_block_diagram(friction):
+def test_the_batched_circuit_is_the_block_diagram_but_for_its_y_stage(friction):
     # the Monte Carlo's own right-hand side against the generic compiled Fig. 1 diagram, on drawn
-    # parts with the rails on, at states inside and past the rails (paper's weights and improved)
+    # parts with the rails on, at states inside and past the rails (paper's weights and improved):
+    # the x and z rates are the diagram's; the y stage is the clamp, which Fig. 1 has no block for
+    # (tests/test_spice.py checks it against the op-amp netlist in ngspice)
     d = design(paper_example(friction))
     parts = sample_parts(d, Tolerances(), 16, np.random.default_rng(5))
     nonideal = opamp_nonideal(d, parts, rails=True)
     slew = built_circuit.slew_limit(d)
-    generic = fig1_diagram(d.problem, lam=1.0, nonideal=nonideal).compile()
+    fig1_blocks = {name: flaws for name, flaws in nonideal.items() if name != "clamp"}
+    generic = fig1_diagram(d.problem, lam=1.0, nonideal=fig1_blocks).compile()
     batched = built_circuit.BatchedCircuit(d.problem, nonideal, slew)
     rail = d.scaling.rail / d.state_scale()
     u = np.random.default_rng(6).uniform(-1.2, 1.2, size=(16, d.problem.state_size)) * rail
     u[:8] *= 0.05  # half of them well inside the rails
     expected = np.clip(generic.rhs(u), -slew, slew)
-    np.testing.assert_allclose(batched.rhs(u), expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+    n_x, n_g = 3 * d.problem.m, d.problem.n_g
+    xz = np.r_[0:n_x, n_x + n_g : d.problem.state_size]
+    np.testing.assert_allclose(batched.rhs(u)[:, xz], expected[:, xz], rtol=1e-12, atol=1e-12 * np.abs(expected).max())
 
 
 def _follow(motion, path, times, every=1):
@@ -197,24 +200,24 @@ def test_remaining_motion_of_a_geometric_decay_and_of_an_oscillation(paper_desig
 
 
 def test_a_slow_circuit_is_settled_by_its_remaining_motion(monkeypatch):
-    # circuit 2 of these (the improved pyramid:6 network of the paper's grasp): at 4000 RC its rate
-    # is still above SETTLED_RATE; its forces' decay says it is within 1e-3 of its limit at about 2000 RC
-    d = design(paper_example("pyramid:6"), Scaling(friction_margin=0.1))
-    drawn = sample_parts(d, Tolerances(), 6, np.random.default_rng(7))
-    parts = tolerance._subset(drawn, [2])
+    # circuit 0 of these (the paper's grasp), built with capacitors 10 times larger: ten times
+    # slower, at 4000 RC its rate is still above SETTLED_RATE; its forces' decay says it is
+    # within 1e-3 of its limit earlier
+    d = design(paper_example(), Scaling(friction_margin=0.1))
+    parts = tolerance._subset(sample_parts(d, Tolerances(), 12, np.random.default_rng(7)), [0])
+    parts.capacitors = 10 * parts.capacitors
     u, settled, settle_time, _, _ = run_batch(d, parts)
     assert settled[0] and tolerance.JUDGE_AFTER < settle_time[0] < tolerance.DEFAULT_MAX_TIME
     rate = built_circuit.BatchedCircuit(
         d.problem, opamp_nonideal(d, parts, rails=True), built_circuit.slew_limit(d)
     ).rhs(u)
     assert np.linalg.norm(rate) / d.problem.force_scale > 1e3 * tolerance.SETTLED_RATE
-    # the same circuit alone, run 3 times as long by scipy's DOP853: where it ends is its limit
+    # the same circuit alone, run 5 times as long by scipy's DOP853: where it ends is its limit
     one = nominal_parts(d)
     for name in vars(one):
-        value = np.asarray(getattr(drawn, name))
-        setattr(one, name, value[2] if value.ndim else value)
-    circuit = fig1_diagram(d.problem, lam=1.0, nonideal=opamp_nonideal(d, one, rails=True)).compile()
-    rest = integrate_to_rest(circuit, np.zeros(d.problem.state_size), 6000.0, rtol=1e-8, atol=1e-10)
+        value = np.asarray(getattr(parts, name))
+        setattr(one, name, value[0] if value.ndim else value)
+    rest = built_circuit_at_rest(d, one, 20000.0, rtol=1e-10, atol=1e-12, rails=True)
     n_x = 3 * d.problem.m
     limit = d.forces(rest[:n_x])
     assert np.linalg.norm(d.forces(u[0, :n_x]) - limit) <= tolerance.SETTLE_SHARE * np.linalg.norm(limit)
@@ -230,8 +233,8 @@ def test_circuits_that_keep_moving_are_not_settled():
     d = design(real_grasps(50, 12, "pyramid:20")[0], Scaling(friction_margin=0.1))
     parts = sample_parts(d, Tolerances(), 20, np.random.default_rng(0))
     u, settled, _, diverged, _ = run_batch(d, parts)
-    generic = fig1_diagram(d.problem, lam=1.0, nonideal=opamp_nonideal(d, parts, rails=True)).compile()
-    speed = np.linalg.norm(np.clip(generic.rhs(u), -built_circuit.slew_limit(d), built_circuit.slew_limit(d)), axis=1)
+    built = built_circuit.BatchedCircuit(d.problem, opamp_nonideal(d, parts, rails=True), built_circuit.slew_limit(d))
+    speed = np.linalg.norm(built.rhs(u), axis=1)
     moving = speed / d.problem.force_scale > 1e-2
     assert moving.sum() >= 5 and not diverged.any()
     assert not settled[moving].any()

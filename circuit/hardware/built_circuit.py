@@ -14,10 +14,13 @@ from circuit.network import constraint_values, multiplier_pull
 
 
 class BatchedCircuit:
-    """The Fig. 1 circuit of ``problem`` with one set of non-ideal blocks per circuit (the dict of
+    """The op-amp circuit of ``problem`` with one set of non-ideal blocks per circuit (the dict of
     ``components.opamp_nonideal`` for a batch of B circuits), its right-hand side written out for
-    the whole batch: the numbers of ``fig1_diagram(problem, 1.0, nonideal=...).compile().rhs``
-    (tests/test_tolerance.py compares them) with the integrators' rates held within ``slew``.
+    the whole batch, with the integrators' rates held within ``slew``. The x and z rates are the
+    numbers of ``fig1_diagram(problem, 1.0, nonideal=...).compile().rhs``; the y rates are the
+    clamp's (``components`` module docstring): max(g block's output, clamp gain * -y + clamp
+    offset), which Fig. 1's sum_y and limiter give only for exact parts (tests/test_tolerance.py
+    compares both).
 
     Fewer and larger numpy operations than the generic block diagram: the weights Q, G' and G
     of every circuit in one (B, 3m+6, 3m+6) matrix on (x, z), the processors written out with
@@ -60,7 +63,7 @@ class BatchedCircuit:
         self.low, self.high = joined("rail_low"), joined("rail_high")
         self.stages = {
             name: (gain(name), value(name, "offset"), value(name, "rail_low"), value(name, "rail_high"))
-            for name in ("g", "grad_g", "sum_y", "limiter")
+            for name in ("g", "grad_g", "clamp")
         }
         friction = problem.friction
         self.paraboloid, self.mu = friction.name == "paraboloid", problem.mu
@@ -71,16 +74,16 @@ class BatchedCircuit:
             normals = self.constraints.grad(np.zeros((problem.m, 3)))  # (m, k, 3)
             self.facets = (normals[0, :, 0], normals[0, :, 1], normals[:, :1, 2])
 
-    def _stage(self, name: str, v: np.ndarray) -> np.ndarray:
-        gain, offset, low, high = self.stages[name]
-        return np.clip(gain * v + offset, low, high)
+    def _unclipped(self, name: str, v: np.ndarray) -> np.ndarray:
+        gain, offset, _, _ = self.stages[name]
+        return gain * v + offset
 
-    def rhs(self, u: np.ndarray) -> np.ndarray:
-        n_x, n_g = self.n_x, self.n_g
-        out = np.clip(u, self.low, self.high)  # what the integrators' outputs give (at their rails)
-        x, y = out[:, :n_x], out[:, n_x : n_x + n_g]
-        xz = np.concatenate([x, out[:, n_x + n_g :]], axis=1)
-        linear = np.matmul(self.weights, xz[:, :, None])[:, :, 0] + self.constant
+    def _stage(self, name: str, v: np.ndarray) -> np.ndarray:
+        _, _, low, high = self.stages[name]
+        return np.clip(self._unclipped(name, v), low, high)
+
+    def _processors(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The exact g(x) (B, n_g) and grad_g(x)' y (B, 3m), before the processors' flaws."""
         if self.facets is not None:  # facet j of contact i: (cos a_j, sin a_j, -mu_i cos(pi/K)) . x_i
             xc, yc = x.reshape(len(x), -1, 3, 1), y.reshape(len(y), len(self.mu), -1)
             cos, sin, normal = self.facets
@@ -88,19 +91,43 @@ class BatchedCircuit:
             pull = np.stack([(yc * cos).sum(axis=2), (yc * sin).sum(axis=2), (yc * normal).sum(axis=2)], axis=2)
             pull = pull.reshape(x.shape)
         elif self.paraboloid:  # g_i = |t_i|^2 - mu_i n_i, grad_g y = (2 t_i y_i, -mu_i y_i)
-            xc = x.reshape(len(x), -1, 3)
-            g = xc[:, :, 0] ** 2 + xc[:, :, 1] ** 2 - self.mu * xc[:, :, 2]
-            pull = np.stack([2 * xc[:, :, 0] * y, 2 * xc[:, :, 1] * y, -self.mu * y], axis=2).reshape(x.shape)
+            t1, t2, normal_force = (x.reshape(len(x), -1, 3)[:, :, c] for c in range(3))
+            g = t1**2 + t2**2 - self.mu * normal_force
+            pull = np.stack([2 * t1 * y, 2 * t2 * y, -self.mu * y], axis=2).reshape(x.shape)
         else:
             g, pull = constraint_values(self.constraints, x), multiplier_pull(self.constraints, x, y)
+        return g, pull
+
+    def _clamp(self, g: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The y integrators' inputs -v / b: max(g as the processor gives it, -k y + offset)."""
+        return np.maximum(self._stage("g", g), self._unclipped("clamp", -y))
+
+    def rhs(self, u: np.ndarray) -> np.ndarray:
+        n_x, n_g = self.n_x, self.n_g
+        out = np.clip(u, self.low, self.high)  # what the integrators' outputs give (at their rails)
+        x, y = out[:, :n_x], out[:, n_x : n_x + n_g]
+        xz = np.concatenate([x, out[:, n_x + n_g :]], axis=1)
+        linear = np.matmul(self.weights, xz[:, :, None])[:, :, 0] + self.constant
+        g, pull = self._processors(x, y)
         linear[:, :n_x] -= self._stage("grad_g", pull)
-        summed = self._stage("sum_y", y + self._stage("g", g))
-        y_in = self._stage("limiter", np.maximum(summed, 0.0)) - y
+        _, _, low, high = self.stages["clamp"]
+        y_in = np.clip(self._clamp(g, y), low, high)
         inputs = np.concatenate([linear[:, :n_x], y_in, linear[:, n_x:]], axis=1)
         rate = self.rate_gain * (inputs + self.offset - self.leakage * u)
         pushing_out = ((u >= self.high) & (rate > 0)) | ((u <= self.low) & (rate < 0))
         rate = np.where(pushing_out, 0.0, rate)
         return np.clip(rate, -self.slew, self.slew)
+
+    def at_rail(self, u: np.ndarray) -> np.ndarray:
+        """Which circuits (B,) have some node at a rail in state u (B, n): an integrator, a
+        processor's output or a clamp node."""
+        n_x, n_g = self.n_x, self.n_g
+        out = np.clip(u, self.low, self.high)
+        x, y = out[:, :n_x], out[:, n_x : n_x + n_g]
+        g, pull = self._processors(x, y)
+        nodes = [(u, self.low, self.high), (self._clamp(g, y), *self.stages["clamp"][2:])]
+        nodes += [(self._unclipped(name, v), *self.stages[name][2:]) for name, v in (("g", g), ("grad_g", pull))]
+        return np.any(np.concatenate([(v <= low) | (v >= high) for v, low, high in nodes], axis=1), axis=1)
 
 
 def slew_limit(d: Design) -> np.ndarray:

@@ -9,16 +9,27 @@ Scaling (as on an analog computer). Node voltages are the network's signals time
 a force for the cone and the pyramid). Equation (4) in volts, with lam = 1/(R0 C):
 
     dX/dt = lam ( -Q X - a q - a grad_g(x) y + G' Z )
-    dY/dt = lam ( max(Y + b g(x), 0) - Y )
+    dY/dt = lam ( max(Y + b g(x), 0) - Y ) = lam max(b g(x), -Y)
     dZ/dt = lam ( -G X - a f_ext )
 
 Every integrator is an inverting op-amp integrator (capacitor C in the feedback path, the
 non-inverting input grounded). A term c * s of its rate equation (c a dimensionless weight,
 s a node voltage) is a resistor R0 / |c| from s itself when c < 0, or from the inverted signal
 -s (a unity inverter) when c > 0: the integrator adds its input currents, so the summers of
-Fig. 1 before the integrators (sum_x, sum_dy, sum_z) are its virtual ground. The only separate
-summer is sum_y: an inverting summer S = -(Y + b g) followed by the limiter L = min(S, 0) =
--max(Y + b g, 0) (a precision half-wave rectifier), which int_y reads through R0.
+Fig. 1 before the integrators (sum_x, sum_dy, sum_z) are its virtual ground.
+
+The y stage (Fig. 1's sum_y, limiter and sum_dy) is built in the second form, max(b g, -Y), by a
+precision clamp: the g processor gives gn = -b g; Y reaches the clamp node v through Rs, and int_y
+reads v through R0; an op-amp follower of gn with a diode (anode at v, cathode at its output) pulls
+v down to gn whenever k Y would be above it. So v = min(gn, k Y), k = R0 / (R0 + Rs), and
+
+    dY/dt = -lam v = lam max(b g, -k Y).
+
+Its equilibria are Fig. 1's whatever the parts: active (Y > 0) needs g = 0, inactive needs Y = 0.
+The first form needs a summer Y + b g and the integrator's own -Y to cancel: a 1 % mismatch of
+their resistors moves each active constraint by 1 % of its multiplier, which on real grasps was
+the largest force error of the Monte Carlo (docs/hardware.md). k only sets how fast an inactive
+multiplier decays (k lam instead of lam).
 
 Processors (paraboloid): g_i = (b Vm / a^2) (X1 X1 / Vm + X2 X2 / Vm) - (mu b / a) X3 and
 a grad_g y = ((2 Vm / b) X1 Y / Vm, (2 Vm / b) X2 Y / Vm, -(mu a / b) Y), with analog multipliers
@@ -110,6 +121,9 @@ def e_series_round(value, series: str = "E96"):
 
 
 # --- design limits -----------------------------------------------------------------------------
+# The y clamp's Rs is this share of R0 (at least R_MIN): an inactive multiplier decays at
+# lam R0 / (R0 + Rs); a smaller Rs would load the clamp's op-amp with more current.
+CLAMP_SHARE = 0.1
 R_MIN, R_MAX = 1e3, 10e6  # ohms: below, op-amp outputs overload; above, bias currents and leakage dominate
 C_MIN, C_MAX = 100e-12, 10e-6  # farads: below, stray capacitance; above, no film capacitors
 R0_TARGET = 47e3  # ohms, where the unit resistor is placed when the weights leave room
@@ -180,9 +194,9 @@ class Resistor:
     ref      reference designator, R1, R2, ...
     amp      the amplifier it feeds (``Amplifier``)
     role     'in' (input resistor) or 'fb' (feedback resistor)
-    source   the netlist node it comes from ('x3', 'xn3' = -x3, 'zn2', 'p1', 'l1', 'q1', 'f4', ...)
+    source   the netlist node it comes from ('x3', 'xn3' = -x3, 'zn2', 'p1', 'v1', 'q1', 'f4', ...)
     signal   the signal it carries ('x3' for both x3 and xn3; source != signal: inverted)
-    weight   the signed weight c it realises (R = R0 / |c|); for inverters and summers, the gain
+    weight   the signed weight c it realises (R = R0 / |c|); for inverters, the gain
     ohms     the exact value; ``rounded`` its E-series value
     """
 
@@ -199,13 +213,25 @@ class Resistor:
 @dataclass(frozen=True, order=True)
 class Amplifier:
     """An op-amp stage: ``kind`` 'int' (the integrator of state node ``node``), 'inv' (the unity
-    inverter of ``node``) or 'sumy' (the summing rectifier of constraint ``node`` = 'y<k>')."""
+    inverter of ``node``) or 'clamp' (the y stage of constraint ``node`` = 'y<k>', module docstring)."""
 
     kind: str
     node: str
 
     def __str__(self) -> str:
         return f"{self.kind}:{self.node}"
+
+
+def clamp_resistor(d: Design) -> float:
+    """The clamps' Rs as designed (ohms, before rounding)."""
+    return next(r.ohms for r in d.resistors if r.amp.kind == "clamp")
+
+
+def far_end(r: Resistor) -> str:
+    """The node a resistor's other end joins (its first end is ``r.source``): its amplifier's
+    inverting input, n_<node> for an integrator and ni_<node> for an inverter, or for a clamp's
+    Rs the clamp node v<k>."""
+    return {"int": f"n_{r.amp.node}", "inv": f"ni_{r.amp.node}", "clamp": f"v{r.amp.node[1:]}"}[r.amp.kind]
 
 
 def state_nodes(problem: GraspProblem) -> list[str]:
@@ -219,8 +245,8 @@ def state_nodes(problem: GraspProblem) -> list[str]:
 
 def integrator_inputs(problem: GraspProblem):
     """For each state node, the terms (weight c, source node) of its rate equation in volts,
-    before the choice of polarity: 'x<j>', 'z<r>', 'p<i>' (a grad_g y), 'l<k>' (max(Y + b g, 0)),
-    'y<k>', 'q<i>' (a q) and 'f<r>' (a f_ext). Zero weights (circuit.diagram.nonzero_weights)
+    before the choice of polarity: 'x<j>', 'z<r>', 'p<i>' (a grad_g y), 'v<k>' (the clamp node,
+    min(-b g, k Y)), 'q<i>' (a q) and 'f<r>' (a f_ext). Zero weights (circuit.diagram.nonzero_weights)
     are left out: they are no component."""
     m, n_g = problem.m, problem.n_g
     Q, G = problem.Q, problem.G
@@ -234,7 +260,7 @@ def integrator_inputs(problem: GraspProblem):
         row += [(G[r, i], f"z{r + 1}") for r in range(6) if g_used[r, i]]
         terms[f"x{i + 1}"] = row
     for k in range(n_g):
-        terms[f"y{k + 1}"] = [(1.0, f"l{k + 1}"), (-1.0, f"y{k + 1}")]
+        terms[f"y{k + 1}"] = [(-1.0, f"v{k + 1}")]
     for r in range(6):
         row = [(-G[r, j], f"x{j + 1}") for j in range(3 * m) if g_used[r, j]]
         row.append((-1.0, f"f{r + 1}"))
@@ -244,8 +270,8 @@ def integrator_inputs(problem: GraspProblem):
 
 def driving_node(weight: float, source: str) -> str:
     """The node an integrator input resistor hangs from: the signal itself for c < 0, its
-    inverse '<letter>n<index>' for c > 0. x and z get unity inverters; the limiter's inverse
-    ln<k> = -max(Y + b g, 0) is what the rectifier gives; y, p, q and f only have c < 0."""
+    inverse '<letter>n<index>' for c > 0. x and z get unity inverters; p, q, f and the clamp
+    nodes v only have c < 0."""
     return f"{source[0]}n{source[1:]}" if weight > 0 else source
 
 
@@ -311,8 +337,8 @@ class Design:
 
     @property
     def opamp_count(self) -> int:
-        """Op-amp stages: one integrator per state, the unity inverters, one summing rectifier per
-        constraint (in this order wherever parts are listed per op-amp)."""
+        """Op-amp stages: one integrator per state, the unity inverters, one clamp per constraint
+        (in this order wherever parts are listed per op-amp)."""
         return self.problem.state_size + len(self.inverted) + self.problem.n_g
 
     def state_scale(self) -> np.ndarray:
@@ -586,11 +612,9 @@ def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool, 
     for node in inverted:
         add(Amplifier("inv", node), "in", node, -1.0, r0)
         add(Amplifier("inv", node), "fb", f"{node[0]}n{node[1:]}", -1.0, r0)
-    for k in range(circuit_problem.n_g):
-        stage = Amplifier("sumy", f"y{k + 1}")
-        add(stage, "in", f"y{k + 1}", -1.0, r0)
-        add(stage, "in", f"gp{k + 1}", -1.0, r0)
-        add(stage, "fb", f"ln{k + 1}", -1.0, r0)  # the summing rectifier's output -max(Y + b g, 0)
+    rs = max(CLAMP_SHARE * r0, R_MIN)
+    for k in range(circuit_problem.n_g):  # Rs from Y to the clamp node (module docstring)
+        add(Amplifier("clamp", f"y{k + 1}"), "in", f"y{k + 1}", -r0 / rs, rs)
     if dropped:
         notes.append(
             f"dropped {len(dropped)} weights below {DROP_RATIO:g} of the largest ({drop_below:.3g}; the "
@@ -624,7 +648,7 @@ class Parts:
                        (n_opamps,) or (B, n_opamps) in ``Design.opamp_count`` order; inf = ideal
     offset_integrator  input offset voltage of each integrator's op-amp (V), (n_states,) or batched
     offset_inverter    input offset of each inverter (V), (n_inverters,) or batched
-    offset_summer      input offset of each y summer (V), (n_g,) or batched
+    offset_clamp       input offset of each y clamp's op-amp (V), (n_g,) or batched
     multiplier_gain    relative gain error of the g and grad_g processors, (m*k + 3m,) or batched
     multiplier_offset  output offset of the processors (V), same shape
     """
@@ -634,9 +658,15 @@ class Parts:
     opamp_gain: object = np.inf
     offset_integrator: object = 0.0
     offset_inverter: object = 0.0
-    offset_summer: object = 0.0
+    offset_clamp: object = 0.0
     multiplier_gain: object = 0.0
     multiplier_offset: object = 0.0
+
+    def batch_of_one(self) -> Parts:
+        """These parts (of one circuit, no batch axis) as a batch of one circuit."""
+        return Parts(
+            **{name: np.asarray(value)[None] if np.ndim(value) else value for name, value in vars(self).items()}
+        )
 
 
 def nominal_parts(d: Design, rounded: bool = False, opamp_gain=np.inf) -> Parts:
@@ -650,18 +680,20 @@ def _amp_factor(noise_gain, gain):
 
 
 def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, NonIdeal]:
-    """The op-amp circuit built from ``parts``, as NonIdeal parameters of the Fig. 1 blocks
-    (force units; derivation in the module docstring). With exact resistors and capacitors,
-    infinite gain and no offsets every field is zero: the ideal circuit. ``rails`` adds the
-    op-amps' output swing +-rail (volts, converted to each block's units) to the integrators,
-    the processors, the y summer and the limiter."""
+    """The op-amp circuit built from ``parts``, as NonIdeal parameters of its blocks (force units;
+    derivation in the module docstring): Fig. 1's blocks, but for the y stage, which is 'clamp' in
+    place of sum_y and the limiter (``circuit.hardware.built_circuit`` reads it: the y rate is
+    max(g block's output, clamp gain * -y + clamp offset)). With exact parts, infinite gain and no
+    offsets every field is zero but the clamp's gain error k - 1 (k = R0 / (R0 + Rs)), which moves
+    no equilibrium. ``rails`` adds the op-amps' output swing +-rail (volts, in each block's units)
+    to the integrators, the processors and the clamp."""
     p = d.problem
     n_x, n_g = 3 * p.m, p.n_g
     R = np.asarray(parts.resistors, dtype=float)
     batch = R.shape[:-1]
     A = np.asarray(parts.opamp_gain, dtype=float)  # 1 / inf = 0 makes every formula ideal
-    per_opamp = A.ndim == R.ndim  # one gain per op-amp: integrators, inverters, y summers in turn
-    n, n_inv = p.state_size, len(d.inverted)
+    per_opamp = A.ndim == R.ndim  # one gain per op-amp: integrators, inverters, clamps in turn
+    n = p.state_size
 
     def gain_of(opamp: int):
         return A[..., opamp] if per_opamp else A
@@ -688,23 +720,20 @@ def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, No
         "p": np.ones(batch + (n_x,)),
         "q": np.ones(batch + (n_x,)),
         "f": np.ones(batch + (6,)),
-        "l": np.ones(batch + (n_g,)),
     }
     gain_error, leakage, offset = (np.zeros(batch + (n,)) for _ in range(3))
     for s, node in enumerate(state_nodes(p)):
         inputs = by_amp[Amplifier("int", node)]
         conductance_ratio = sum(ratio[..., i] for i in inputs)  # R0 * sum of input conductances
         drift = conductance_ratio * element(parts.offset_integrator, s)
-        own = np.ones(batch)  # int_y's weight on its own output, which sets its loop gain
+        own = np.ones(batch)  # int_y's weight on its clamp node, which sets its loop gain
         for i in inputs:
             r = d.resistors[i]
             if r.source == r.signal:
                 effective = -ratio[..., i]
-            elif r.signal in inverter_gain:  # through an inverter: + (R0/R) k s, less its offset
+            else:  # through an inverter: + (R0/R) k s, less its offset
                 effective = ratio[..., i] * inverter_gain[r.signal]
                 drift = drift - ratio[..., i] * inverter_offset[r.signal]
-            else:  # the limiter's own inverted output
-                effective = ratio[..., i]
             kind, j = r.signal[0], int(r.signal[1:]) - 1
             if node[0] == "x" and kind == "x":
                 weights["Q"][..., s, j] = -effective
@@ -712,26 +741,25 @@ def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, No
                 weights["G_T"][..., s, j] = effective
             elif node[0] == "z" and kind == "x":
                 weights["G"][..., s - n_x - n_g, j] = -effective
-            elif kind == "y":
+            elif kind == "v":
                 own = ratio[..., i]
             else:
                 gains[kind][..., j] = ratio[..., i]
-        if node[0] == "y":
-            gains["l"][..., s - n_x] /= own
         gain_error[..., s] = (
             d.capacitor / np.asarray(parts.capacitors, dtype=float)[..., s] / (1.0 + 1.0 / gain_of(s)) * own - 1.0
         )
         leakage[..., s] = conductance_ratio / (gain_of(s) * own)
         offset[..., s] = drift / (own * (b if node[0] == "y" else a))
-    # the y summers: -S = (Rf/Ra) (Y + (Ra/Rb) b g) / (1 + NG/A) - NG Vos / (1 + NG/A)
-    sum_gain, sum_offset, g_gain = np.ones(batch + (n_g,)), np.zeros(batch + (n_g,)), np.ones(batch + (n_g,))
+    # the y clamps, in units of -v / b: max(g - (g offset + clamp Vos) / b, -k y - (1 - k) Vos_int / b)
+    # (the clamp's finite gain leaves v within 1/A of its 12 V swing, ~10 uV, of gn + Vos: not modelled)
+    divider, clamp_offset = np.ones(batch + (n_g,)), np.zeros(batch + (n_g,))
+    clamp_vos = np.zeros(batch + (n_g,))
     for k in range(n_g):
-        ra, rb, rf = (R[..., j] for j in by_amp[Amplifier("sumy", f"y{k + 1}")])
-        noise_gain = 1.0 + rf / ra + rf / rb
-        factor = _amp_factor(noise_gain, gain_of(n + n_inv + k))
-        sum_gain[..., k] = rf / ra * factor
-        sum_offset[..., k] = -noise_gain * element(parts.offset_summer, k) * factor / b
-        g_gain[..., k] = ra / rb
+        rs = R[..., by_amp[Amplifier("clamp", f"y{k + 1}")][0]]
+        r_in = R[..., by_amp[Amplifier("int", f"y{k + 1}")][0]]
+        divider[..., k] = r_in / (r_in + rs)
+        clamp_offset[..., k] = -(1.0 - divider[..., k]) * element(parts.offset_integrator, n_x + k) / b
+        clamp_vos[..., k] = element(parts.offset_clamp, k)
     mult_gain = np.asarray(parts.multiplier_gain, dtype=float)
     mult_offset = np.asarray(parts.multiplier_offset, dtype=float)
 
@@ -761,11 +789,10 @@ def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, No
         "grad_g": NonIdeal(
             gain_error=gains["p"] * (1.0 + grad_mult) - 1.0, offset=gains["p"] * grad_off / a, **within(a)
         ),
-        "g": NonIdeal(gain_error=g_gain * (1.0 + g_mult) - 1.0, offset=g_gain * g_off / b, **within(b)),
+        "g": NonIdeal(gain_error=g_mult, offset=-(g_off + clamp_vos) / b, **within(b)),
         "q": NonIdeal(gain_error=gains["q"] - 1.0),
         "f_ext": NonIdeal(gain_error=gains["f"] - 1.0),
-        "limiter": NonIdeal(gain_error=gains["l"] - 1.0, **within(b)),
-        "sum_y": NonIdeal(gain_error=sum_gain - 1.0, offset=sum_offset, **within(b)),
+        "clamp": NonIdeal(gain_error=divider - 1.0, offset=clamp_offset, **within(b)),
     }
 
 
@@ -785,7 +812,8 @@ class ScaleFactor:
 
 def processor_scales(d: Design) -> list[ScaleFactor]:
     """The gains the g and grad_g processors apply (paraboloid and cone: around the multipliers
-    X Y / Vm; pyramid: resistor weights), per contact, from the scaling of the module docstring."""
+    X Y / Vm; pyramid: resistor weights), per contact, from the scaling of the module docstring;
+    the g processors give gn = -b g, the clamps' reference."""
     p = d.problem
     a, b, vm = d.volts_per_newton, d.volts_per_multiplier, d.scaling.multiplier_scale
     scales = []
@@ -794,16 +822,16 @@ def processor_scales(d: Design) -> list[ScaleFactor]:
         mu = p.mu[i]
         if p.friction.name == "paraboloid":
             scales += [
-                ScaleFactor(f"g{i + 1}", f"gp{i + 1}", f"({x1}^2 + {x2}^2)/Vm", b * vm / a**2),
-                ScaleFactor(f"g{i + 1}", f"gp{i + 1}", x3, -mu * b / a),
+                ScaleFactor(f"g{i + 1}", f"gn{i + 1}", f"({x1}^2 + {x2}^2)/Vm", -b * vm / a**2),
+                ScaleFactor(f"g{i + 1}", f"gn{i + 1}", x3, mu * b / a),
                 ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + 1}", f"{x1} {y}/Vm", 2 * vm / b),
                 ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + 2}", f"{x2} {y}/Vm", 2 * vm / b),
                 ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + 3}", y, -mu * a / b),
             ]
         elif p.friction.name == "cone":
             scales += [
-                ScaleFactor(f"g{i + 1}", f"gp{i + 1}", f"sqrt({x1}^2 + {x2}^2 + (a eps)^2)", b / a),
-                ScaleFactor(f"g{i + 1}", f"gp{i + 1}", x3, -mu * b / a),
+                ScaleFactor(f"g{i + 1}", f"gn{i + 1}", f"sqrt({x1}^2 + {x2}^2 + (a eps)^2)", -b / a),
+                ScaleFactor(f"g{i + 1}", f"gn{i + 1}", x3, mu * b / a),
                 ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + 1}", f"{x1} {y}/radius", a / b),
                 ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + 2}", f"{x2} {y}/radius", a / b),
                 ScaleFactor(f"grad_g{i + 1}", f"p{3 * i + 3}", y, -mu * a / b),
@@ -815,7 +843,7 @@ def processor_scales(d: Design) -> list[ScaleFactor]:
                 for c in range(3):
                     scales.append(
                         ScaleFactor(
-                            f"g{i * k + j + 1}", f"gp{i * k + j + 1}", f"x{3 * i + c + 1}", b / a * normals[j, c]
+                            f"g{i * k + j + 1}", f"gn{i * k + j + 1}", f"x{3 * i + c + 1}", -b / a * normals[j, c]
                         )
                     )
                     scales.append(
@@ -893,7 +921,6 @@ def rail_check(d: Design, wrench=None, t_end: float | None = None, samples: int 
         "z integrators": a * np.abs(z).max(),
         "g processors": b * np.abs(g).max(),
         "grad_g processors": a * np.abs(grad_y).max(),
-        "y summers": b * np.abs(y + g).max(),
         "load sources": a * max(np.abs(loads).max(), np.abs(p.q).max()),
     }
     products = 0.0
@@ -939,7 +966,7 @@ def processor_resistors(d: Design) -> list[tuple[str, float, float]]:
 
 def bill_of_materials(d: Design) -> list[BomLine]:
     """Every part of the op-amp circuit with its part number (circuit.hardware.parts): op-amps by
-    stage and package, capacitors, every resistor value (weights, inverters, rectifiers and the
+    stage and package, capacitors, every resistor value (weights, inverters, clamps and the
     processors' scaling resistors), multipliers, diodes, DACs, ADCs, reference, supply, decoupling."""
     from circuit.hardware import parts as catalogue
 
@@ -958,7 +985,7 @@ def bill_of_materials(d: Design) -> list[BomLine]:
             "-",
             n_packages,
             f"{stages} stages in {n_packages} quad packages: {n_int} integrators, {len(d.inverted)} inverters, "
-            f"{n_g} summing rectifiers, {processor_stages} processor stages",
+            f"{n_g} y clamps, {processor_stages} processor stages",
             opamp.maker,
         ),
     ]
@@ -1000,9 +1027,7 @@ def bill_of_materials(d: Design) -> list[BomLine]:
                 mult.maker,
             )
         )
-    lines.append(
-        BomLine("diode", catalogue.DIODE.part, "", "-", 2 * n_g, "2 per summing rectifier", catalogue.DIODE.maker)
-    )
+    lines.append(BomLine("diode", catalogue.DIODE.part, "", "-", n_g, "1 per y clamp", catalogue.DIODE.maker))
     n_sources = 6 + int(np.count_nonzero(p.q))
     lines += [
         BomLine(
@@ -1044,7 +1069,7 @@ def bill_of_materials(d: Design) -> list[BomLine]:
     return lines
 
 
-ROLE_NAMES = {"int": "integrator inputs", "inv": "inverters", "sumy": "summing rectifiers", "processor": "processors"}
+ROLE_NAMES = {"int": "integrator inputs", "inv": "inverters", "clamp": "y clamps", "processor": "processors"}
 
 
 def count_comparison(d: Design) -> list[tuple[str, str, int]]:
@@ -1055,7 +1080,7 @@ def count_comparison(d: Design) -> list[tuple[str, str, int]]:
         ("integrators", f"4m+6 = {paper['integrators']}", d.problem.state_size),
         ("processors (g and grad_g)", f"2m = {paper['g_processors'] + paper['grad_g_processors']}", 2 * m),
         ("connection weights (resistors for Q, G, G')", f"9m^2+12m = {paper['weights']}", counts.total_weights_nonzero),
-        ("all resistors (weights, inverters, summers, sources)", "-", len(d.resistors)),
+        ("all resistors (weights, inverters, clamps, sources)", "-", len(d.resistors)),
     ]
 
 

@@ -3,14 +3,14 @@ Pcbnew's "Update PCB from netlist" / "Import netlist" reads), written here witho
 
 Parts and nets are those of the ngspice ``opamp`` form (``circuit.hardware.spice``): every
 resistor and integrator capacitor, the OPA4192 stages packed four to a package (SOIC-14), the
-rectifiers' diodes, the paraboloid's AD633s (SOIC-8), decoupling on every package. The load
-inputs f<r>, q<j> (DAC outputs), the forces x<j> (ADC inputs) and the processors' outputs gp<k>,
+clamps' diodes, the paraboloid's AD633s (SOIC-8), decoupling on every package. The load
+inputs f<r>, q<j> (DAC outputs), the forces x<j> (ADC inputs) and the processors' outputs gn<k>,
 p<j> are nets ending at connectors J1.. , where the DAC/ADC and the processor sheet attach.
 """
 
 from __future__ import annotations
 
-from circuit.hardware.components import Design, state_nodes
+from circuit.hardware.components import Design, far_end, state_nodes
 from circuit.hardware.parts import AD633, DIODE, OPA4192, resistor_part
 
 # OPA4192 SOIC-14: (out, in-, in+) of units A-D, V+ on 4, V- on 11.
@@ -24,7 +24,7 @@ def _stages(d: Design) -> list[tuple[str, str, str]]:
     """Every op-amp stage as (output net, inverting-input net, non-inverting-input net)."""
     stages = [(node, f"n_{node}", "GND") for node in state_nodes(d.problem)]
     stages += [(f"{node[0]}n{node[1:]}", f"ni_{node}", "GND") for node in d.inverted]
-    stages += [(f"oa{k + 1}", f"ns{k + 1}", "GND") for k in range(d.problem.n_g)]
+    stages += [(f"oc{k + 1}", f"v{k + 1}", f"gn{k + 1}") for k in range(d.problem.n_g)]
     return stages
 
 
@@ -44,7 +44,7 @@ def kicad_netlist(d: Design) -> str:
         nets.setdefault(net, []).append((ref, pin))
 
     for r in d.resistors:
-        virtual = {"int": f"n_{r.amp.node}", "inv": f"ni_{r.amp.node}", "sumy": f"ns{r.amp.node[1:]}"}[r.amp.kind]
+        virtual = far_end(r)
         comps.append(
             _component(r.ref, f"{r.rounded:g}", "Resistor_SMD:R_0603_1608Metric", resistor_part(r.rounded, 0.01))
         )
@@ -74,12 +74,11 @@ def kicad_netlist(d: Design) -> str:
             comps.append(_component(cref, "100n", "Capacitor_SMD:C_0603_1608Metric", "GRM188R71H104KA93D"))
             connect(rail, cref, "1")
             connect("GND", cref, "2")
-    for k in range(d.problem.n_g):
-        for j, (anode, cathode) in enumerate(((f"oa{k + 1}", f"ns{k + 1}"), (f"ln{k + 1}", f"oa{k + 1}"))):
-            ref = f"D{2 * k + j + 1}"
-            comps.append(_component(ref, "1N4148W", "Diode_SMD:D_SOD-123", DIODE.part))
-            connect(cathode, ref, "1")  # KiCad diodes: pin 1 is the cathode
-            connect(anode, ref, "2")
+    for k in range(d.problem.n_g):  # the clamp's diode: anode at v, cathode at its op-amp's output
+        ref = f"D{k + 1}"
+        comps.append(_component(ref, "1N4148W", "Diode_SMD:D_SOD-123", DIODE.part))
+        connect(f"oc{k + 1}", ref, "1")  # KiCad diodes: pin 1 is the cathode
+        connect(f"v{k + 1}", ref, "2")
     if d.problem.friction.name == "paraboloid":
         for i in range(d.problem.m):
             x1, x2, y = f"x{3 * i + 1}", f"x{3 * i + 2}", f"y{i + 1}"
@@ -90,7 +89,9 @@ def kicad_netlist(d: Design) -> str:
                 for pin, what in AD633_PINS.items():
                     connect(roles.get(what, what), ref, pin)
     external = sorted(
-        {r.source for r in d.resistors if r.source[0] in "fqpg"} | {n for n in state_nodes(d.problem) if n[0] == "x"}
+        {r.source for r in d.resistors if r.source[0] in "fqp"}
+        | {f"gn{k + 1}" for k in range(d.problem.n_g)}
+        | {n for n in state_nodes(d.problem) if n[0] == "x"}
     )
     for j, net in enumerate(external):
         ref = f"J{j + 1}"

@@ -4,18 +4,19 @@ Two forms, both in the volts of ``circuit.hardware.components`` (X = a x, Y = b 
 
 - ``behavioural``: each integrator is a capacitor C to ground charged by a B current source
   I = (1/R0) * (sum of c * V(node)) (so dV/dt = lam * (...) exactly, lam = 1/(R0 C)); the
-  processors g and grad_g y, the summer Y + b g and the limiter max(., 0) are B voltage sources.
-  This is equation (4) in volts, and settles to the float model's optimum.
+  processors g and grad_g y and the y stage min(-b g, Y) are B voltage sources. This is
+  equation (4) in volts, and settles to the float model's optimum.
 - ``opamp``: inverting op-amp integrators (C from the inverting input to the output), unity
-  inverters for the signals used with a positive weight, the inverting y summer, with the
-  resistors of ``components.design`` and an op-amp subcircuit of finite DC gain A (a VCVS).
-  The processors and the limiter (a precision rectifier in hardware) stay B sources.
+  inverters for the signals used with a positive weight and the y clamps (an op-amp follower of
+  gn with a diode, ``components`` module docstring), with the resistors of ``components.design``,
+  the op-amp macromodel of ``_part_models`` and real diodes. The processors' summing stages stay
+  B sources (the paraboloid's multipliers are AD633 models).
 
 Both start from zero (``uic``: every capacitor at 0 V), take the load as a source (constant, or
 a function of ``time`` such as the paper's circular motion) and write the state nodes at every
 time point with ``wrdata``. Node names: x<j>, y<k>, z<r> the states; xn<j>, zn<r> the inverted
-states; gp<k> = b g_k; p<j> = a (grad_g y)_j; l<k> / ln<k> = +-max(Y + b g, 0); s<k> the y
-summer; q<j>, f<r> the sources a q and a f_ext.
+states; gn<k> = -b g_k; p<j> = a (grad_g y)_j; v<k> the clamp node min(gn, k Y) and oc<k> its
+op-amp's output; q<j>, f<r> the sources a q and a f_ext.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from circuit.friction import Cone, Paraboloid, Pyramid
-from circuit.hardware.components import Design, Parts, integrator_inputs, nominal_parts, state_nodes
+from circuit.hardware.components import Design, Parts, far_end, integrator_inputs, nominal_parts, state_nodes
 from circuit.hardware.parts import AD633, DIODE_MODEL, OPA4192, SUPPLY_VOLTS, OpAmp
 from circuit.problem import PAPER_ANGULAR_RATE, PAPER_CENTRIPETAL_FORCE, PAPER_GRAVITY, PAPER_MASS, ProblemError
 
@@ -56,7 +57,7 @@ def _num(value) -> str:
 
 
 def _processor_lines(d: Design, flaws: ProcessorFlaws, real_multipliers: bool = True) -> list[str]:
-    """gp<k> = b g_k(x) and p<j> = a (grad_g(x) y)_j, in volts. The paraboloid's products come
+    """gn<k> = -b g_k(x) and p<j> = a (grad_g(x) y)_j, in volts. The paraboloid's products come
     from AD633 models (X Y / 10 V, 1 MHz, +-11 V output); the stages that scale and add them
     (op-amp summers) are B sources, with the processor's gain error and output offset."""
     p = d.problem
@@ -66,7 +67,7 @@ def _processor_lines(d: Design, flaws: ProcessorFlaws, real_multipliers: bool = 
     lines = []
 
     def g_line(k: int, expression: str) -> str:
-        return f"Bgp{k + 1} gp{k + 1} 0 V={_num(1 + flaws.g_gain[k])}*({expression})+{_num(flaws.g_offset[k])}"
+        return f"Bgn{k + 1} gn{k + 1} 0 V=-{_num(1 + flaws.g_gain[k])}*({expression})+{_num(flaws.g_offset[k])}"
 
     def p_line(j: int, expression: str) -> str:
         return f"Bp{j + 1} p{j + 1} 0 V={_num(1 + flaws.grad_gain[j])}*({expression})+{_num(flaws.grad_offset[j])}"
@@ -141,7 +142,7 @@ def _load_lines(d: Design, load) -> list[str]:
 
 @dataclass(frozen=True)
 class ProcessorFlaws:
-    """Relative gain errors and output offsets (V) of the processors' outputs gp<k> (n_g) and
+    """Relative gain errors and output offsets (V) of the processors' outputs gn<k> (n_g) and
     p<j> (3m), as ``Parts.multiplier_gain`` / ``multiplier_offset`` hold them (g first)."""
 
     g_gain: np.ndarray
@@ -229,9 +230,9 @@ def netlist(
 
 
 def _behavioural_core(d: Design) -> list[str]:
-    lines = ["* y path: s = Y + b g, l = max(s, 0)"]
+    lines = ["* y stage: v = min(-b g, Y), so that dY/dt = lam max(b g, -Y)"]
     for k in range(d.problem.n_g):
-        lines.append(f"Bl{k + 1} l{k + 1} 0 V=max(V(y{k + 1})+V(gp{k + 1}),0)")
+        lines.append(f"Bv{k + 1} v{k + 1} 0 V=min(V(gn{k + 1}),V(y{k + 1}))")
     lines.append("* integrators: C to ground, charged by (1/R0) * (sum of weight * node voltage)")
     conductance = 1.0 / d.r0
     for node, terms in integrator_inputs(d.problem).items():
@@ -273,7 +274,7 @@ def _part_models(d: Design, opamp: OpAmp) -> list[str]:
 
 
 def _opamp_core(d: Design, nodes, parts: Parts) -> list[str]:
-    """Integrators, inverters and the summing precision rectifiers, with the values of ``parts``."""
+    """Integrators, inverters and the y clamps, with the values of ``parts``."""
     values = np.asarray(parts.resistors, dtype=float)
     n_s, n_i, n_g = len(nodes), len(d.inverted), d.problem.n_g
 
@@ -281,15 +282,15 @@ def _opamp_core(d: Design, nodes, parts: Parts) -> list[str]:
         return np.broadcast_to(np.asarray(value, dtype=float), (count,))
 
     capacitors = each(parts.capacitors, n_s)
-    off_int, off_inv, off_sum = (
+    off_int, off_inv, off_clamp = (
         each(parts.offset_integrator, n_s),
         each(parts.offset_inverter, n_i),
-        each(parts.offset_summer, n_g),
+        each(parts.offset_clamp, n_g),
     )
-    aol = [_num(v) for v in each(parts.opamp_gain, d.opamp_count)]  # integrators, inverters, summers
+    aol = [_num(v) for v in each(parts.opamp_gain, d.opamp_count)]  # integrators, inverters, clamps
     lines = []
     for r, ohms in zip(d.resistors, values):
-        virtual = {"int": f"n_{r.amp.node}", "inv": f"ni_{r.amp.node}", "sumy": f"ns{r.amp.node[1:]}"}[r.amp.kind]
+        virtual = far_end(r)
         if r.role == "in":
             lines.append(f"{r.ref} {r.source} {virtual} {_num(ohms)}")
         else:
@@ -299,11 +300,12 @@ def _opamp_core(d: Design, nodes, parts: Parts) -> list[str]:
         lines.append(f"C{node} n_{node} {node} {_num(capacitors[s])} IC=0")
     for i, node in enumerate(d.inverted):
         lines.append(f"Xinv_{node} 0 ni_{node} {node[0]}n{node[1:]} opamp vos={_num(off_inv[i])} aol={aol[n_s + i]}")
-    lines.append("* summing precision rectifiers: ln = -max(Y + b g, 0) (D1 clamps, D2 conducts when Y + b g > 0)")
+    lines.append("* y clamps: v = min(gn, k Y), the follower of gn pulls v down through D when k Y is above gn")
     for k in range(n_g):
-        lines.append(f"Xsumy{k + 1} 0 ns{k + 1} oa{k + 1} opamp vos={_num(off_sum[k])} aol={aol[n_s + n_i + k]}")
-        lines.append(f"D1_{k + 1} oa{k + 1} ns{k + 1} D1N4148")
-        lines.append(f"D2_{k + 1} ln{k + 1} oa{k + 1} D1N4148")
+        lines.append(
+            f"Xclamp{k + 1} gn{k + 1} v{k + 1} oc{k + 1} opamp vos={_num(off_clamp[k])} aol={aol[n_s + n_i + k]}"
+        )
+        lines.append(f"D{k + 1} v{k + 1} oc{k + 1} D1N4148")
     return lines
 
 

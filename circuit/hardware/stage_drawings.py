@@ -1,17 +1,17 @@
 """Each stage type of the op-amp circuit drawn with its parts and values (schemdraw, the
-``schematic`` extra): the inverting integrator, the unity inverter, the summing precision
-rectifier, the multiplier stage (AD633 and its scaling amplifier) and the processor summer, for
-one design. ``circuit.hardware.schematic`` draws the overview (the block diagram of Fig. 1).
+``schematic`` extra): the inverting integrator, the unity inverter, the y clamp (a follower of
+gn = -b g with a diode, which holds the clamp node v at min(gn, k Y)), the multiplier stage (AD633
+and its scaling amplifier) and the processor summer, for one design. ``circuit.hardware.schematic`` draws the overview (the block diagram of Fig. 1).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from circuit.hardware.components import Design, _si, processor_scales
+from circuit.hardware.components import Design, _si, clamp_resistor, processor_scales
 from circuit.hardware.parts import AD633, DIODE, OPA4192
 
-STAGES = ("integrator", "inverter", "rectifier", "multiplier", "summer")
+STAGES = ("integrator", "inverter", "clamp", "multiplier", "summer")
 
 
 def _opamp(d, elm, label: str):
@@ -29,6 +29,9 @@ def draw_stage(design: Design, stage: str):
     d = schemdraw.Drawing(show=False)
     d.config(fontsize=10, unit=2.5)
     op = _opamp(d, elm, OPA4192.part.removesuffix("IDR"))
+    if stage == "clamp":
+        _draw_clamp(d, elm, op, design)
+        return d
     d.add(elm.Line().left(0.3).at(op.in2))  # the + input grounded, clear of the inputs' wire
     d.add(elm.Line().down(0.5))
     d.add(elm.Ground())
@@ -48,20 +51,6 @@ def draw_stage(design: Design, stage: str):
         d.add(elm.Resistor().right().tox(op.out).label(r0))
         d.add(elm.Line().toy(op.out))
         d.add(elm.Dot(open=True).at(op.out).label("-s", loc="right"))
-    elif stage == "rectifier":
-        d.add(elm.Resistor().left().label(f"{r0} from Y"))
-        d.add(elm.Line().down(2.4).at(node))  # below the grounded + input
-        d.add(elm.Resistor().left().label(f"{r0} from b g", loc="bottom"))
-        d.add(elm.Line().up(1.5).at(node))
-        d.add(elm.Diode().right().tox(op.out).reverse().label(f"D1 {DIODE.part[:7]}"))
-        d.add(elm.Line().toy(op.out))
-        d.add(elm.Line().up(3.0).at(node))
-        d.add(elm.Resistor().right().tox(op.out).label(f"Rf {r0}"))
-        feedback_end = d.here
-        d.add(elm.Line().right(1.0))
-        d.add(elm.Dot(open=True).label("ln = -max(Y + b g, 0)", loc="right"))
-        d.add(elm.Diode().right(1.0).at(op.out).reverse().label("D2", loc="bottom"))
-        d.add(elm.Line().toy(feedback_end))
     elif stage == "multiplier":
         gains = [s for s in processor_scales(design) if "Vm" in s.input][:1]
         gain = abs(gains[0].gain) if gains else 1.0
@@ -87,6 +76,25 @@ def draw_stage(design: Design, stage: str):
         d.add(elm.Line().toy(op.out))
         d.add(elm.Dot(open=True).at(op.out).label("-sum k v", loc="right"))
     return d
+
+
+def _draw_clamp(d, elm, op, design: Design) -> None:
+    """The y clamp: + input gn = -b g, - input and the diode's anode at v, cathode at the output;
+    Rs from Y and int_y's R0 meet at v."""
+    d.add(elm.Line().left(0.75).at(op.in2))
+    d.add(elm.Dot(open=True).label("gn = -b g", loc="left"))
+    d.add(elm.Line().left(0.3).at(op.in1))
+    d.add(elm.Line().up(1.5))
+    clamp_node = d.here
+    d.add(elm.Diode().right().tox(op.out).label(f"D {DIODE.part[:7]}"))
+    d.add(elm.Line().toy(op.out))
+    d.add(elm.Line().up(1.5).at(clamp_node))
+    d.add(elm.Dot().label("v = min(gn, k Y)", loc="top", ofst=0.45))
+    top = d.here
+    d.add(elm.Resistor().left().label(f"Rs {_si(clamp_resistor(design), 'ohm')}", loc="bottom"))
+    d.add(elm.Dot(open=True).label("Y", loc="left"))
+    d.add(elm.Resistor().right().at(top).label(f"R0 {_si(design.r0, 'ohm')}", loc="bottom"))
+    d.add(elm.Dot(open=True).label("int_y input", loc="right"))
 
 
 def write_stage_drawings(design: Design, folder) -> list[Path]:

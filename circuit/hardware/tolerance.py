@@ -48,7 +48,6 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from circuit.diagram import fig1_diagram
 from circuit.hardware.built_circuit import BatchedCircuit, slew_limit
 from circuit.hardware.components import Design, Parts, length_unit, network_line, nominal_parts, opamp_nonideal
 from circuit.hardware.parts import AD633, OPA4192
@@ -112,7 +111,7 @@ class Tolerances:
 IDEAL_PARTS = Tolerances(0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0)
 
 
-RESISTOR_GROUPS = ("weights Q, G, G'", "load f_ext, q", "processor and limiter inputs", "inverters", "y summers")
+RESISTOR_GROUPS = ("weights Q, G, G'", "load f_ext, q", "processor inputs", "inverters", "y clamps")
 
 
 def _optimum(problem) -> np.ndarray:
@@ -127,13 +126,13 @@ def resistor_group(r) -> str:
     """Which of RESISTOR_GROUPS a designed resistor belongs to."""
     if r.amp.kind == "inv":
         return "inverters"
-    if r.amp.kind == "sumy":
-        return "y summers"
+    if r.amp.kind == "clamp" or r.signal[0] == "v":  # Rs, and int_y's input from the clamp node
+        return "y clamps"
     if r.signal[0] in "xz":
         return "weights Q, G, G'"
     if r.signal[0] in "fq":
         return "load f_ext, q"
-    return "processor and limiter inputs"
+    return "processor inputs"
 
 
 def sample_parts(
@@ -345,9 +344,7 @@ def run_batch(d: Design, parts: Parts, tol: float = SETTLED_RATE, max_time: floa
 
 def saturated(d: Design, parts: Parts, u) -> np.ndarray:
     """Which circuits of the batch have some node at a rail in state u (B, n)."""
-    circuit = fig1_diagram(d.problem, lam=1.0, nonideal=opamp_nonideal(d, parts, rails=True)).compile()
-    flags = circuit.saturation(u)
-    return np.any(np.concatenate([f.reshape(len(u), -1) for f in flags.values()], axis=1), axis=1)
+    return BatchedCircuit(d.problem, opamp_nonideal(d, parts, rails=True), slew_limit(d)).at_rail(u)
 
 
 @dataclass(frozen=True)
@@ -429,7 +426,10 @@ def _slowing(motion: _Motion, active: np.ndarray, v: np.ndarray, speed: np.ndarr
     """The remaining-motion test (module docstring) on the batch's rows: from JUDGE_AFTER on, the
     forces' path says they are within SETTLE_SHARE of their limit, and the whole state's speed
     |du/dtau| now, over one more window, is at most SETTLE_SHARE of the size of x (both in the
-    network's units, as for the rate test)."""
+    network's units, as for the rate test). The multipliers count: where more constraints of a
+    contact are active than its force has components (a pyramid's idle contact at its vertex),
+    offsets drift them along directions that leave the forces as they are, until one reaches 0
+    and the forces move again (measured: 3e-3 of the optimum, against ngspice run longer)."""
     t = motion.times[-1]
     if t < JUDGE_AFTER:
         return np.zeros(len(active), dtype=bool)
@@ -665,18 +665,13 @@ def dropped_weight_effect(d: Design) -> str:
     the only departure from the ideal network is the weights ``design`` dropped, in words."""
     p = d.problem
     try:
-        u, settled, _, _, _ = run_batch(d, _batched(nominal_parts(d)))
+        u, settled, _, _, _ = run_batch(d, nominal_parts(d).batch_of_one())
     except ProblemError as err:
         return f"could not be simulated ({err})"
     if not settled[0]:
         return f"unknown: the circuit with exact parts did not settle within {DEFAULT_MAX_TIME:g} RC"
     x, x_star = d.forces(u[0, : 3 * p.m]), d.forces(_optimum(p))
     return f"{np.linalg.norm(x - x_star) / np.linalg.norm(x_star):.3g} (relative, exact parts)"
-
-
-def _batched(parts: Parts) -> Parts:
-    """One circuit's parts as a batch of one."""
-    return Parts(**{name: np.asarray(value)[None] if np.ndim(value) else value for name, value in vars(parts).items()})
 
 
 def coulomb_warning(d: Design) -> str | None:
