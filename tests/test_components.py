@@ -160,6 +160,12 @@ def test_bom_counts_beside_the_papers():
     assert counts["integrators"] == ("4m+6 = 18", 18)
     assert counts["connection weights (resistors for Q, G, G')"][0] == "9m^2+12m = 117"
     assert "9m^2+12m = 117" in bom_table(d)
+    # one diode per clamp; the rails by hand: 11 quad packages (44 amplifiers, 1.2 mA max each) and
+    # 12 AD633s (6 mA max) draw 124.8 mA, times 1.25 for the resistors: 156 mA, a TMR 6 (200 mA)
+    (diodes,) = [l for l in lines if l.category == "diode"]
+    assert diodes.quantity == p.n_g
+    (power,) = [l for l in lines if l.category == "power"]
+    assert (power.part, power.quantity) == ("TMR 6-2423", 1) and "156 mA per rail" in power.role
 
 
 def test_rail_check_of_the_static_load():

@@ -1059,7 +1059,7 @@ def bill_of_materials(d: Design) -> list[BomLine]:
             + ("" if d.network is None else " (newtons: contact i's volts times s_i / a, its force unit)"),
             catalogue.ADC.maker,
         ),
-        BomLine("power", catalogue.SUPPLY.part, "+-15 V", "-", 1, "analog rails", catalogue.SUPPLY.maker),
+        _supply_line(n_packages * opamp.per_package, d.multipliers_per_contact * m),
     ]
     chips = n_packages + d.multipliers_per_contact * m + catalogue.packages(n_sources, 4) + catalogue.packages(3 * m, 8)
     lines += [
@@ -1067,6 +1067,29 @@ def bill_of_materials(d: Design) -> list[BomLine]:
         BomLine("capacitor", catalogue.BULK.part, "10 uF", "10%", 2, "bulk, one per rail", "Murata"),
     ]
     return lines
+
+
+LOAD_ALLOWANCE = 1.25  # the resistor networks' currents on top of the parts' quiescent currents
+
+
+def _supply_line(amplifiers: int, multipliers: int) -> BomLine:
+    """The analog rails' converter, sized for the amplifiers' and multipliers' maximum quiescent
+    currents times LOAD_ALLOWANCE."""
+    from circuit.hardware import parts as catalogue
+
+    quiescent = amplifiers * catalogue.OPA4192.supply_current + multipliers * catalogue.AD633.supply_current
+    needed = LOAD_ALLOWANCE * quiescent
+    part, count = catalogue.supply_for(needed)
+    return BomLine(
+        "power",
+        part,
+        "+-15 V",
+        "-",
+        count,
+        f"analog rails: {needed * 1e3:.0f} mA per rail ({quiescent * 1e3:.0f} mA quiescent, max, of {amplifiers} "
+        f"amplifiers and {multipliers} multipliers, x {LOAD_ALLOWANCE:g} for the resistor networks)",
+        catalogue.SUPPLY_MAKER,
+    )
 
 
 ROLE_NAMES = {"int": "integrator inputs", "inv": "inverters", "clamp": "y clamps", "processor": "processors"}

@@ -18,13 +18,12 @@ class OpAmp:
     part: str
     maker: str
     gbw: float  # Hz, unity-gain bandwidth (typ)
-    gbw_spread: float  # relative, the part-to-part spread drawn in the Monte Carlo
     slew: float  # V/s (typ)
     offset_max: float  # V, input offset voltage (max)
     gain_min: float  # DC open-loop gain (min)
     gain_typ: float
     swing: float  # V: the output reaches within this of each supply (10 kOhm load)
-    noise_density: float  # V / sqrt(Hz), input voltage noise (1 kHz)
+    supply_current: float  # A per amplifier (max)
     per_package: int = 4
 
 
@@ -39,6 +38,7 @@ class Multiplier:
     offset_max: float  # V, output offset (max)
     bandwidth: float  # Hz, small-signal -3 dB
     output_swing: float  # V
+    supply_current: float  # A (max)
 
 
 @dataclass(frozen=True)
@@ -55,13 +55,12 @@ OPA4192 = OpAmp(
     part="OPA4192IDR",
     maker="Texas Instruments",
     gbw=10e6,
-    gbw_spread=0.2,
     slew=20e6,
     offset_max=25e-6,
     gain_min=10 ** (120 / 20),
     gain_typ=10 ** (140 / 20),
     swing=0.2,
-    noise_density=5.5e-9,
+    supply_current=1.2e-3,
 )
 # X Y / 10 V, 2 % max total error (1 % typ), 1 MHz, +-11 V output (AD633JRZ, Analog Devices).
 AD633 = Multiplier(
@@ -72,6 +71,7 @@ AD633 = Multiplier(
     offset_max=50e-3,
     bandwidth=1e6,
     output_swing=11.0,
+    supply_current=6e-3,
 )
 DIODE = Part("1N4148W-7-F", "Diodes Inc.", "small-signal switching diode, 75 V, 4 ns (precision rectifier)")
 # 16-bit, 4 channels, +-10 V outputs (AD5764BSUZ); two give the 6 load channels and a q.
@@ -83,7 +83,9 @@ ADC_CHANNELS = 8
 REFERENCE = Part("ADR445BRZ", "Analog Devices", "5.000 V reference, 0.04 %, 3 ppm/C (the DACs' REFIN)")
 DECOUPLING = Part("GRM188R71H104KA93D", "Murata", "100 nF 50 V X7R 0603, per supply pin")
 BULK = Part("GRM31CR61E106KA12L", "Murata", "10 uF 25 V X5R 1206, per rail at the board entry")
-SUPPLY = Part("TMR 3-2423", "TRACO", "24 V in, +-15 V 100 mA isolated DC/DC (the analog rails)")
+# TRACO TMR family, 24 V in, +-15 V out, isolated: (part, current per rail in A), smallest first.
+SUPPLIES = (("TMR 3-2423", 0.100), ("TMR 6-2423", 0.200), ("TMR 10-2423", 0.333))
+SUPPLY_MAKER = "TRACO"
 DIODE_MODEL = "D1N4148 D(Is=2.5n Rs=0.6 N=1.75 Cjo=4p M=0.33 Vj=0.75 tt=5n Bv=75 Ibv=5u)"
 SUPPLY_VOLTS = 15.0
 
@@ -106,3 +108,13 @@ def resistor_part(ohms: float, tolerance: float) -> str:
 
 def packages(amplifiers: int, per_package: int) -> int:
     return math.ceil(amplifiers / per_package)
+
+
+def supply_for(current: float) -> tuple[str, int]:
+    """The smallest converter of SUPPLIES that gives ``current`` (A per rail), or as many of the
+    largest as it takes (their outputs in parallel through ORing diodes, or one per board section)."""
+    for part, rated in SUPPLIES:
+        if current <= rated:
+            return part, 1
+    part, rated = SUPPLIES[-1]
+    return part, math.ceil(current / rated)
