@@ -165,7 +165,8 @@ def cmd_netlist(args):
 
 
 LONGEST_RUN = 4000.0  # time constants: netlist --run lengthens a run that has not settled up to this
-SPICE_TIMEOUT = 120.0  # s of ngspice for the default run of 600 time constants
+SPICE_TIMEOUT = 120.0  # s of ngspice for the default run of 600 time constants, at least
+SPICE_SECONDS_PER_STATE = 2.0  # ... and per integrator (measured: 80 s of CPU for 190 integrators)
 
 
 def _run_until_settled(d, text, args, parts):
@@ -174,7 +175,7 @@ def _run_until_settled(d, text, args, parts):
     its comparison with the optimum (None under the paper's moving load)."""
     from circuit.hardware.spice import DEFAULT_SETTLE, against_optimum, netlist, run
 
-    result = run(d, text, timeout=SPICE_TIMEOUT)
+    result = run(d, text, timeout=_spice_timeout(d, DEFAULT_SETTLE))
     if args.load != "constant":
         return result, None
     comparison = against_optimum(d, result)
@@ -183,9 +184,18 @@ def _run_until_settled(d, text, args, parts):
         length = min(4 * length, LONGEST_RUN)
         print(f"note: not settled; ngspice again for {length:g} time constants", flush=True)
         longer = netlist(d, args.form, t_end=length / d.scaling.lam, load=args.load, parts=parts)
-        result = run(d, longer, timeout=SPICE_TIMEOUT * length / DEFAULT_SETTLE)  # as long per time constant
+        result = run(d, longer, timeout=_spice_timeout(d, length))
         comparison = against_optimum(d, result)
     return result, comparison
+
+
+def _spice_timeout(d, length: float) -> float:
+    """The wall-clock budget of an ngspice run of ``length`` time constants: as long per time
+    constant as the default run's, which grows with the number of integrators."""
+    from circuit.hardware.spice import DEFAULT_SETTLE
+
+    default = max(SPICE_TIMEOUT, SPICE_SECONDS_PER_STATE * d.problem.state_size)
+    return default * length / DEFAULT_SETTLE
 
 
 def cmd_tolerance(args):
