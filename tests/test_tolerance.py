@@ -2,9 +2,11 @@
 its circuits gives alone, runaway circuits are reported, bad tolerances are refused."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 from support import PAPER_MU, PAPER_NORMAL, PAPER_T, integrate_to_rest
 
@@ -70,21 +72,92 @@ def test_monte_carlo_is_seeded_and_reports_progress(paper_design):
     assert summary["equilibrium_residual"]["max"] < 0.1
 
 
-def test_runaway_is_retried_with_a_shorter_step_and_then_reported(paper_design, monkeypatch):
+def _alone(parts, i):
+    """Circuit i of a batch of parts, as its own parts (a batch of one)."""
+    return tolerance._subset(parts, [i])
+
+
+def _reference_rest(d, parts, duration, method="DOP853"):
+    """Where the one circuit of ``parts`` (as built: the Monte Carlo's BatchedCircuit) is after
+    ``duration`` time constants from zero, by a scipy integrator at a tight tolerance."""
+    circuit = built_circuit.BatchedCircuit(d.problem, opamp_nonideal(d, parts, rails=True), built_circuit.slew_limit(d))
+    sol = solve_ivp(
+        lambda t, u: circuit.rhs(u[None])[0],
+        (0.0, duration),
+        np.zeros(d.problem.state_size),
+        method=method,
+        rtol=1e-9,
+        atol=1e-11 * d.problem.force_scale,
+    )
+    assert sol.success, sol.message
+    return sol.y[:, -1]
+
+
+def test_a_step_cap_past_the_stability_edge_is_caught_by_the_error_control(paper_design, monkeypatch):
+    # at 3 RC the Bogacki-Shampine map is unstable for the paper circuit's fast modes (its cap is
+    # 0.79 RC): the error estimates reject those steps, each circuit's own cap takes over near
+    # rest, and they settle where the circuit does
     d = paper_design
     parts = sample_parts(d, Tolerances(), 3, np.random.default_rng(0))
-    monkeypatch.setattr(tolerance, "_step_size", lambda problem, state: 3.0)  # unstable for the fast modes
-    messages = []
-    u, settled, _, diverged, _ = run_batch(d, parts, progress=messages.append)
-    assert settled.all() and not diverged.any()  # at 3.0 and 1.5 RC they ran away; at 0.75 RC they settle
-    assert sum("ran away at step" in m for m in messages) == 2
-    assert not saturated(d, parts, u).any()
-    # with no retries, the unstable integration runs into the rails and never settles: reported
-    monkeypatch.setattr(tolerance, "RETRIES", 0)
-    u, settled, _, diverged, _ = run_batch(d, parts, max_time=300.0)
-    assert not settled.any()
-    assert np.all(np.isfinite(u))
-    assert saturated(d, parts, u).all() or diverged.all()
+    monkeypatch.setattr(tolerance, "_step_size", lambda problem, state: 3.0)
+    u, settled, _, diverged, longest = run_batch(d, parts)
+    assert longest == 3.0 and settled.all() and not diverged.any()
+    for i in range(3):
+        np.testing.assert_allclose(u[i], _reference_rest(d, _alone(parts, i), 3000.0), rtol=0, atol=1e-6)
+
+
+def test_a_circuit_that_runs_away_is_reported_as_diverged():
+    # circuit 1 with every capacitor negative runs the circuit's time backwards: its stable
+    # modes grow. Rails far beyond the divergence bound let it run away instead of saturating;
+    # the other circuits of its batch settle as they would alone
+    d = design(paper_example(), Scaling(volts_per_newton=1.0, rail=1e6))
+    parts = sample_parts(d, Tolerances(), 3, np.random.default_rng(0))
+    parts.capacitors[1] *= -1
+    u, settled, _, diverged, _ = run_batch(d, parts)
+    assert diverged.tolist() == [False, True, False]
+    assert settled.tolist() == [True, False, True]
+    for i in (0, 2):
+        np.testing.assert_allclose(u[i], _reference_rest(d, _alone(parts, i), 3000.0), rtol=0, atol=1e-6)
+
+
+def test_capacitors_alone_leave_the_cone_at_the_reference_optimum():
+    # a capacitor rescales its integrator's time, not the equilibrium: every circuit must end at
+    # the optimum (the ideal cone circuit, settled, is 3.6e-6 from the reference's: the smoothed
+    # vertex of its idle contact). A fixed RK4 step (1.21 RC, stable at the optimum) ran these
+    # to the rails (force error 3.8): the vertex, passed through on the way, is far faster
+    d = design(paper_example("cone"), Scaling(friction_margin=0.1))
+    result = monte_carlo(d, replace(IDEAL_PARTS, capacitor=0.05), samples=6, seed=0)
+    assert result.settled.sum() >= 4 and not result.saturated.any()
+    assert result.force_error[result.settled].max() <= 1e-5
+    assert result.force_error.max() <= 1e-4
+
+
+def test_a_circuit_faster_than_the_ideal_network_at_rest_still_comes_to_rest():
+    # circuit 0 of these cone circuits: at its own rest its fastest mode is -8.2 per RC, so the
+    # ideal network's cap (0.89 RC) is past its stability edge (0.30 RC), where its state would
+    # jitter at the error tolerance; its own cap brings it to rest, at the state scipy's LSODA
+    # finds (stiff: the vertex of the smoothed cone, passed through at the start, is fast)
+    d = design(paper_example("cone"), Scaling(friction_margin=0.1))
+    parts = _alone(sample_parts(d, Tolerances(), 20, np.random.default_rng(0)), 0)
+    u, settled, _, _, longest = run_batch(d, parts)
+    assert longest > 0.8 and settled[0]
+    np.testing.assert_allclose(u[0], _reference_rest(d, parts, 3000.0, "LSODA"), rtol=0, atol=1e-6)
+
+
+def test_pyramid_circuits_end_where_a_fine_step_reference_does():
+    # pyramid:20 real grasp #0: a fixed RK4 step (1.21 RC) ran every circuit to the rails (force
+    # error 3.5); the circuit as built, integrated by DOP853, ends about 0.3 from the optimum
+    d = design(real_grasps(50, 12, "pyramid:20")[0], Scaling(friction_margin=0.1))
+    parts = sample_parts(d, Tolerances(), 2, np.random.default_rng(0))
+    u, settled, _, _, _ = run_batch(d, _alone(parts, 0))
+    rest = _reference_rest(d, _alone(parts, 0), 4000.0)
+    n_x = 3 * d.problem.m
+    x, limit = d.forces(u[0, :n_x]), d.forces(rest[:n_x])
+    assert settled[0]
+    assert np.linalg.norm(x - limit) <= 2 * tolerance.SETTLE_SHARE * np.linalg.norm(limit)
+    assert saturated(d, _alone(parts, 0), u).tolist() == saturated(d, _alone(parts, 0), rest[None]).tolist()
+    x_star = d.optimum_forces()
+    assert np.linalg.norm(x - x_star) < 0.5 * np.linalg.norm(x_star)
 
 
 def test_capacitors_do_not_move_the_equilibrium_but_resistors_do(paper_design):
@@ -224,14 +297,14 @@ def test_a_slow_circuit_is_settled_by_its_remaining_motion(monkeypatch):
 
 
 def test_circuits_that_keep_moving_are_not_settled():
-    # pyramid:20 real grasp #0 (its float network does not settle either): many circuits end with a
-    # rate above 1e-2 of the force scale per RC, some while their forces' path shrinks (the speed
-    # test is what keeps those unsettled)
+    # pyramid:20 real grasp #0 (its float network does not settle either): some circuits are
+    # still moving at 4000 RC (scipy's Radau on one such draw: its forces drift from 0.234 to
+    # 0.254 of the optimum between 1000 and 4000 RC); each circuit not settled still has a rate
+    # above 1e-5 of the force scale per RC (the generic block diagram's)
     d = design(real_grasps(50, 12, "pyramid:20")[0], Scaling(friction_margin=0.1))
     parts = sample_parts(d, Tolerances(), 20, np.random.default_rng(0))
     u, settled, _, diverged, _ = run_batch(d, parts)
     generic = fig1_diagram(d.problem, lam=1.0, nonideal=opamp_nonideal(d, parts, rails=True)).compile()
     speed = np.linalg.norm(np.clip(generic.rhs(u), -built_circuit.slew_limit(d), built_circuit.slew_limit(d)), axis=1)
-    moving = speed / d.problem.force_scale > 1e-2
-    assert moving.sum() >= 5 and not diverged.any()
-    assert not settled[moving].any()
+    assert (~settled).sum() >= 2 and not diverged.any()
+    assert np.all(speed[~settled] / d.problem.force_scale > 1e-5)

@@ -4,13 +4,21 @@ Each sample is one op-amp circuit of ``circuit.hardware.components.design`` buil
 random (``Tolerances``), turned into non-ideal Fig. 1 blocks by ``components.opamp_nonideal``
 (with the op-amps' rails, so a node that would leave them saturates) and run as ONE batched circuit
 (``BatchedCircuit``: per-circuit weights, gains, leaks and offsets). The batch
-is integrated from zero (every capacitor discharged) with classical Runge-Kutta steps in the
-dimensionless time tau = lam t, so what is measured is what the circuit does: it settles or it
-does not. Every 5 time constants each circuit is checked; it has settled at the first check where
+is integrated from zero (every capacitor discharged) in the dimensionless time tau = lam t by the
+Bogacki-Shampine 3(2) pair, each circuit with its own error-controlled steps (error within RTOL
+of the force scale + |u| per step): a fixed step, stable at the optimum, was measured to run
+circuits to the rails where their transients are faster (the smoothed cone's vertex, the
+pyramid's facet switches). Each circuit's step is capped at the stability limit of the ideal
+network at the optimum (``_step_size``), or of its own linearisation where near rest its steps
+are rejected past that (``_Batch.recap``): at the cap the step map has the circuit's equilibria
+as its fixed points and comes to rest there, without the cap it would jitter at the error
+tolerance. So what is measured is what the circuit does: it settles or it does not. Every
+CHECK_EVERY (5) time constants each circuit is checked, all at the same time (each one's last
+step lands on it); it has settled at the first check where
 
 - its rate |du/dtau| / force_scale is at most ``tol`` (SETTLED_RATE), or
 - from JUDGE_AFTER on, its remaining motion is small: the path its forces x (newtons,
-  ``Design.forces``) travelled, followed at every Runge-Kutta step, over the last WINDOW of the
+  ``Design.forces``) travelled, followed at every accepted step, over the last WINDOW of the
   elapsed time (d1) and the WINDOW before (d2) is a geometric decay r = d1 / d2 < 1 that leaves
   d1 r / (1 - r) <= SETTLE_SHARE of the forces' size to go (``spice.remaining_motion``'s rule and
   constants, on the path instead of the displacement, so that no oscillation between two checks
@@ -60,12 +68,20 @@ from circuit.reference import reference_solve
 TARGET_SECONDS = 60.0  # the budget: 10,000 circuits of the paper example in under this
 SETTLED_RATE = 1e-9  # a circuit has settled when |du/dtau| is below this times the force scale
 DEFAULT_MAX_TIME = 4000.0  # time constants: a pyramid's slowest circuits settle in about 3000
-MAX_STEP = 2.0  # time constants, the longest Runge-Kutta step tried
-MIN_STEP = 2e-3  # ... and the shortest: 2 million steps for DEFAULT_MAX_TIME
+MAX_STEP = 2.0  # time constants, the longest step cap tried (``_step_size``)
+MIN_STEP = 2e-3  # ... and the shortest: below it the network is refused as too stiff
+RTOL = 1e-6  # the error a step may make, relative to the force scale + |u| (rms over the state)
+STEP_CHANGE = (0.2, 5.0)  # the least and most a circuit's step may change by from one step to the next
+CHECK_EVERY = 5.0  # time constants between the checks of every circuit
+NEAR_REST = 1e-3  # a circuit whose rate is below this times the force scale is near rest (``_Batch.recap``)
+# between checks, the circuits still going are compiled apart once they are SUB_BATCH_SHARE of the
+# batch or fewer and the slowest needs SUB_BATCH_STEPS more steps or more (a compilation costs 10 - 50
+# evaluations of the batch's right-hand side, measured)
+SUB_BATCH_SHARE = 0.5
+SUB_BATCH_STEPS = 20
 DIVERGED = 1e3  # a state this many times the optimum's largest value has run away
 IDLE_SHARE = 0.02  # a contact with less force than this share of the force scale carries nothing (idle)
-RETRIES = 3  # a runaway circuit is run again with the step halved, this many times
-STEP_SAFETY = 1.5  # the step must stay stable for modes this much faster than the ideal circuit's
+STEP_SAFETY = 1.5  # the step cap must stay stable for modes this much faster than the ideal circuit's
 # time constants before the remaining motion is judged: 94 % of the paper grasp's toleranced
 # circuits (10,000, the commands' 10 % margin; all of 500 without it) meet the rate test before
 # this and keep its finer resolution; the windows (0.1 of the elapsed time, >= 100 RC) then
@@ -178,10 +194,13 @@ def sample_parts(
 
 
 def _step_size(problem, state):
-    """The RK4 step (tau units): the longest that keeps every mode of the ideal network's
-    linearisation at ``state`` stable with eigenvalues inflated by STEP_SAFETY (room for the
-    parts' spread). The equilibria of the RK4 map are exactly those of the circuit, so a long
-    step changes the path, not where it settles."""
+    """The longest step (tau units) any circuit takes: the longest that keeps every mode of the
+    ideal network's linearisation at ``state`` stable for the Bogacki-Shampine map (stability
+    polynomial 1 + z + z^2/2 + z^3/6) with eigenvalues inflated by STEP_SAFETY (room for the
+    parts' spread). Near its equilibrium a circuit's error estimate lets the step grow to this cap
+    and no further: below the stability edge the step map is a contraction whose fixed points are
+    exactly the circuit's equilibria, so the state comes to rest (at the edge it would jitter at
+    the error tolerance for ever). A network whose cap is below MIN_STEP is refused."""
     n = problem.state_size
     h = 1e-7 * max(1.0, float(np.abs(state).max()))
     base = network_rhs(problem, state)
@@ -192,11 +211,9 @@ def _step_size(problem, state):
         jac[:, i] = (network_rhs(problem, shifted) - base) / h
     modes = np.linalg.eigvals(jac) * STEP_SAFETY
     modes = modes[np.abs(modes) > 1e-9]
-    # long steps on a fine grid, then shorter ones on a coarse one, down to MIN_STEP
-    for step in np.concatenate([np.linspace(MAX_STEP, MAX_STEP / 40, 80), np.geomspace(MAX_STEP / 44, MIN_STEP, 40)]):
-        z = step * modes
-        if np.all(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1.0):
-            return float(step)
+    step = float(_stable_steps(modes[None])[0])
+    if step > 0:
+        return step
     fastest, slowest = float(np.abs(modes).max()), float(np.abs(modes).min())
     raise ProblemError(
         f"tolerance: this grasp's network is too stiff to simulate: its modes run from {fastest / STEP_SAFETY:.3g} "
@@ -204,6 +221,43 @@ def _step_size(problem, state):
         f"and the circuit would need about {3 * STEP_SAFETY / slowest:.3g} RC to settle; no Monte Carlo is run "
         f"(the built circuit is as slow; --friction pyramid:K or cone gives another network)"
     )
+
+
+# the step caps tried, longest first: a fine grid of long steps, then a coarse one down to MIN_STEP
+CAP_STEPS = np.concatenate([np.linspace(MAX_STEP, MAX_STEP / 40, 80), np.geomspace(MAX_STEP / 44, MIN_STEP, 40)])
+
+
+def _stable_steps(modes: np.ndarray) -> np.ndarray:
+    """For each row of ``modes`` (eigenvalues per time constant; zeros fill), the longest of
+    CAP_STEPS at which the Bogacki-Shampine map (stability polynomial 1 + z + z^2/2 + z^3/6)
+    damps every one; 0 for a row that no step of CAP_STEPS damps."""
+    steps = np.zeros(len(modes))
+    todo = np.arange(len(modes))
+    for step in CAP_STEPS:
+        z = step * modes[todo]
+        stable = np.all(np.abs(1 + z + z**2 / 2 + z**3 / 6) <= 1.0, axis=1)
+        steps[todo[stable]] = step
+        todo = todo[~stable]
+        if todo.size == 0:
+            break
+    return steps
+
+
+def _own_caps(circuit, v: np.ndarray, longest: float) -> np.ndarray:
+    """Each circuit's own step cap at its state (rows of v): as ``_step_size``, on the
+    linearisation of the circuit as built (a finite-difference Jacobian of ``circuit.rhs``), its
+    decaying modes inflated by STEP_SAFETY; at most ``longest``, at least MIN_STEP."""
+    count, n = v.shape
+    h = 1e-7 * np.maximum(1.0, np.abs(v).max(axis=1))[:, None]
+    base = circuit.rhs(v)
+    jac = np.empty((count, n, n))
+    for i in range(n):
+        shifted = v.copy()
+        shifted[:, i] += h[:, 0]
+        jac[:, :, i] = (circuit.rhs(shifted) - base) / h
+    modes = np.linalg.eigvals(jac) * STEP_SAFETY
+    modes = np.where(modes.real < 0, modes, 0.0)  # a growing mode is the circuit's own: accuracy, not stability
+    return np.clip(_stable_steps(modes), MIN_STEP, longest)
 
 
 def _subset(parts: Parts, index) -> Parts:
@@ -230,7 +284,7 @@ class MonteCarloResult:
     ideal_slip_margin: float
     seconds: float
     tolerances: Tolerances
-    step: float
+    longest_step: float  # time constants: no circuit's step was longer (``_step_size``)
 
     @property
     def settled_share(self) -> float:
@@ -271,7 +325,7 @@ class MonteCarloResult:
         s = self.summary()
         lines = [
             f"Monte Carlo: {self.samples} circuits in {self.seconds:.1f} s "
-            f"(RK4, step {self.step:.3g} RC); {s['settled_share']:.2%} settled, "
+            f"(Bogacki-Shampine 3(2), steps up to {self.longest_step:.3g} RC); {s['settled_share']:.2%} settled, "
             f"{s['diverged_share']:.2%} ran away (unstable), {s['saturated_share']:.2%} end with a node at "
             f"a rail"
         ]
@@ -307,40 +361,20 @@ def _slip_margin(problem, x):
 
 def run_batch(d: Design, parts: Parts, tol: float = SETTLED_RATE, max_time: float = DEFAULT_MAX_TIME, progress=None):
     """Integrate the batch of circuits built from ``parts`` from zero. Returns (u (B, n) at the
-    end, settled (B,), settle time (B,) in time constants, diverged (B,), step).
+    end, settled (B,), settle time (B,) in time constants, diverged (B,), longest step).
 
-    A circuit whose state exceeds DIVERGED times the optimum's largest value has run away; one
-    whose integrator reaches a rail may be running away into it. Either may be the Runge-Kutta
-    step, too long for this circuit's own modes, so it is run again from zero with half the
-    step, up to RETRIES times. A rail counts only when the ideal optimum itself is inside the
-    rails (otherwise every circuit saturates for real); after the retries a rail is just a rail
-    (the state is held there, as in the circuit) and only a state past DIVERGED is reported as
-    diverged. ``step`` is the first, longest step."""
+    Each circuit takes its own error-controlled steps, none longer than ``_step_size`` (see
+    ``_integrate``), so what it does is the circuit's doing, not the integrator's: one whose
+    state exceeds DIVERGED times the optimum's largest value has run away (diverged), one held
+    at a rail is at a rail (its state stays there, as in the circuit)."""
     p = d.problem
     ref = reference_solve(p)
     if ref.status != "optimal":
         raise ProblemError(f"problem: the reference solver finds no optimum ({ref.status}: {ref.message})")
-    count = np.asarray(parts.resistors).shape[0]
-    first_step = _step_size(p, ref.state)
     bound = DIVERGED * max(float(np.abs(ref.state).max()), p.force_scale)
-    optimum_inside = bool(np.all(np.abs(ref.state) * d.state_scale() < d.scaling.rail))
-    u = np.zeros((count, p.state_size))
-    settled = np.zeros(count, dtype=bool)
-    settle_time = np.full(count, np.nan)
-    pending = np.arange(count)
-    for attempt in range(RETRIES + 1):
-        h = first_step / 2**attempt
-        rails_suspect = attempt < RETRIES and optimum_inside
-        run = _integrate(d, parts, pending, Integration(h, tol, max_time, bound, rails_suspect), progress)
-        u[pending], settled[pending], settle_time[pending] = run.u, run.settled, run.settle_time
-        pending = pending[run.ran_away]
-        if pending.size == 0:
-            break
-        if progress is not None and attempt < RETRIES:
-            progress(f"tolerance: {pending.size} circuits ran away at step {h:.3g} RC; again with {h / 2:.3g} RC")
-    diverged = np.zeros(count, dtype=bool)
-    diverged[pending] = True
-    return u, settled, settle_time, diverged, first_step
+    how = Integration(_step_size(p, ref.state), tol, max_time, bound)
+    run = _integrate(d, parts, how, progress)
+    return run.u, run.settled, run.settle_time, run.ran_away, how.longest_step
 
 
 def saturated(d: Design, parts: Parts, u) -> np.ndarray:
@@ -352,15 +386,14 @@ def saturated(d: Design, parts: Parts, u) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Integration:
-    """How ``_integrate`` runs: the RK4 step (time constants), the settling rate, the longest time
-    (time constants), the state bound past which a circuit has run away, and whether reaching a
-    rail counts as running away (see ``run_batch``)."""
+    """How ``_integrate`` runs: the longest step (time constants, ``_step_size``), the settling
+    rate, the longest time (time constants) and the state bound past which a circuit has run
+    away (see ``run_batch``)."""
 
-    step: float
+    longest_step: float
     settle_tol: float
     max_time: float
     bound: float
-    rails_suspect: bool
 
 
 @dataclass
@@ -437,86 +470,155 @@ def _slowing(motion: _Motion, active: np.ndarray, v: np.ndarray, speed: np.ndarr
     return ahead & motion.settled(active)
 
 
-def _integrate(d: Design, parts: Parts, index: np.ndarray, how: Integration, progress=None) -> BatchRun:
-    """RK4 from zero for the circuits ``index`` of the batch ``parts``, looking every 5 time
-    constants at each circuit's rate and remaining motion (module docstring). A circuit that
-    settled or ran away is finished: its state is kept from that check on, and once finished
-    circuits are DROP_SHARE of the batch (or one ran away) the rest are recompiled without them."""
+class _Batch:
+    """The circuits of an ``_integrate`` run still integrated (``active``: their rows of the
+    parts), compiled into one ``BatchedCircuit``, with each one's state v, its rates there (the
+    first stage of its next step: the Bogacki-Shampine pair is first-same-as-last), the step it
+    takes next (its own, from its error estimate), the cap on its steps (``longest`` from the
+    ideal network, lowered by ``recap``) and whether it had a step rejected since the last
+    ``recap``."""
+
+    def __init__(self, d: Design, parts: Parts, longest: float) -> None:
+        self.d, self.parts, self.longest = d, parts, longest
+        count = np.asarray(parts.resistors).shape[0]
+        self.active = np.arange(count)
+        self.circuit = self._compiled(self.active)
+        self.v = np.zeros((count, d.problem.state_size))
+        self.rates = self.circuit.rhs(self.v)
+        self.step = np.full(count, longest)
+        self.cap = np.full(count, longest)
+        self.rejected = np.zeros(count, dtype=bool)
+
+    def _compiled(self, index: np.ndarray) -> BatchedCircuit:
+        d = self.d
+        return BatchedCircuit(d.problem, opamp_nonideal(d, _subset(self.parts, index), rails=True), slew_limit(d))
+
+    def _rows_of(self, rows: np.ndarray):
+        """A circuit for the batch's ``rows``: the batch's own, or, for SUB_BATCH_SHARE of it or
+        fewer, those rows compiled apart; and the rows it evaluates."""
+        if len(rows) <= SUB_BATCH_SHARE * len(self.active):
+            return self._compiled(self.active[rows]), rows
+        return self.circuit, np.arange(len(self.active))
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Only the batch's rows ``rows`` (a mask) are integrated from now on."""
+        self.active, self.v, self.rates = self.active[rows], self.v[rows], self.rates[rows]
+        self.step, self.cap, self.rejected = self.step[rows], self.cap[rows], self.rejected[rows]
+        self.circuit = self._compiled(self.active)
+
+    def recap(self, rows: np.ndarray) -> None:
+        """Cap anew, by its own linearisation at its state (``_own_caps``), the step of each of
+        the batch's ``rows`` that had a step rejected since the last recap while near rest (its
+        rate at most NEAR_REST of the force scale). There, a step past the circuit's own
+        stability edge is rejected again and again (its state jitters at the error tolerance
+        and never comes to rest): that happens where its parts make it faster than the ideal
+        network (the cone with its smoothed vertex). Far from rest, rejections are the error
+        control following a transient, and a linearisation there says little about the rest."""
+        speed = np.linalg.norm(self.rates[rows], axis=1)
+        rows = rows[self.rejected[rows] & (speed <= NEAR_REST * self.d.problem.force_scale)]
+        if rows.size:
+            circuit, evaluated = self._rows_of(rows)
+            self.cap[rows] = _own_caps(circuit, self.v[evaluated], self.longest)[np.searchsorted(evaluated, rows)]
+            self.step[rows] = np.minimum(self.step[rows], self.cap[rows])
+        self.rejected[:] = False
+
+    def advance(self, span: float, motion: _Motion) -> None:
+        """Integrate every circuit ``span`` time constants on, each with its own steps, its last
+        one clipped to land at the end (without shortening the step it proposes for later), and
+        ``motion`` following every step. The batch is evaluated whole, a circuit already at the
+        end taking a step of zero, until those still going are SUB_BATCH_SHARE of it or fewer
+        with SUB_BATCH_STEPS or more still to take: they are then compiled into a sub-batch of
+        their own."""
+        left = np.full(len(self.active), float(span))  # the time each circuit still has to go
+        rows, circuit = np.arange(len(self.active)), self.circuit  # the rows ``circuit`` evaluates
+        while True:
+            going = left[rows] > 0
+            if not going.any():
+                return
+            ahead = float(np.max(left[rows[going]] / self.step[rows[going]]))  # steps the slowest still needs
+            if going.mean() <= SUB_BATCH_SHARE and ahead >= SUB_BATCH_STEPS:
+                rows = rows[going]
+                going = going[going]
+                circuit = self._compiled(self.active[rows])
+            self._try(circuit, rows, np.where(going, np.minimum(self.step[rows], left[rows]), 0.0), left)
+            motion.step(self.v)
+
+    def _try(self, circuit: BatchedCircuit, rows: np.ndarray, h: np.ndarray, left: np.ndarray) -> None:
+        """One step of length h (zero: none) on the batch's ``rows``; where its error is within
+        RTOL it is taken, and every row that tried proposes its next step from its error."""
+        v = self.v[rows]
+        new, rates, error = _bs3_step(circuit, v, self.rates[rows], h)
+        scale = RTOL * (self.d.problem.force_scale + np.maximum(np.abs(v), np.abs(new)))
+        norm = np.sqrt(np.mean((error / scale) ** 2, axis=1))
+        tried = h > 0
+        taken = tried & (norm <= 1.0)
+        moved = rows[taken]
+        self.v[moved], self.rates[moved] = new[taken], rates[taken]
+        left[moved] -= h[taken]
+        self.rejected[rows[tried & ~taken]] = True
+        change = np.clip(0.9 * np.maximum(norm, 1e-10) ** (-1 / 3), *STEP_CHANGE)
+        proposed = np.minimum(h * change, self.cap[rows])
+        clipped = taken & (h < self.step[rows])  # a last step cut short to land at the end
+        proposed = np.where(clipped, np.maximum(proposed, self.step[rows]), proposed)
+        self.step[rows[tried]] = proposed[tried]
+
+
+def _bs3_step(circuit, v: np.ndarray, rates: np.ndarray, h: np.ndarray):
+    """One Bogacki-Shampine 3(2) step of length h (one per row) from the states v whose rates are
+    ``rates``: the third-order states, their rates (the next step's first stage) and the error
+    estimate (the third-order states minus the embedded second-order ones)."""
+    h = h[:, None]
+    k2 = circuit.rhs(v + 0.5 * h * rates)
+    k3 = circuit.rhs(v + 0.75 * h * k2)
+    new = v + h * (2 * rates + 3 * k2 + 4 * k3) / 9
+    k4 = circuit.rhs(new)
+    return new, k4, h * (-5 / 72 * rates + k2 / 12 + k3 / 9 - k4 / 8)
+
+
+def _integrate(d: Design, parts: Parts, how: Integration, progress=None) -> BatchRun:
+    """The batch ``parts`` from zero, each circuit with its own error-controlled steps
+    (``_Batch``), looking every CHECK_EVERY time constants at each circuit's rate and remaining
+    motion (module docstring). A circuit that settled or ran away is finished: its state is kept
+    from that check on, and once finished circuits are DROP_SHARE of the batch (or one ran away)
+    the rest are recompiled without them."""
     p = d.problem
-    count = len(index)
-    state_rail = d.scaling.rail / d.state_scale() * (1.0 - 1e-12)
-    h = how.step
-    steps = int(math.ceil(how.max_time / h))
-    check_every = max(1, int(round(5.0 / h)))  # every 5 time constants
-    report_every = max(1, steps // 10)
+    count = np.asarray(parts.resistors).shape[0]
     u = np.zeros((count, p.state_size))
     settled = np.zeros(count, dtype=bool)
     settle_time = np.full(count, np.nan)
     ran_away = np.zeros(count, dtype=bool)
     finished = np.zeros(count, dtype=bool)
     motion = _Motion(d, count)
-
-    def compiled(rows):
-        return BatchedCircuit(p, opamp_nonideal(d, _subset(parts, index[rows]), rails=True), slew_limit(d))
-
-    active = np.arange(count)
-    circuit = compiled(active)
-    v = u[active]
-    for k in range(1, steps + 1):
-        with np.errstate(over="ignore", invalid="ignore"):
-            v = _rk4_step(circuit, v, h)
-            motion.step(v)
-        if k % check_every == 0 or k == steps or not np.all(np.isfinite(v)):
-            over = ~np.all(np.abs(v) <= how.bound, axis=1)  # NaN counts as runaway
-            if how.rails_suspect:
-                over |= np.any(np.abs(v) >= state_rail, axis=1)
-            v = np.where(over[:, None], 0.0, v)
-            open_rows = ~finished[active]
-            runaway = over & open_rows
-            ran_away[active[runaway]] = True
-            motion.check(k * h, active)
-            speed = np.linalg.norm(circuit.rhs(v), axis=1)  # |du/dtau|
-            slowing = _slowing(motion, active, v, speed)
-            now = open_rows & ~over & ((speed <= how.settle_tol * p.force_scale) | slowing)
-            settle_time[active[now]] = k * h
-            settled[active[now]] = True
-            u[active[now]] = v[now]
-            finished[active[now | runaway]] = True
-            if finished.all():
-                break
-            done = finished[active]
-            if runaway.any() or done.mean() >= DROP_SHARE:
-                active, v = active[~done], v[~done]
-                motion.keep(~done)
-                circuit = compiled(active)
-        if progress is not None and k % report_every == 0:
+    batch = _Batch(d, parts, how.longest_step)
+    checks = np.minimum(CHECK_EVERY * np.arange(1, math.ceil(how.max_time / CHECK_EVERY) + 1), how.max_time)
+    for k, t in enumerate(checks):
+        batch.advance(t - (checks[k - 1] if k else 0.0), motion)
+        motion.check(t, batch.active)
+        v, active = batch.v, batch.active
+        runaway = ~np.all(np.abs(v) <= how.bound, axis=1) & ~finished[active]
+        speed = np.linalg.norm(batch.rates, axis=1)  # |du/dtau|
+        slowing = _slowing(motion, active, v, speed)
+        now = ~finished[active] & ~runaway & ((speed <= how.settle_tol * p.force_scale) | slowing)
+        settle_time[active[now]] = t
+        settled[active[now]] = True
+        u[active[now]] = v[now]
+        ran_away[active[runaway]] = True
+        finished[active[now | runaway]] = True
+        if finished.all():
+            break
+        done = finished[active]
+        if runaway.any() or done.mean() >= DROP_SHARE:
+            batch.keep(~done)
+            motion.keep(~done)
+        batch.recap(np.flatnonzero(~finished[batch.active]))
+        if progress is not None and (k + 1) % max(1, len(checks) // 10) == 0:
             progress(
-                f"tolerance: {100 * k // steps}% of {how.max_time:g} RC (step {h:.3g} RC), "
-                f"{int(settled.sum())}/{count} settled"
+                f"tolerance: {100 * (k + 1) // len(checks)}% of {how.max_time:g} RC (steps up to "
+                f"{how.longest_step:.3g} RC), {int(settled.sum())}/{count} settled"
             )
-    still = ~finished[active]
-    u[active[still]] = v[still]
+    still = ~finished[batch.active]
+    u[batch.active[still]] = batch.v[still]
     return BatchRun(u, settled, settle_time, ran_away)
-
-
-def _rk4_step(circuit, v, h):
-    """One classical Runge-Kutta step; rows that overflow come back as NaN (found by the caller)."""
-    bad = np.zeros(v.shape[0], dtype=bool)
-    stages = []
-    point = v
-    for weight in (0.5, 0.5, 1.0, None):
-        finite = np.isfinite(point)
-        if not finite.all():  # the circuit refuses NaN: evaluate the overflowed rows at 0, drop them below
-            bad |= ~finite.all(axis=1)
-            point = np.where(bad[:, None], 0.0, point)
-        rate = circuit.rhs(point)
-        stages.append(rate)
-        if weight is not None:
-            point = v + weight * h * rate
-    k1, k2, k3, k4 = stages
-    out = v + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-    out[bad] = np.nan
-    return out
 
 
 def monte_carlo(
@@ -537,7 +639,7 @@ def monte_carlo(
     start = clock.perf_counter()
     p = d.problem
     parts = sample_parts(d, tol, int(samples), np.random.default_rng(seed), resistors_in)
-    u, settled, settle_time, diverged, h = run_batch(d, parts, settle_tol, max_time, progress)
+    u, settled, settle_time, diverged, longest_step = run_batch(d, parts, settle_tol, max_time, progress)
     x = d.forces(u[:, : 3 * p.m])  # newtons, whichever network the circuit builds
     x_star = d.forces(_optimum(p))
     force_error = np.linalg.norm(x - x_star, axis=1) / np.linalg.norm(x_star)
@@ -556,7 +658,7 @@ def monte_carlo(
         float(_slip_margin(d.grasp, x_star)),
         clock.perf_counter() - start,
         tol,
-        h,
+        longest_step,
     )
 
 
