@@ -63,18 +63,24 @@ def integrate_to_rest(circuit, u0, duration: float, rtol: float, atol: float) ->
     return sol.y[:, -1]
 
 
-def built_circuit_at_rest(d, parts, duration: float, rtol: float, atol: float, rails: bool = False) -> np.ndarray:
-    """The final state of the op-amp circuit of design ``d`` built from ``parts`` (one circuit, no
-    batch axis; circuit.hardware.built_circuit) integrated from zero for ``duration`` time
-    constants by ``integrate_to_rest``."""
-    from types import SimpleNamespace
-
-    from circuit.hardware.built_circuit import BatchedCircuit
+def built_circuit_at_rest(d, parts, duration: float, rtol: float, atol: float, method: str = "DOP853") -> np.ndarray:
+    """Where the op-amp circuit of design ``d`` built from ``parts`` (a batch of one circuit:
+    circuit.hardware.built_circuit, with its rails and slew limit) is after ``duration`` time
+    constants from zero, by a scipy integrator (``method``) at the given tolerances."""
+    from circuit.hardware.built_circuit import BatchedCircuit, slew_limit
     from circuit.hardware.components import opamp_nonideal
 
-    built = BatchedCircuit(d.problem, opamp_nonideal(d, parts.batch_of_one(), rails=rails), np.inf)
-    one = SimpleNamespace(rhs=lambda u, t: built.rhs(u[None])[0])
-    return integrate_to_rest(one, np.zeros(d.problem.state_size), duration, rtol=rtol, atol=atol)
+    circuit = BatchedCircuit(d.problem, opamp_nonideal(d, parts, rails=True), slew_limit(d))
+    sol = solve_ivp(
+        lambda t, u: circuit.rhs(u[None])[0],
+        (0.0, duration),
+        np.zeros(d.problem.state_size),
+        method=method,
+        rtol=rtol,
+        atol=atol,
+    )
+    assert sol.success, sol.message
+    return sol.y[:, -1]
 
 
 def random_start(made, rng) -> np.ndarray:

@@ -108,7 +108,7 @@ def test_moving_load_transient_agrees_with_the_continuous_simulation():
 
 def predicted_equilibrium(d, parts):
     """Our model of the op-amp circuit (circuit.hardware.built_circuit), integrated to rest."""
-    return built_circuit_at_rest(d, parts, 3000, rtol=1e-12, atol=1e-14)
+    return built_circuit_at_rest(d, parts.batch_of_one(), 3000, rtol=1e-12, atol=1e-14)
 
 
 @pytest.mark.parametrize("gain, rounded", [(1e4, False), (1e5, True)])

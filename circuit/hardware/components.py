@@ -304,7 +304,7 @@ class Design:
     def forces(self, x) -> np.ndarray:
         """The circuit's x outputs (..., 3m) in newtons: x = S x~ for the improved network (the
         per-contact units are the output scaling of the ADC side), as they are for the paper's."""
-        x = np.asarray(x, dtype=float)
+        x = np.array(x, dtype=float)  # a copy: callers keep it while the states move on
         return x if self.network is None else self.network.preconditioner.forces(x)
 
     def load_map(self) -> np.ndarray:
