@@ -161,7 +161,7 @@ def cmd_netlist(args):
     if comparison is None:
         return EXIT_OK
     print(comparison.text())
-    return EXIT_OK if comparison.settled else EXIT_FAILED
+    return EXIT_OK if comparison.solved else EXIT_FAILED
 
 
 LONGEST_RUN = 4000.0  # time constants: netlist --run lengthens a run that has not settled up to this

@@ -52,15 +52,16 @@ class Run:
 
 def classify(code: int, out: str, err: str) -> tuple[str, str]:
     """(outcome, the line that explains it): ok, cannot hold, not settled (the command ran and
-    reports circuits that have not settled: ngspice's run, or some of the Monte Carlo's
-    circuits), refused (the design refused, exit 1 or 2), internal (exit 3)."""
+    reports circuits that have not settled or ngspice's circuit at rest away from the optimum, or
+    Monte Carlo circuits that have not settled), refused (the design refused, exit 1 or 2), internal (exit 3)."""
     text = out + err
     if code == 0:
         return "ok", ""
     if CANNOT_HOLD in text:
         return "cannot hold", ""
-    if code == 1 and ("Monte Carlo:" in out or "not settled:" in out):
-        line = next(line for line in out.splitlines() if "Monte Carlo:" in line or "not settled:" in line)
+    reported = ("Monte Carlo:", "not settled:", "not at the optimum:")
+    if code == 1 and any(word in out for word in reported):
+        line = next(line for line in out.splitlines() if any(word in line for word in reported))
         return "not settled", line.strip()[:200]
     lines = [line for line in err.splitlines() + out.splitlines() if line.strip()]
     explaining = [line for line in lines if line.startswith(("gfonet:", "error", "rail check")) or "FLAG" in line]

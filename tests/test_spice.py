@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from support import built_circuit_at_rest, examples, relative_error
 
 from circuit.hardware.components import Scaling, design, nominal_parts
-from circuit.hardware.spice import SpiceError, netlist, run, simulate_spice
+from circuit.hardware.spice import OptimumComparison, SpiceError, netlist, run, simulate_spice
 from circuit.hardware.tolerance import IDEAL_PARTS, sample_parts
 from circuit.problem import Contact, GraspProblem, ProblemError, paper_example, paper_theta, paper_wrench
 from circuit.reference import reference_solve
@@ -184,3 +184,13 @@ def test_a_slow_mode_is_not_taken_for_rest():
     left = float(np.linalg.norm(slow[-1] - final) / np.linalg.norm(slow[-1]))
     assert remaining_motion(t, slow) == pytest.approx(left, rel=0.02) and left > SETTLE_SHARE
     assert remaining_motion(t, final + np.outer(t, [0.01, 0, 0])) == np.inf  # a drift that does not slow down
+
+
+def test_a_run_at_rest_far_from_the_optimum_is_not_solved():
+    # at rest (settled early, nothing left to go) but half the optimum away: the nominal parts
+    # explain 1e-3 at most, so the run has not computed the forces
+    at_rest = OptimumComparison(force_error=0.5, settle_seconds=0.1, run_seconds=4.0)
+    assert at_rest.settled and not at_rest.solved
+    assert at_rest.text().startswith("not at the optimum:") and "5.000e-01" in at_rest.text()
+    close = OptimumComparison(force_error=4e-4, settle_seconds=0.1, run_seconds=4.0)
+    assert close.solved and close.text().startswith("force error against the optimum")

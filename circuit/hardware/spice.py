@@ -379,6 +379,9 @@ def simulate_spice(d: Design, form: str = "behavioural", **options) -> SpiceResu
 
 SETTLE_SHARE = 1e-3  # settled: within this share of the final value
 SETTLED_BEFORE = 0.8  # ... from this share of the run on (a run still moving in its last 20 % has not settled)
+# A nominal circuit at rest farther than this from the optimum has not computed it: the real parts'
+# own error on the builds measured is below 1e-3 (diode leakage, finite gain; docs/hardware.md).
+REACHED = 1e-2
 
 
 @dataclass(frozen=True)
@@ -399,6 +402,11 @@ class OptimumComparison:
     def settled(self) -> bool:
         return self.settle_seconds <= SETTLED_BEFORE * self.run_seconds and self.remaining <= SETTLE_SHARE
 
+    @property
+    def solved(self) -> bool:
+        """Settled, and at the optimum within REACHED."""
+        return self.settled and self.force_error <= REACHED
+
     def text(self) -> str:
         if self.settle_seconds > SETTLED_BEFORE * self.run_seconds:
             return (
@@ -412,10 +420,17 @@ class OptimumComparison:
                 f"the {self.run_seconds * 1e6:.0f} us run they have {self.remaining:.3g} of their size left to go "
                 f"(force error against the optimum at its end {self.force_error:.3e})"
             )
-        return (
+        measured = (
             f"force error against the optimum |x - x*|/|x*| = {self.force_error:.3e}; settling time to "
             f"{SETTLE_SHARE:g} of the final forces: {self.settle_seconds * 1e6:.1f} us"
         )
+        if self.force_error > REACHED:
+            return (
+                f"not at the optimum: {measured}, but the error is more than {REACHED:g}, which the real parts do "
+                f"not explain: a mode slower than the run moves the forces too little to see, or the circuit "
+                f"rests at another equilibrium"
+            )
+        return measured
 
 
 WINDOW = 0.1  # share of the run in each of the two last windows ``remaining_motion`` compares
