@@ -4,13 +4,12 @@ capacitors, each op-amp its own DC gain 1e6..1e7 and offset, multipliers' gain a
 the commands' design (friction margin, automatic components, the network ``design`` builds).
 
     PYTHONPATH=. python3 benchmarks/tolerance_benchmark.py [--cases paper m8-paraboloid m8-pyramid]
-        [--samples N] [--old-samples N] [--png FILE] [--sensitivity N]
+        [--samples N] [--png FILE] [--sensitivity N]
 
 Prints one row per case: the network built, the time for ``--samples`` circuits against the
 budget, the share settled, the 99th-percentile force error and the share holding under Coulomb.
-``--old-samples N`` (default 1000; 0 skips it) also times N circuits through the generic block
-diagram (``fig1_diagram(...).compile()``, the Monte Carlo's right-hand side before
-``built_circuit.BatchedCircuit``) and N through ``BatchedCircuit``, and prints the ratio.
+(The generic block diagram, the Monte Carlo's right-hand side before ``built_circuit``, is no
+longer a peer: it has Fig. 1's summer and rectifier where the circuit as built has its clamps.)
 """
 
 from __future__ import annotations
@@ -19,10 +18,6 @@ import argparse
 import sys
 import time
 
-import numpy as np
-
-from circuit.diagram import fig1_diagram
-from circuit.hardware import tolerance
 from circuit.hardware.components import FRICTION_MARGIN, Scaling, design, holdable
 from circuit.hardware.real_grasps import real_grasps
 from circuit.hardware.tolerance import TARGET_SECONDS, Tolerances, histogram_png, monte_carlo, sensitivity
@@ -39,38 +34,15 @@ def benchmark_problem(name: str):
     return next(g for g in real_grasps(50, seed=12, friction=friction) if g.m == 8 and holdable(g))
 
 
-class GenericCircuit:
-    """The old right-hand side: the generic compiled block diagram, its rates held within the slew."""
-
-    def __init__(self, problem, nonideal, slew):
-        self.circuit, self.slew = fig1_diagram(problem, lam=1.0, nonideal=nonideal).compile(), slew
-
-    def rhs(self, u):
-        return np.clip(self.circuit.rhs(u), -self.slew, self.slew)
-
-
-def seconds_with(circuit_class, d, samples: int, seed: int) -> float:
-    """Monte Carlo time of ``samples`` circuits with the right-hand side ``circuit_class``."""
-    kept = tolerance.BatchedCircuit
-    tolerance.BatchedCircuit = circuit_class  # type: ignore[misc]  # the one name _integrate builds with
-    try:
-        start = time.process_time()
-        monte_carlo(d, Tolerances(), samples, seed=seed)
-        return time.process_time() - start
-    finally:
-        tolerance.BatchedCircuit = kept  # type: ignore[misc]
-
-
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", nargs="+", choices=sorted(BUDGET), default=list(BUDGET))
     parser.add_argument("--samples", type=int, default=10_000)
-    parser.add_argument("--old-samples", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--png", help="write the first case's histograms here")
     parser.add_argument("--sensitivity", type=int, default=0, metavar="N", help="also rank the groups, N circuits each")
     args = parser.parse_args(argv)
-    rows, ratios, over = [], [], False
+    rows, over = [], False
     for name in args.cases:
         d = design(benchmark_problem(name), Scaling(friction_margin=FRICTION_MARGIN))
         start = time.process_time()
@@ -90,21 +62,12 @@ def main(argv=None):
             histogram_png(result, args.png)
         if args.sensitivity:
             print(sensitivity(d, Tolerances(), samples=args.sensitivity, seed=args.seed).text())
-        if args.old_samples:
-            old = seconds_with(GenericCircuit, d, args.old_samples, args.seed)
-            new = seconds_with(tolerance.BatchedCircuit, d, args.old_samples, args.seed)
-            ratios.append(f"| {name} | {args.old_samples} | {old:.1f} | {new:.1f} | {old / new:.1f}x |")
     print(
         "| case | m | network | circuits | wall s | CPU s | budget s | within | settled | force error p99 "
         "| holding (Coulomb) |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     print("\n".join(rows))
-    if ratios:
-        print()
-        print("| case | circuits | generic diagram CPU s | BatchedCircuit CPU s | speed-up |")
-        print("|---|---|---|---|---|")
-        print("\n".join(ratios))
     return 1 if over else 0
 
 
