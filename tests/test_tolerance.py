@@ -124,12 +124,12 @@ def test_capacitors_alone_leave_the_cone_at_the_reference_optimum():
     # a capacitor rescales its integrator's time, not the equilibrium: every circuit must end at
     # the optimum (the ideal cone circuit, settled, is 3.6e-6 from the reference's: the smoothed
     # vertex of its idle contact). A fixed RK4 step (1.21 RC, stable at the optimum) ran these
-    # to the rails (force error 3.8): the vertex, passed through on the way, is far faster
+    # to the rails (force error 3.8): the vertex, passed through on the way, is far faster. Two
+    # of them kept a two-step cycle of the step map at the vertex until their cap was halved
     d = design(paper_example("cone"), Scaling(friction_margin=0.1))
     result = monte_carlo(d, replace(IDEAL_PARTS, capacitor=0.05), samples=6, seed=0)
-    assert result.settled.sum() >= 4 and not result.saturated.any()
-    assert result.force_error[result.settled].max() <= 1e-5
-    assert result.force_error.max() <= 1e-4
+    assert result.settled.all() and not result.saturated.any()
+    assert result.force_error.max() <= 1e-5
 
 
 def test_a_circuit_faster_than_the_ideal_network_at_rest_still_comes_to_rest():

@@ -10,7 +10,7 @@ of the force scale + |u| per step): a fixed step, stable at the optimum, was mea
 circuits to the rails where their transients are faster (the smoothed cone's vertex, the
 pyramid's facet switches). Each circuit's step is capped at the stability limit of the ideal
 network at the optimum (``_step_size``), or of its own linearisation where near rest its steps
-are rejected past that (``_Batch.recap``): at the cap the step map has the circuit's equilibria
+are rejected or cycle past that (``_Batch.recap``): at the cap the step map has the circuit's equilibria
 as its fixed points and comes to rest there, without the cap it would jitter at the error
 tolerance. So what is measured is what the circuit does: it settles or it does not. Every
 CHECK_EVERY (5) time constants each circuit is checked, all at the same time (each one's last
@@ -488,6 +488,8 @@ class _Batch:
         self.step = np.full(count, longest)
         self.cap = np.full(count, longest)
         self.rejected = np.zeros(count, dtype=bool)
+        self.taken = np.zeros(count)  # steps taken since the last recap ...
+        self.reversed = np.zeros(count)  # ... and of those, steps whose rates point against the last's
 
     def _compiled(self, index: np.ndarray) -> BatchedCircuit:
         d = self.d
@@ -504,23 +506,30 @@ class _Batch:
         """Only the batch's rows ``rows`` (a mask) are integrated from now on."""
         self.active, self.v, self.rates = self.active[rows], self.v[rows], self.rates[rows]
         self.step, self.cap, self.rejected = self.step[rows], self.cap[rows], self.rejected[rows]
+        self.taken, self.reversed = self.taken[rows], self.reversed[rows]
         self.circuit = self._compiled(self.active)
 
     def recap(self, rows: np.ndarray) -> None:
-        """Cap anew, by its own linearisation at its state (``_own_caps``), the step of each of
-        the batch's ``rows`` that had a step rejected since the last recap while near rest (its
-        rate at most NEAR_REST of the force scale). There, a step past the circuit's own
-        stability edge is rejected again and again (its state jitters at the error tolerance
-        and never comes to rest): that happens where its parts make it faster than the ideal
-        network (the cone with its smoothed vertex). Far from rest, rejections are the error
-        control following a transient, and a linearisation there says little about the rest."""
-        speed = np.linalg.norm(self.rates[rows], axis=1)
-        rows = rows[self.rejected[rows] & (speed <= NEAR_REST * self.d.problem.force_scale)]
+        """Cap anew the steps of the batch's ``rows`` that, near rest (rate at most NEAR_REST of
+        the force scale), show a step past their stability edge since the last recap: a
+        rejected step (the state jitters at the error tolerance), capped then by the circuit's
+        own linearisation at its state (``_own_caps``); or rates reversed at most steps taken (a
+        two-step cycle of the step map the error estimate accepts, seen at the smoothed cone's
+        vertex of an idle contact, whose curvature the linearisation beside it misses), capped
+        then also at half the step. Such steps happen where the parts make a circuit faster
+        than the ideal network. Far from rest, rejections are the error control following a
+        transient, and a linearisation there says little about the rest."""
+        near = np.linalg.norm(self.rates[rows], axis=1) <= NEAR_REST * self.d.problem.force_scale
+        cycling = self.reversed[rows] > 0.5 * np.maximum(self.taken[rows], 4)
+        rows, cycling = rows[near & (self.rejected[rows] | cycling)], cycling[near & (self.rejected[rows] | cycling)]
         if rows.size:
             circuit, evaluated = self._rows_of(rows)
-            self.cap[rows] = _own_caps(circuit, self.v[evaluated], self.longest)[np.searchsorted(evaluated, rows)]
+            own = _own_caps(circuit, self.v[evaluated], self.longest)[np.searchsorted(evaluated, rows)]
+            self.cap[rows] = np.where(cycling, np.maximum(np.minimum(own, self.step[rows] / 2), MIN_STEP), own)
             self.step[rows] = np.minimum(self.step[rows], self.cap[rows])
         self.rejected[:] = False
+        self.taken[:] = 0
+        self.reversed[:] = 0
 
     def advance(self, span: float, motion: _Motion) -> None:
         """Integrate every circuit ``span`` time constants on, each with its own steps, its last
@@ -553,6 +562,8 @@ class _Batch:
         tried = h > 0
         taken = tried & (norm <= 1.0)
         moved = rows[taken]
+        self.taken[moved] += 1
+        self.reversed[moved] += np.sum(rates[taken] * self.rates[moved], axis=1) < 0
         self.v[moved], self.rates[moved] = new[taken], rates[taken]
         left[moved] -= h[taken]
         self.rejected[rows[tried & ~taken]] = True
