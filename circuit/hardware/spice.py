@@ -247,7 +247,10 @@ def _part_models(d: Design, opamp: OpAmp) -> list[str]:
 
     Op-amp: input offset in series with the + input; a transconductance gm into R1 || C1 sets the
     DC gain (gm R1), the unity-gain frequency (gm / (2 pi C1)) and, through its current limit
-    I = slew C1, the slew rate; the output follows the internal node within the output swing.
+    I = slew C1, the slew rate; the output follows the internal node within the output swing,
+    and two sharp diodes hold the internal node there too, as a real output stage saturates (a
+    clamp's op-amp runs open loop while its constraint is inactive: unheld, its internal node ran
+    to about A times its input, 1e7 V, and took 0.5 s at the slew rate to come back).
     AD633: (X1 - X2)(Y1 - Y2) / 10 V, clipped at its output swing, through its 1 MHz pole."""
     rail = SUPPLY_VOLTS - opamp.swing
     gm = 1e-3
@@ -261,6 +264,11 @@ def _part_models(d: Design, opamp: OpAmp) -> list[str]:
         f"R1 n1 0 {{aol/{_num(gm)}}}",
         f"C1 n1 0 {{{_num(gm)}/(6.283185307179586*gbw)}}",
         f"Bout out 0 V=max(min(V(n1),{_num(rail)}),-{_num(rail)})",
+        f"Vhigh high 0 DC {_num(rail)}",
+        f"Vlow low 0 DC -{_num(rail)}",
+        "Dhigh n1 high dsat",
+        "Dlow low n1 dsat",
+        ".model dsat D(Is=1e-15 N=0.1)",
         ".ends opamp",
         f"* {AD633.part} ({AD633.maker}): W = (X1 - X2)(Y1 - Y2) / {AD633.scale:g} V, {AD633.bandwidth:g} Hz",
         ".subckt ad633 x1 x2 y1 y2 w",
