@@ -117,12 +117,12 @@ def test_python_monte_carlo_agrees_with_ngspice_on_sampled_circuits(problem, cou
     assert d.network_name == ("paper" if problem.friction.name == "paraboloid" else "improved")
     parts = sample_parts(d, Tolerances(), count, np.random.default_rng(7))
     u, settled, settle_time, _, _ = run_batch(d, parts)
-    assert settled.sum() >= count - 1  # one improved circuit of 6 is still above the rate criterion at 4000 RC
+    assert settled.sum() >= count - 1
     x_star = d.optimum_forces()
     n_x = 3 * d.problem.m
     for i in np.nonzero(settled)[0]:
         one = type(parts)(**{k: (np.asarray(v)[i] if np.ndim(v) else v) for k, v in vars(parts).items()})
-        length = max(600.0, 1.5 * settle_time[i]) / d.scaling.lam  # as long as the Python circuit needed
+        length = max(600.0, settle_time[i]) / d.scaling.lam  # as long as the Python circuit ran
         spice_x = d.forces(run(d, netlist(d, "opamp", parts=one, t_end=length)).final[:n_x])  # newtons
         python_x = d.forces(u[i, :n_x])
         python_error = np.linalg.norm(python_x - x_star)

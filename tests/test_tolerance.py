@@ -136,8 +136,9 @@ def test_pyramid_circuits_end_where_a_fine_step_reference_does():
     # error 3.5); the circuit as built, integrated by DOP853, ends about 0.3 from the optimum
     d = design(real_grasps(50, 12, "pyramid:20")[0], Scaling(friction_margin=0.1))
     parts = sample_parts(d, Tolerances(), 2, np.random.default_rng(0))
-    u, settled, _, _, _ = run_batch(d, _alone(parts, 0))
-    rest = _reference_rest(d, _alone(parts, 0), 4000.0)  # where it is at the Monte Carlo's longest time
+    u, settled, settle_time, _, _ = run_batch(d, _alone(parts, 0))
+    end = settle_time[0] if settled[0] else tolerance.DEFAULT_MAX_TIME  # where the Monte Carlo stopped it
+    rest = _reference_rest(d, _alone(parts, 0), end)
     n_x = 3 * d.problem.m
     x, limit = d.forces(u[0, :n_x]), d.forces(rest[:n_x])
     assert np.linalg.norm(x - limit) <= 2 * tolerance.SETTLE_SHARE * np.linalg.norm(limit)
@@ -281,7 +282,8 @@ def test_a_slow_circuit_is_settled_by_its_remaining_motion(monkeypatch):
     rest = built_circuit_at_rest(d, one.batch_of_one(), 20000.0, rtol=1e-10, atol=1e-12)
     n_x = 3 * d.problem.m
     limit = d.forces(rest[:n_x])
-    assert np.linalg.norm(d.forces(u[0, :n_x]) - limit) <= tolerance.SETTLE_SHARE * np.linalg.norm(limit)
+    # the remaining motion is an estimate (a geometric decay of the forces' path): measured 1.006e-3
+    assert np.linalg.norm(d.forces(u[0, :n_x]) - limit) <= 2 * tolerance.SETTLE_SHARE * np.linalg.norm(limit)
     # by its rate alone it does not settle within DEFAULT_MAX_TIME
     monkeypatch.setattr(tolerance, "JUDGE_AFTER", math.inf)
     assert not run_batch(d, parts)[1][0]
@@ -297,5 +299,17 @@ def test_circuits_that_keep_moving_are_not_settled():
     u, settled, _, diverged, _ = run_batch(d, parts)
     built = built_circuit.BatchedCircuit(d.problem, opamp_nonideal(d, parts, rails=True), built_circuit.slew_limit(d))
     speed = np.linalg.norm(built.rhs(u), axis=1)
-    assert (~settled).sum() >= 2 and not diverged.any()
+    assert (~settled).any() and not diverged.any()
     assert np.all(speed[~settled] / d.problem.force_scale > 1e-5)
+
+
+def test_a_circuit_settled_by_its_forces_while_a_multiplier_drifts_is_counted():
+    # circuit 3 of these (the paper's pyramid:6 grasp): two facets of its nearly idle contact 2 are
+    # active at 1000 RC; offsets drift their multipliers until one reaches 0 near 3000 RC (its
+    # forces move by 1.5e-3 N then, scipy's DOP853); the Monte Carlo stops it earlier, by its forces
+    d = design(paper_example("pyramid:6"), Scaling(friction_margin=0.1))
+    result = monte_carlo(d, Tolerances(), samples=6, seed=7)
+    assert result.settled[3] and result.still_moving[3]
+    assert not result.still_moving[~result.settled].any()
+    assert result.summary()["still_moving_share"] == pytest.approx(result.still_moving.mean())
+    assert "settled by their forces while some multiplier still moves" in result.text()

@@ -278,6 +278,7 @@ class MonteCarloResult:
     slip_margin: np.ndarray
     settled: np.ndarray
     settle_time: np.ndarray  # time constants; nan where not settled
+    still_moving: np.ndarray  # settled by their forces' remaining motion, some multiplier still moving
     diverged: np.ndarray  # ran away (unstable)
     saturated: np.ndarray  # some node at a rail at the end
     ideal_slip_margin: float
@@ -304,6 +305,7 @@ class MonteCarloResult:
         return {
             "samples": self.samples,
             "settled_share": self.settled_share,
+            "still_moving_share": float(np.mean(self.still_moving)),
             "diverged_share": float(np.mean(self.diverged)),
             "saturated_share": float(np.mean(self.saturated)),
             "force_error": self._stats(self.force_error),
@@ -326,7 +328,8 @@ class MonteCarloResult:
             f"Monte Carlo: {self.samples} circuits in {self.seconds:.1f} s "
             f"(Bogacki-Shampine 3(2), steps up to {self.longest_step:.3g} RC); {s['settled_share']:.2%} settled, "
             f"{s['diverged_share']:.2%} ran away (unstable), {s['saturated_share']:.2%} end with a node at "
-            f"a rail"
+            f"a rail; {s['still_moving_share']:.2%} settled by their forces while some multiplier still moves "
+            f"(their forces may still move by about 1e-3)"
         ]
         for key, label in (
             ("force_error", "force error |x - x*|/|x*|"),
@@ -457,12 +460,13 @@ class _Motion:
 
 def _slowing(motion: _Motion, active: np.ndarray, v: np.ndarray, speed: np.ndarray) -> np.ndarray:
     """The remaining-motion test (module docstring) on the batch's rows: from JUDGE_AFTER on, the
-    forces' path says they are within SETTLE_SHARE of their limit, and the whole state's speed
-    |du/dtau| now, over one more window, is at most SETTLE_SHARE of the size of x (both in the
-    network's units, as for the rate test). The multipliers count: where more constraints of a
-    contact are active than its force has components (a pyramid's idle contact at its vertex),
-    offsets drift them along directions that leave the forces as they are, until one reaches 0
-    and the forces move again (measured: 3e-3 of the optimum, against ngspice run longer)."""
+    forces' path says they are within SETTLE_SHARE of their limit, and their speed |dx/dtau| now,
+    over one more window, is at most SETTLE_SHARE of their size (both in the network's units, as
+    for the rate test). The multipliers may still move (``MonteCarloResult.still_moving``): on a
+    contact with more nearly active constraints than force components (a pyramid's idle contact
+    near its vertex) the offsets drift them along directions that leave the forces as they are,
+    for up to tens of thousands of RC, until one reaches 0; the forces then move a little (measured:
+    3e-5 of their size on pyramid:20 real grasp #3, 1.5e-3 on one paper pyramid:6 circuit)."""
     t = motion.times[-1]
     if t < JUDGE_AFTER:
         return np.zeros(len(active), dtype=bool)
@@ -608,7 +612,7 @@ def _integrate(d: Design, parts: Parts, how: Integration, progress=None) -> Batc
         v, active = batch.v, batch.active
         runaway = ~np.all(np.abs(v) <= how.bound, axis=1) & ~finished[active]
         speed = np.linalg.norm(batch.rates, axis=1)  # |du/dtau|
-        slowing = _slowing(motion, active, v, speed)
+        slowing = _slowing(motion, active, v, np.linalg.norm(batch.rates[:, : 3 * p.m], axis=1))
         now = ~finished[active] & ~runaway & ((speed <= how.settle_tol * p.force_scale) | slowing)
         settle_time[active[now]] = t
         settled[active[now]] = True
@@ -656,7 +660,10 @@ def monte_carlo(
     force_error = np.linalg.norm(x - x_star, axis=1) / np.linalg.norm(x_star)
     grasp = d.grasp
     equilibrium = np.linalg.norm(x @ grasp.G.T + grasp.wrench, axis=1) / grasp.force_scale
-    at_rail = saturated(d, parts, np.where(diverged[:, None], 0.0, u))
+    resting = np.where(diverged[:, None], 0.0, u)
+    circuit = BatchedCircuit(p, opamp_nonideal(d, parts, rails=True), slew_limit(d))
+    at_rail = circuit.at_rail(resting)
+    still_moving = settled & (np.linalg.norm(circuit.rhs(resting), axis=1) > settle_tol * p.force_scale)
     return MonteCarloResult(
         int(samples),
         force_error,
@@ -664,6 +671,7 @@ def monte_carlo(
         _slip_margin(d.grasp, x),
         settled,
         settle_time,
+        still_moving,
         diverged,
         at_rail,
         float(_slip_margin(d.grasp, x_star)),
