@@ -73,7 +73,7 @@ AD633 = Multiplier(
     output_swing=11.0,
     supply_current=6e-3,
 )
-DIODE = Part("1N4148W-7-F", "Diodes Inc.", "small-signal switching diode, 75 V, 4 ns (precision rectifier)")
+DIODE = Part("1N4148W-7-F", "Diodes Inc.", "small-signal switching diode, 75 V, 4 ns (the y clamps)")
 # 16-bit, 4 channels, +-10 V outputs (AD5764BSUZ); two give the 6 load channels and a q.
 DAC = Part("AD5764BSUZ", "Analog Devices", "quad 16-bit bipolar +-10 V DAC, SPI")
 DAC_CHANNELS = 4
