@@ -1,6 +1,6 @@
 """Run the hardware commands without flags on seeded real grasps and print what happened.
 
-    python scripts/hardware_sweep.py --count 50 [--seed 12] [--friction paraboloid pyramid:20]
+    python scripts/hardware_sweep.py --count 50 [--first 0] [--seed 12] [--friction paraboloid pyramid:20]
 
 For each grasp (``circuit.hardware.real_grasps.real_grasps``) and friction model, runs
 ``gfonet bom``, ``gfonet netlist --form opamp --run`` and ``gfonet tolerance`` (each with the
@@ -102,10 +102,13 @@ def run_command(path: Path, command: str) -> tuple[int, str, str, float]:
     return code, out.getvalue(), err.getvalue(), time.perf_counter() - start
 
 
-def sweep(count: int, seed: int, frictions: list[str], commands: list[str], workdir: Path) -> list[Run]:
+def sweep(count: int, seed: int, frictions: list[str], commands: list[str], workdir: Path, first: int = 0) -> list[Run]:
+    """Grasps #first .. #count - 1 of each model (a long sweep can run in parts)."""
     runs = []
     for friction in frictions:
         for i, problem in enumerate(real_grasps(count, seed=seed, friction=friction)):
+            if i < first:
+                continue
             name = f"{friction} #{i} m={problem.m}"
             path = workdir / f"{friction.replace(':', '_')}_{i}.json"
             path.write_text(json.dumps(problem.to_dict()))
@@ -158,12 +161,13 @@ def report(runs: list[Run], frictions: list[str], commands: list[str]) -> str:
 def main_sweep(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=50, help="grasps per friction model (default 50)")
+    parser.add_argument("--first", type=int, default=0, help="skip the grasps before this one (default 0)")
     parser.add_argument("--seed", type=int, default=12)
     parser.add_argument("--friction", nargs="+", default=["paraboloid", "pyramid:20"])
     parser.add_argument("--commands", nargs="+", default=list(COMMANDS), choices=list(COMMANDS))
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
-        runs = sweep(args.count, args.seed, args.friction, args.commands, Path(tmp))
+        runs = sweep(args.count, args.seed, args.friction, args.commands, Path(tmp), args.first)
     print(report(runs, args.friction, args.commands))
     return 0 if all(r.outcome in ("ok", "cannot hold") for r in runs) else 1
 
