@@ -53,12 +53,12 @@ def load_script(path: Path, name: str):
     return module
 
 
-def integrate_to_rest(circuit, u0, duration: float, rtol: float, atol: float) -> np.ndarray:
+def integrate_to_rest(circuit, u0, duration: float, rtol: float, atol: float, method: str = "DOP853") -> np.ndarray:
     """The final state of a compiled Fig. 1 circuit (circuit.blocks) integrated from u0 for
     ``duration`` (s) with DOP853: explicit, so a rail's kink costs a few rejected steps, where
     LSODA was measured to crawl for minutes at some rail values (0.75 or exactly 0.8 of the
     paper's largest force) and not at others."""
-    sol = solve_ivp(lambda t, u: circuit.rhs(u, t), (0.0, duration), u0, method="DOP853", rtol=rtol, atol=atol)
+    sol = solve_ivp(lambda t, u: circuit.rhs(u, t), (0.0, duration), u0, method=method, rtol=rtol, atol=atol)
     assert sol.success, sol.message
     return sol.y[:, -1]
 
@@ -66,21 +66,14 @@ def integrate_to_rest(circuit, u0, duration: float, rtol: float, atol: float) ->
 def built_circuit_at_rest(d, parts, duration: float, rtol: float, atol: float, method: str = "DOP853") -> np.ndarray:
     """Where the op-amp circuit of design ``d`` built from ``parts`` (a batch of one circuit:
     circuit.hardware.built_circuit, with its rails and slew limit) is after ``duration`` time
-    constants from zero, by a scipy integrator (``method``) at the given tolerances."""
-    from circuit.hardware.built_circuit import BatchedCircuit, slew_limit
-    from circuit.hardware.components import opamp_nonideal
+    constants from zero, by ``integrate_to_rest`` with scipy's ``method``."""
+    from types import SimpleNamespace
 
-    circuit = BatchedCircuit(d.problem, opamp_nonideal(d, parts, rails=True), slew_limit(d))
-    sol = solve_ivp(
-        lambda t, u: circuit.rhs(u[None])[0],
-        (0.0, duration),
-        np.zeros(d.problem.state_size),
-        method=method,
-        rtol=rtol,
-        atol=atol,
-    )
-    assert sol.success, sol.message
-    return sol.y[:, -1]
+    from circuit.hardware.built_circuit import built
+
+    circuit = built(d, parts)
+    one = SimpleNamespace(rhs=lambda u, t: circuit.rhs(u[None])[0])
+    return integrate_to_rest(one, np.zeros(d.problem.state_size), duration, rtol, atol, method)
 
 
 def random_start(made, rng) -> np.ndarray:

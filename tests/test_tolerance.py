@@ -270,9 +270,7 @@ def test_a_slow_circuit_is_settled_by_its_remaining_motion(monkeypatch):
     parts.capacitors = 10 * parts.capacitors
     u, settled, settle_time, _, _ = run_batch(d, parts)
     assert settled[0] and tolerance.JUDGE_AFTER < settle_time[0] < tolerance.DEFAULT_MAX_TIME
-    rate = built_circuit.BatchedCircuit(
-        d.problem, opamp_nonideal(d, parts, rails=True), built_circuit.slew_limit(d)
-    ).rhs(u)
+    rate = built_circuit.built(d, parts).rhs(u)
     assert np.linalg.norm(rate) / d.problem.force_scale > 1e3 * tolerance.SETTLED_RATE
     # the same circuit alone, run 5 times as long by scipy's DOP853: where it ends is its limit
     one = nominal_parts(d)
@@ -297,8 +295,7 @@ def test_circuits_that_keep_moving_are_not_settled():
     d = design(real_grasps(50, 12, "pyramid:20")[0], Scaling(friction_margin=0.1))
     parts = sample_parts(d, Tolerances(), 20, np.random.default_rng(0))
     u, settled, _, diverged, _ = run_batch(d, parts)
-    built = built_circuit.BatchedCircuit(d.problem, opamp_nonideal(d, parts, rails=True), built_circuit.slew_limit(d))
-    speed = np.linalg.norm(built.rhs(u), axis=1)
+    speed = np.linalg.norm(built_circuit.built(d, parts).rhs(u), axis=1)
     assert (~settled).any() and not diverged.any()
     assert np.all(speed[~settled] / d.problem.force_scale > 1e-5)
 

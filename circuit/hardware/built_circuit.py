@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from circuit.hardware.components import Design
+from circuit.hardware.components import Design, Parts, opamp_nonideal
 from circuit.hardware.parts import OPA4192
 from circuit.network import constraint_values, multiplier_pull
 
@@ -128,6 +128,12 @@ class BatchedCircuit:
         nodes = [(u, self.low, self.high), (self._clamp(g, y), *self.stages["clamp"][2:])]
         nodes += [(self._unclipped(name, v), *self.stages[name][2:]) for name, v in (("g", g), ("grad_g", pull))]
         return np.any(np.concatenate([(v <= low) | (v >= high) for v, low, high in nodes], axis=1), axis=1)
+
+
+def built(d: Design, parts: Parts) -> BatchedCircuit:
+    """The circuits of design ``d`` built from ``parts`` (a batch), with the op-amps' rails and
+    slew limit: what the Monte Carlo integrates."""
+    return BatchedCircuit(d.problem, opamp_nonideal(d, parts, rails=True), slew_limit(d))
 
 
 def slew_limit(d: Design) -> np.ndarray:

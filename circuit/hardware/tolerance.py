@@ -56,8 +56,8 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from circuit.hardware.built_circuit import BatchedCircuit, slew_limit
-from circuit.hardware.components import Design, Parts, length_unit, network_line, nominal_parts, opamp_nonideal
+from circuit.hardware.built_circuit import BatchedCircuit, built
+from circuit.hardware.components import Design, Parts, length_unit, network_line, nominal_parts
 from circuit.hardware.parts import AD633, OPA4192
 from circuit.hardware.spice import SETTLE_SHARE, WINDOW
 from circuit.network import network_rhs
@@ -381,7 +381,7 @@ def run_batch(d: Design, parts: Parts, tol: float = SETTLED_RATE, max_time: floa
 
 def saturated(d: Design, parts: Parts, u) -> np.ndarray:
     """Which circuits of the batch have some node at a rail in state u (B, n)."""
-    return BatchedCircuit(d.problem, opamp_nonideal(d, parts, rails=True), slew_limit(d)).at_rail(u)
+    return built(d, parts).at_rail(u)
 
 
 @dataclass(frozen=True)
@@ -496,8 +496,7 @@ class _Batch:
         self.reversed = np.zeros(count)  # ... and of those, steps whose rates point against the last's
 
     def _compiled(self, index: np.ndarray) -> BatchedCircuit:
-        d = self.d
-        return BatchedCircuit(d.problem, opamp_nonideal(d, _subset(self.parts, index), rails=True), slew_limit(d))
+        return built(self.d, _subset(self.parts, index))
 
     def _rows_of(self, rows: np.ndarray):
         """A circuit for the batch's ``rows``: the batch's own, or, for SUB_BATCH_SHARE of it or
@@ -661,7 +660,7 @@ def monte_carlo(
     grasp = d.grasp
     equilibrium = np.linalg.norm(x @ grasp.G.T + grasp.wrench, axis=1) / grasp.force_scale
     resting = np.where(diverged[:, None], 0.0, u)
-    circuit = BatchedCircuit(p, opamp_nonideal(d, parts, rails=True), slew_limit(d))
+    circuit = built(d, parts)
     at_rail = circuit.at_rail(resting)
     still_moving = settled & (np.linalg.norm(circuit.rhs(resting), axis=1) > settle_tol * p.force_scale)
     return MonteCarloResult(
