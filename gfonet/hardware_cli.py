@@ -13,6 +13,7 @@ import sys
 
 from circuit import limits
 from circuit.hardware.components import FRICTION_MARGIN
+from circuit.hardware.parts import AD633, OPA4192
 from circuit.problem import PAPER_DURATION, ProblemError, load_problem, paper_wrench_at
 from gfonet import output
 
@@ -146,8 +147,6 @@ def cmd_netlist(args):
     if args.out is not None:
         output.write_file(args.out, text, "--out", args.force)
         print(f"wrote {args.out} ({args.form} form, {len(text.splitlines())} lines)")
-    for note in d.notes:
-        print(f"note: {note}")
     if not args.run_ngspice:
         return EXIT_OK
     try:
@@ -279,11 +278,24 @@ def add_commands(subparsers) -> None:
     mc.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     mc.add_argument("--resistor-tolerance", type=_number, default=0.01, help="relative, uniform (default 0.01)")
     mc.add_argument("--capacitor-tolerance", type=_number, default=0.05, help="relative, uniform (default 0.05)")
-    mc.add_argument("--opamp-gain-min", type=_number, default=1e6, help="op-amp DC gain, log-uniform from ...")
-    mc.add_argument("--opamp-gain-max", type=_number, default=1e7, help="... to (default 1e6..1e7, OPA4192)")
-    mc.add_argument("--opamp-offset", type=_number, default=25e-6, help="input offset, uniform +-V (default 25e-6)")
-    mc.add_argument("--multiplier-gain", type=_number, default=0.02, help="relative, uniform (default 0.02, AD633J)")
-    mc.add_argument("--multiplier-offset", type=_number, default=5e-3, help="output offset, uniform +-V (default 5e-3)")
+    mc.add_argument(
+        "--opamp-gain-min", type=_number, default=OPA4192.gain_min, help="op-amp DC gain, log-uniform from ..."
+    )
+    mc.add_argument(
+        "--opamp-gain-max", type=_number, default=OPA4192.gain_typ, help="... to (default 1e6..1e7, OPA4192)"
+    )
+    mc.add_argument(
+        "--opamp-offset", type=_number, default=OPA4192.offset_max, help="input offset, uniform +-V (default 25e-6)"
+    )
+    mc.add_argument(
+        "--multiplier-gain", type=_number, default=AD633.gain_error_max, help="relative, uniform (default 0.02, AD633J)"
+    )
+    mc.add_argument(
+        "--multiplier-offset",
+        type=_number,
+        default=AD633.offset_trimmed,
+        help="output offset, uniform +-V (default 5e-3: an AD633 after its trim, what the cone design allows for)",
+    )
     mc.add_argument("--png", help="write the histograms to this PNG file")
     mc.add_argument("--force", action="store_true", help="overwrite an existing --png file")
     mc.add_argument(

@@ -10,6 +10,7 @@ import json
 import numpy as np
 import pytest
 
+from circuit.friction import Cone
 from circuit.hardware.built_circuit import BatchedCircuit
 from circuit.hardware.components import (
     FRICTION_MARGIN,
@@ -255,3 +256,19 @@ def test_tolerance_command(tmp_path, capsys):
     assert png.read_bytes()[:4] == b"\x89PNG"
     with pytest.raises(ProblemError, match="^resistor:"):
         run_cli(["tolerance", str(path), "--samples", "2", "--resistor-tolerance", "-0.01", "--quiet"])
+
+
+def test_the_cone_smoothing_is_widened_to_the_g_processors_offset_and_no_further():
+    # the paper's weights: one network unit is 1 N, the g node has b = a volts per unit, and a g
+    # processor's output is off by at most the trimmed AD633's 5 mV plus the clamp op-amp's 25 uV
+    d = design(paper_example("cone"), Scaling(friction_margin=FRICTION_MARGIN), network="paper")
+    eps = d.problem.friction.smoothing * d.problem.force_scale
+    assert eps == pytest.approx((5e-3 + 25e-6) / d.volts_per_newton, rel=1e-12)
+    assert any(note.startswith("cone smoothing") for note in d.notes)
+    # a designer's wider smoothing is kept as it is; other friction models have none to widen
+    wide = paper_example("cone").with_friction(Cone(0.05))
+    kept = design(wide, Scaling(friction_margin=FRICTION_MARGIN), network="paper")
+    assert kept.problem.friction.smoothing == 0.05
+    assert not any(note.startswith("cone smoothing") for note in kept.notes)
+    pyramid = design(paper_example("pyramid:20"), Scaling(friction_margin=FRICTION_MARGIN))
+    assert not any(note.startswith("cone smoothing") for note in pyramid.notes)

@@ -107,28 +107,42 @@ def test_a_circuit_that_runs_away_is_reported_as_diverged():
         np.testing.assert_allclose(u[i], _reference_rest(d, _alone(parts, i), 3000.0), rtol=0, atol=1e-6)
 
 
-def test_capacitors_alone_leave_the_cone_at_the_reference_optimum():
-    # a capacitor rescales its integrator's time, not the equilibrium: every circuit must end at
-    # the optimum (the ideal cone circuit, settled, is 3.6e-6 from the reference's: the smoothed
-    # vertex of its idle contact). A fixed RK4 step (1.21 RC, stable at the optimum) ran these
-    # to the rails (force error 3.8): the vertex, passed through on the way, is far faster. Two
-    # of them kept a two-step cycle of the step map at the vertex until their cap was halved
+def test_capacitors_alone_leave_the_cone_where_the_ideal_circuit_rests():
+    # a capacitor rescales its integrator's time, not the equilibrium: every circuit must end
+    # where the exact circuit does (a scipy integration of it). A fixed RK4 step (1.21 RC, stable
+    # at the optimum) ran these to the rails (force error 3.8): the smoothed vertex of the idle
+    # contact, passed through on the way, is far faster. Two of them kept a two-step cycle of the
+    # step map at the vertex until their cap was halved
     d = design(paper_example("cone"), Scaling(friction_margin=0.1))
-    result = monte_carlo(d, replace(IDEAL_PARTS, capacitor=0.05), samples=6, seed=0)
-    assert result.settled.all() and not result.saturated.any()
-    assert result.force_error.max() <= 1e-5
+    parts = sample_parts(d, replace(IDEAL_PARTS, capacitor=0.05), 6, np.random.default_rng(0))
+    u, settled, _, diverged, _ = run_batch(d, parts)
+    assert settled.all() and not diverged.any()
+    exact = _reference_rest(d, nominal_parts(d).batch_of_one(), 3000.0)
+    x_scale = np.abs(exact[: 3 * d.problem.m]).max()
+    assert np.abs(u[:, : 3 * d.problem.m] - exact[: 3 * d.problem.m]).max() <= 1e-5 * x_scale
 
 
 def test_a_circuit_faster_than_the_ideal_network_at_rest_still_comes_to_rest():
-    # circuit 0 of these cone circuits: at its own rest its fastest mode is -8.2 per RC, so the
-    # ideal network's cap (0.89 RC) is past its stability edge (0.30 RC), where its state would
-    # jitter at the error tolerance; its own cap brings it to rest, at the state scipy's LSODA
-    # finds (stiff: the vertex of the smoothed cone, passed through at the start, is fast)
+    # circuit 0 of these cone circuits: at its own rest the ideal network's cap (0.89 RC) is past
+    # its stability edge (its own cap there is 0.37 RC), where its state would jitter at the error
+    # tolerance; its own cap brings it to rest, at the state scipy's LSODA finds (stiff: the vertex
+    # of the smoothed cone, passed through at the start, is fast)
     d = design(paper_example("cone"), Scaling(friction_margin=0.1))
     parts = _alone(sample_parts(d, Tolerances(), 20, np.random.default_rng(0)), 0)
     u, settled, _, _, longest = run_batch(d, parts)
     assert longest > 0.8 and settled[0]
     np.testing.assert_allclose(u[0], _reference_rest(d, parts, 3000.0, "LSODA"), rtol=0, atol=1e-6)
+
+
+def test_the_cone_design_holds_its_idle_contact_inside_coulombs_cone():
+    # the paper's middle finger is idle at the optimum; the parts' spread gives it a few per cent
+    # of the load, and a g processor's offset let it slip in 14 of 200 circuits (1.01 - 1.16 times
+    # its friction limit) until the design widened the cone's smoothing to that offset
+    d = design(paper_example("cone"), Scaling(friction_margin=0.1))
+    assert any(note.startswith("cone smoothing") for note in d.notes)
+    result = monte_carlo(d, Tolerances(), samples=100, seed=0)
+    assert result.settled.all()
+    assert result.summary()["holding_share"] == 1.0
 
 
 def test_pyramid_circuits_end_where_a_fine_step_reference_does():

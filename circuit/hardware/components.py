@@ -55,12 +55,14 @@ import csv
 import io
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
 from circuit.blocks import NonIdeal
 from circuit.diagram import fig1_diagram, inventory, nonzero_weights
 from circuit.envelope import LoadEnvelope
+from circuit.friction import Cone
 from circuit.preconditioning import Design as NetworkDesign
 from circuit.preconditioning import design as network_design
 from circuit.preconditioning import envelope_vertices
@@ -141,6 +143,7 @@ PEAK_SAFETY = 2.5
 # example and the real grasps is a few per cent (docs/hardware.md section 4).
 FRICTION_MARGIN = 0.1
 MARGIN_FLOOR = 0.005  # a grasp that cannot hold its load with this margin is designed with none
+OPTIMUM_RESIDUAL = 1e-12  # the natural residual at which the float network's rest is the smoothed cone's optimum
 
 
 @dataclass(frozen=True)
@@ -316,11 +319,32 @@ class Design:
             return to_units
         return np.linalg.solve(self.network.preconditioner.whitening, to_units)
 
-    def optimum_forces(self) -> np.ndarray:
-        """The reference optimum of the circuit's problem in newtons (a check only)."""
+    @cached_property
+    def optimum_state(self) -> np.ndarray:
+        """The optimum of the circuit's problem (x, y, z), against which its circuits are judged
+        (a check only): the reference solver's, which takes the exact cone for the cone, then for
+        the cone the float network's rest from there, the optimum of the smoothed cone the circuit
+        computes (``idle_smoothing`` makes the difference about 1 %, no longer a rounding error)."""
         from circuit.reference import reference_solve
+        from circuit.simulate import settle
 
-        return self.forces(reference_solve(self.problem).x)
+        solution = reference_solve(self.problem)
+        if solution.x is None:
+            raise ProblemError(
+                f"the grasp problem is {solution.status}: there is no optimum to compare the circuit with"
+            )
+        if self.problem.friction.name != "cone":
+            return solution.state
+        rest = settle(self.problem, u0=solution.state, tol=OPTIMUM_RESIDUAL)
+        if not rest.success:
+            raise ProblemError(
+                f"the circuit's smoothed cone: its optimum was not found from the exact cone's ({rest.message})"
+            )
+        return rest.u
+
+    def optimum_forces(self) -> np.ndarray:
+        """The optimum of the circuit's problem (``optimum_state``) in newtons."""
+        return self.forces(self.optimum_state[: 3 * self.problem.m])
 
     @property
     def volts_per_newton(self) -> float:
@@ -416,9 +440,10 @@ def length_unit(problem: GraspProblem) -> float:
     return 10.0 ** round(math.log10(problem.length_scale))
 
 
-def circuit_problem_of(problem: GraspProblem, margin: float) -> GraspProblem:
-    """What the circuit computes: the grasp with every mu reduced by the share ``margin`` and its
-    lengths in ``length_unit`` (torques in N per unit). Measuring lengths in a unit near the
+def circuit_problem_of(problem: GraspProblem, margin: float, friction=None) -> GraspProblem:
+    """What the circuit computes: the grasp with every mu reduced by the share ``margin``, its
+    friction model ``friction`` (default the grasp's) and its lengths in ``length_unit`` (torques
+    in N per unit). Measuring lengths in a unit near the
     grasp's size divides G's torque rows and the load's torques by the same number, which leaves
     the optimal forces as they are but keeps every weight near 1 (a 5 cm grasp in metres has
     lever arms of 0.05, so resistors 20 times R0 and a loop 400 times slower)."""
@@ -428,7 +453,7 @@ def circuit_problem_of(problem: GraspProblem, margin: float) -> GraspProblem:
     envelope = problem.envelope
     if envelope is not None:
         envelope = LoadEnvelope(envelope.max_force, envelope.max_torque / unit)
-    return GraspProblem(contacts, wrench, problem.friction, problem.Q, problem.q, envelope)
+    return GraspProblem(contacts, wrench, friction or problem.friction, problem.Q, problem.q, envelope)
 
 
 def holdable(problem: GraspProblem) -> bool:
@@ -474,25 +499,72 @@ def design(
     which can be 50 times larger. A weight below DROP_RATIO of the circuit's largest gets no resistor (listed in
     ``dropped``). A weight whose resistor R0 / |c| still falls outside R_MIN..R_MAX (a designer's
     C) is refused when ``strict``; with ``strict=False`` it is kept and listed in ``notes`` (the
-    behavioural netlist, which has no resistors, does not care)."""
+    behavioural netlist, which has no resistors, does not care).
+
+    A cone's smoothing is widened to the g processors' offset (``idle_smoothing``) where the
+    problem's is narrower, so that a contact the optimum leaves idle stays inside Coulomb's cone."""
     if not isinstance(problem, GraspProblem):
         raise ProblemError(f"problem: expected a GraspProblem, got {type(problem).__name__}")
     scaling = (scaling or Scaling()).checked()
     check_hardware_network(network)
-    d = _design(problem, scaling, series, strict, network)
+    d = _railed_design(problem, scaling, series, strict, network, problem.friction)
+    for _ in range(IDLE_SMOOTHING_TRIES):
+        wider = idle_smoothing(d)
+        if wider is None:
+            return d
+        d = _railed_design(problem, scaling, series, strict, network, wider)
+        d.notes.append(
+            f"cone smoothing: eps = {wider.smoothing * problem.force_scale:.3g} N, the largest offset of a g "
+            f"processor (multiplier and clamp) in force units, so that an idle contact's force stays inside "
+            f"Coulomb's cone; every contact presses with at least 2 eps / mu"
+        )
+    return d
+
+
+def _railed_design(problem, scaling: Scaling, series: str, strict: bool, network: str, friction) -> Design:
+    """``design`` for the circuit's friction model ``friction``, its volts per newton lowered to fit
+    the rails where it is automatic."""
+    d = _design(problem, scaling, series, strict, network, friction)
     if scaling.volts_per_newton is not None or scaling.volts_per_multiplier is not None:
         return d
     d.rail_report = report = rail_check(d)
     if report.ok:
         return d
     fitting = _round_down_125(report.best_volts_per_newton)
-    lowered = _design(problem, replace(scaling, volts_per_newton=fitting), series, strict, network)
+    lowered = _design(problem, replace(scaling, volts_per_newton=fitting), series, strict, network, friction)
     lowered.rail_report = report.rescaled(fitting)
     lowered.notes.append(
         f"volts per newton: {d.volts_per_newton:g} V/N (from the load envelope) would put nodes near the rails "
         f"(peak {max(report.peaks.values()):.3g} V), so the design uses {fitting:g} V/N"
     )
     return lowered
+
+
+IDLE_SMOOTHING_TRIES = 3  # the widened smoothing can change the volts per unit it depends on: check again
+
+
+def idle_smoothing(d: Design) -> Cone | None:
+    """For a cone design, the wider smoothing its g processors' offsets need, or None if its own
+    is wide enough (or the model is not a cone).
+
+    At a contact the optimum leaves idle the force sits at the cone's tip, where the 10 % friction
+    margin is 10 % of nothing: a g processor whose output is off by delta lets the clamp settle
+    the constraint at g = -delta, i.e. |t| up to mu' n + delta, out of Coulomb's cone for a normal
+    force below about delta / (0.1 mu) (measured on the paper's example: the idle finger holds
+    2 - 4 % of the load at 1.01 - 1.16 times its friction limit in one Monte Carlo circuit in 14).
+    The smoothed cone g = sqrt(|t|^2 + eps^2) + eps - mu n keeps every force it accepts at least
+    eps inside the cone, so eps = delta_max covers it. delta_max is the trimmed multiplier offset
+    plus the clamp op-amp's input offset (the parts' figures, ``parts``), volts at the g node,
+    i.e. delta_max / b network units, times the force each unit stands for at a contact."""
+    from circuit.hardware import parts as catalogue
+
+    if d.problem.friction.name != "cone":
+        return None
+    offset = (catalogue.AD633.offset_trimmed + catalogue.OPA4192.offset_max) / d.volts_per_multiplier
+    if d.problem.friction.smoothing * d.problem.force_scale >= offset:  # both in the circuit's units
+        return None
+    newtons_per_unit = 1.0 if d.network is None else float(np.max(d.network.preconditioner.contact_scale))
+    return Cone(offset * newtons_per_unit / d.grasp.force_scale)  # the smoothing is a share of the force scale
 
 
 def _round_down_125(value: float) -> float:
@@ -526,21 +598,22 @@ def built_network(circuit_problem: GraspProblem, network: str) -> tuple[NetworkD
         return None, f"network: the paper's weights (the improved network's setup was refused: {field_name})"
 
 
-def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool, network: str = "auto") -> Design:
-    """``design`` with the volts per newton from the load envelope (or the designer's)."""
+def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool, network: str, friction) -> Design:
+    """``design`` with the volts per newton from the load envelope (or the designer's), the circuit
+    computing with the friction model ``friction``."""
     if series not in E_SERIES:
         raise ProblemError(f"series: expected one of {', '.join(E_SERIES)}, got {series!r}")
     check_holdable(problem)
     notes: list[str] = []
     margin = scaling.friction_margin
-    circuit_problem = circuit_problem_of(problem, margin)
+    circuit_problem = circuit_problem_of(problem, margin, friction)
     while margin > MARGIN_FLOOR and not holdable(circuit_problem):  # the grasp needs nearly its full mu
         margin = margin / 2
-        circuit_problem = circuit_problem_of(problem, margin)
+        circuit_problem = circuit_problem_of(problem, margin, friction)
     if margin != scaling.friction_margin:
         if margin <= MARGIN_FLOOR:
             margin = 0.0
-            circuit_problem = circuit_problem_of(problem, margin)
+            circuit_problem = circuit_problem_of(problem, margin, friction)
         notes.append(
             f"friction margin: {scaling.friction_margin:.0%} leaves no forces that hold the load, so the design uses "
             f"{margin:.2%}: this grasp needs nearly all its friction and the built circuit may slip"

@@ -36,6 +36,7 @@ class Multiplier:
     scale: float  # V
     gain_error_max: float  # relative, of full scale (the datasheet's total error)
     offset_max: float  # V, output offset (max)
+    offset_trimmed: float  # V, output offset left after the build's trim (typ): what the Monte Carlo draws within
     bandwidth: float  # Hz, small-signal -3 dB
     output_swing: float  # V
     supply_current: float  # A (max)
@@ -69,6 +70,7 @@ AD633 = Multiplier(
     scale=10.0,
     gain_error_max=0.02,
     offset_max=50e-3,
+    offset_trimmed=5e-3,
     bandwidth=1e6,
     output_swing=11.0,
     supply_current=6e-3,

@@ -62,7 +62,6 @@ from circuit.hardware.parts import AD633, OPA4192
 from circuit.hardware.spice import SETTLE_SHARE, WINDOW
 from circuit.network import network_rhs
 from circuit.problem import ProblemError
-from circuit.reference import reference_solve
 
 TARGET_SECONDS = 60.0  # the budget: 10,000 circuits of the paper example in under this
 SETTLED_RATE = 1e-9  # a circuit has settled when |du/dtau| is below this times the force scale
@@ -106,7 +105,7 @@ class Tolerances:
     opamp_gain_max: float = OPA4192.gain_typ
     opamp_offset: float = OPA4192.offset_max
     multiplier_gain: float = AD633.gain_error_max
-    multiplier_offset: float = 5e-3  # the AD633's typical output offset (its 50 mV maximum is trimmed out)
+    multiplier_offset: float = AD633.offset_trimmed  # its 50 mV maximum is trimmed out
 
     def checked(self) -> Tolerances:
         for name in ("resistor", "capacitor", "opamp_offset", "multiplier_gain", "multiplier_offset"):
@@ -128,14 +127,6 @@ IDEAL_PARTS = Tolerances(0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0)
 
 
 RESISTOR_GROUPS = ("weights Q, G, G'", "load f_ext, q", "processor inputs", "inverters", "y clamps")
-
-
-def _optimum(problem) -> np.ndarray:
-    """The reference optimum x* the force errors are measured against."""
-    solution = reference_solve(problem)
-    if solution.x is None:
-        raise ProblemError(f"the grasp problem is {solution.status}: there is no optimum to compare the circuit with")
-    return solution.x
 
 
 def resistor_group(r) -> str:
@@ -370,11 +361,9 @@ def run_batch(d: Design, parts: Parts, tol: float = SETTLED_RATE, max_time: floa
     state exceeds DIVERGED times the optimum's largest value has run away (diverged), one held
     at a rail is at a rail (its state stays there, as in the circuit)."""
     p = d.problem
-    ref = reference_solve(p)
-    if ref.status != "optimal":
-        raise ProblemError(f"problem: the reference solver finds no optimum ({ref.status}: {ref.message})")
-    bound = DIVERGED * max(float(np.abs(ref.state).max()), p.force_scale)
-    how = Integration(_step_size(p, ref.state), tol, max_time, bound)
+    optimum = d.optimum_state
+    bound = DIVERGED * max(float(np.abs(optimum).max()), p.force_scale)
+    how = Integration(_step_size(p, optimum), tol, max_time, bound)
     run = _integrate(d, parts, how, progress)
     return run.u, run.settled, run.settle_time, run.ran_away, how.longest_step
 
@@ -655,7 +644,7 @@ def monte_carlo(
     parts = sample_parts(d, tol, int(samples), np.random.default_rng(seed), resistors_in)
     u, settled, settle_time, diverged, longest_step = run_batch(d, parts, settle_tol, max_time, progress)
     x = d.forces(u[:, : 3 * p.m])  # newtons, whichever network the circuit builds
-    x_star = d.forces(_optimum(p))
+    x_star = d.optimum_forces()
     force_error = np.linalg.norm(x - x_star, axis=1) / np.linalg.norm(x_star)
     grasp = d.grasp
     equilibrium = np.linalg.norm(x @ grasp.G.T + grasp.wrench, axis=1) / grasp.force_scale
@@ -790,7 +779,7 @@ def dropped_weight_effect(d: Design) -> str:
         return f"could not be simulated ({err})"
     if not settled[0]:
         return f"unknown: the circuit with exact parts did not settle within {DEFAULT_MAX_TIME:g} RC"
-    x, x_star = d.forces(u[0, : 3 * p.m]), d.forces(_optimum(p))
+    x, x_star = d.forces(u[0, : 3 * p.m]), d.optimum_forces()
     return f"{np.linalg.norm(x - x_star) / np.linalg.norm(x_star):.3g} (relative, exact parts)"
 
 
