@@ -122,15 +122,16 @@ def test_capacitors_alone_leave_the_cone_where_the_ideal_circuit_rests():
     assert np.abs(u[:, : 3 * d.problem.m] - exact[: 3 * d.problem.m]).max() <= 1e-5 * x_scale
 
 
-def test_a_circuit_faster_than_the_ideal_network_at_rest_still_comes_to_rest():
-    # circuit 0 of these cone circuits: at its own rest the ideal network's cap (0.89 RC) is past
-    # its stability edge (its own cap there is 0.37 RC), where its state would jitter at the error
-    # tolerance; its own cap brings it to rest, at the state scipy's LSODA finds (stiff: the vertex
-    # of the smoothed cone, passed through at the start, is fast)
+def test_a_circuit_faster_than_the_ideal_network_at_rest_still_comes_to_rest(monkeypatch):
+    # circuit 0 of these cone circuits: at its own rest a cap of 0.89 RC (the ideal network's at
+    # the exact cone's optimum) is past its stability edge (its own cap there is 0.37 RC), where
+    # its state would jitter at the error tolerance; its own cap brings it to rest, at the state
+    # scipy's LSODA finds (stiff: the vertex of the smoothed cone, passed through at the start, is fast)
     d = design(paper_example("cone"), Scaling(friction_margin=0.1))
     parts = _alone(sample_parts(d, Tolerances(), 20, np.random.default_rng(0)), 0)
+    monkeypatch.setattr(tolerance, "_step_size", lambda problem, state: 0.89)
     u, settled, _, _, longest = run_batch(d, parts)
-    assert longest > 0.8 and settled[0]
+    assert longest == 0.89 and settled[0]
     np.testing.assert_allclose(u[0], _reference_rest(d, parts, 3000.0, "LSODA"), rtol=0, atol=1e-6)
 
 

@@ -513,10 +513,17 @@ def design(
         if wider is None:
             return d
         d = _railed_design(problem, scaling, series, strict, network, wider)
+        capped = wider.smoothing >= IDLE_SHARE
         d.notes.append(
-            f"cone smoothing: eps = {wider.smoothing * problem.force_scale:.3g} N, the largest offset of a g "
-            f"processor (multiplier and clamp) in force units, so that an idle contact's force stays inside "
-            f"Coulomb's cone; every contact presses with at least 2 eps / mu"
+            f"cone smoothing: eps = {wider.smoothing * problem.force_scale:.3g} N, "
+            + (
+                f"{IDLE_SHARE:.0%} of the force scale: the g processors' offset stands for more "
+                f"({offset_newtons(d):.3g} N), so an idle contact may slip"
+                if capped
+                else "the largest offset of a g processor (multiplier and clamp) in force units, so that an idle "
+                "contact's force stays inside Coulomb's cone"
+            )
+            + "; every contact presses with at least 2 eps / mu"
         )
     return d
 
@@ -541,6 +548,10 @@ def _railed_design(problem, scaling: Scaling, series: str, strict: bool, network
 
 
 IDLE_SMOOTHING_TRIES = 3  # the widened smoothing can change the volts per unit it depends on: check again
+# A contact with less force than this share of the force scale carries nothing (idle). The cone's
+# smoothing is widened up to it and no further: a design whose g offsets stand for more (a volt
+# standing for far more force than the grasp needs) would move every loaded contact by more.
+IDLE_SHARE = 0.02
 
 
 def idle_smoothing(d: Design) -> Cone | None:
@@ -555,16 +566,29 @@ def idle_smoothing(d: Design) -> Cone | None:
     The smoothed cone g = sqrt(|t|^2 + eps^2) + eps - mu n keeps every force it accepts at least
     eps inside the cone, so eps = delta_max covers it. delta_max is the trimmed multiplier offset
     plus the clamp op-amp's input offset (the parts' figures, ``parts``), volts at the g node,
-    i.e. delta_max / b network units, times the force each unit stands for at a contact."""
-    from circuit.hardware import parts as catalogue
-
+    i.e. delta_max / b network units, times the force each unit stands for at a contact
+    (``offset_newtons``), up to IDLE_SHARE of the force scale."""
     if d.problem.friction.name != "cone":
         return None
-    offset = (catalogue.AD633.offset_trimmed + catalogue.OPA4192.offset_max) / d.volts_per_multiplier
-    if d.problem.friction.smoothing * d.problem.force_scale >= offset:  # both in the circuit's units
+    needed = min(offset_newtons(d) / d.grasp.force_scale, IDLE_SHARE)  # shares of the force scale
+    if d.problem.friction.smoothing * d.problem.force_scale * _newtons_per_unit(d) >= needed * d.grasp.force_scale * (
+        1 - 1e-9
+    ):
         return None
-    newtons_per_unit = 1.0 if d.network is None else float(np.max(d.network.preconditioner.contact_scale))
-    return Cone(offset * newtons_per_unit / d.grasp.force_scale)  # the smoothing is a share of the force scale
+    return Cone(needed)
+
+
+def offset_newtons(d: Design) -> float:
+    """The largest offset of a g processor's output (trimmed multiplier plus clamp op-amp, volts
+    at the g node, b volts per network unit) in newtons."""
+    from circuit.hardware import parts as catalogue
+
+    volts = catalogue.AD633.offset_trimmed + catalogue.OPA4192.offset_max
+    return volts / d.volts_per_multiplier * _newtons_per_unit(d)
+
+
+def _newtons_per_unit(d: Design) -> float:
+    return 1.0 if d.network is None else float(np.max(d.network.preconditioner.contact_scale))
 
 
 def _round_down_125(value: float) -> float:

@@ -57,7 +57,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from circuit.hardware.built_circuit import BatchedCircuit, built
-from circuit.hardware.components import Design, Parts, length_unit, network_line, nominal_parts
+from circuit.hardware.components import IDLE_SHARE, Design, Parts, length_unit, network_line, nominal_parts
 from circuit.hardware.parts import AD633, OPA4192
 from circuit.hardware.spice import SETTLE_SHARE, WINDOW
 from circuit.network import network_rhs
@@ -78,7 +78,6 @@ NEAR_REST = 1e-3  # a circuit whose rate is below this times the force scale is 
 SUB_BATCH_SHARE = 0.5
 SUB_BATCH_STEPS = 20
 DIVERGED = 1e3  # a state this many times the optimum's largest value has run away
-IDLE_SHARE = 0.02  # a contact with less force than this share of the force scale carries nothing (idle)
 STEP_SAFETY = 1.5  # the step cap must stay stable for modes this much faster than the ideal circuit's
 # time constants before the remaining motion is judged: 94 % of the paper grasp's toleranced
 # circuits (10,000, the commands' 10 % margin; all of 500 without it) meet the rate test before
