@@ -18,6 +18,8 @@ that compare the two catch a drift:
   solves a smoothed cone strictly inside this one, so the network's answer is near, not equal to,
   this reference. g_i is not differentiable at t_i = 0; at a contact with zero force the
   multiplier y_i goes with a subgradient (s, -mu_i), |s| <= 1;
+- ``cone`` with ``smoothed_cone``: the network's smoothed cone, g_i = sqrt(|t_i|^2 + eps^2) + eps
+  - mu_i x_i3, differentiable everywhere; as a cone |(t_i, eps)| <= mu_i x_i3 - eps;
 - ``pyramid:K``: g_ij = cos(a_j) x_i1 + sin(a_j) x_i2 - mu_i cos(pi/K) x_i3, a_j = 2 pi j / K,
   angles from the contact's first tangent t1, multipliers ordered contact by contact, facet j
   within a contact, as in ``circuit.friction``.
@@ -131,6 +133,47 @@ class _CoulombModel:
         return np.array([w[0]])
 
 
+class _SmoothedConeModel:
+    """g_i = sqrt(|t_i|^2 + eps^2) + eps - mu_i x_i3, the network's smoothed cone, differentiable
+    everywhere; as a cone: |(t_i, eps)| <= mu_i x_i3 - eps."""
+
+    per_contact = 1
+    smooth_at_vertex = True
+    g_force_power = 1
+
+    def __init__(self, mu: np.ndarray, eps: float):
+        self.mu, self.eps = mu, eps
+
+    def _radius(self, x: np.ndarray) -> np.ndarray:
+        return np.sqrt(x[:, 0] ** 2 + x[:, 1] ** 2 + self.eps**2)
+
+    def g(self, x: np.ndarray) -> np.ndarray:
+        return (self._radius(x) + self.eps - self.mu * x[:, 2])[:, None]
+
+    def grad(self, x: np.ndarray) -> np.ndarray:
+        r = self._radius(x)
+        return np.stack([x[:, 0] / r, x[:, 1] / r, -self.mu], axis=-1)[:, None, :]
+
+    def curvature(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        r = self._radius(x)
+        t = x[:, :2]
+        h = np.zeros((len(self.mu), 3, 3))
+        h[:, :2, :2] = (np.eye(2) / r[:, None, None] - t[:, :, None] * t[:, None, :] / (r**3)[:, None, None]) * y[
+            :, 0, None, None
+        ]
+        return h
+
+    def cone_rows(self, i: int, scale: float) -> tuple[np.ndarray, np.ndarray, object]:
+        # s = (mu x3 - eps, x1, x2, eps) in forces of unit scale
+        A = np.array([[0, 0, -self.mu[i]], [-1, 0, 0], [0, -1, 0], [0, 0, 0]])
+        e = self.eps / scale
+        return A, np.array([-e, 0.0, 0.0, e]), clarabel.SecondOrderConeT(4)
+
+    def multipliers_from_dual(self, w: np.ndarray) -> np.ndarray:
+        # A' w = -(w1, w2, mu w0) must be y * (t / r, -mu)
+        return np.array([w[0]])
+
+
 class _PyramidModel:
     """g_ij = n_j . x_i with n_j = (cos a_j, sin a_j, -mu_i cos(pi/K)), a_j = 2 pi j / K."""
 
@@ -163,11 +206,15 @@ class _PyramidModel:
         return np.asarray(w)
 
 
-def _model(problem: GraspProblem) -> _ParaboloidModel | _CoulombModel | _PyramidModel:
+def _model(problem: GraspProblem, smoothed_cone: bool = False):
+    """The problem's model: for ``cone`` the exact cone, or with ``smoothed_cone`` the network's
+    smoothed one (eps = smoothing * force scale)."""
     friction = problem.friction
     if isinstance(friction, Paraboloid):
         return _ParaboloidModel(problem.mu)
     if isinstance(friction, Cone):
+        if smoothed_cone:
+            return _SmoothedConeModel(problem.mu, friction.smoothing * problem.force_scale)
         return _CoulombModel(problem.mu)
     if isinstance(friction, Pyramid):
         return _PyramidModel(problem.mu, friction.facets)
@@ -478,15 +525,17 @@ def _refine_tightly(problem, model, ipm, candidate):
     return ipm, _better(candidate, _refine(problem, model, x, y, z)), message
 
 
-def reference_solve(problem: GraspProblem, refine: bool = True) -> ReferenceSolution:
-    """The optimum of the problem's model by Clarabel, refined (see module docstring).
+def reference_solve(problem: GraspProblem, refine: bool = True, smoothed_cone: bool = False) -> ReferenceSolution:
+    """The optimum of the problem's model by Clarabel, refined (see module docstring); with
+    ``smoothed_cone`` a cone problem's optimum on the network's smoothed cone instead of the exact
+    one (the hardware design widens the smoothing into a margin, ``circuit.hardware.components``).
 
     Raises ReferenceSolverError when Clarabel ends in anything but 'solved' or 'primal
     infeasible' (an 'almost solved' answer is not a reference). When no refinement of Clarabel's
     answer reaches ACCURATE_KKT, Clarabel solves again at TIGHT_TOLERANCE and the refinement is
     tried from there. A refinement is kept only if its KKT residual is smaller than the IPM's;
     ``refined`` and ``message`` say which was kept."""
-    model = _model(problem)
+    model = _model(problem, smoothed_cone)
     solution = _clarabel(problem, model, problem.force_scale, with_objective=True)
     if _infeasible_or_raise(solution.status, "optimisation"):
         return ReferenceSolution(

@@ -2,6 +2,7 @@
 margin, for pyramid:20 and cone designs (docs/hardware.md section 4).
 
     python scripts/coulomb_holding.py [--samples 1000] [--cases paper sphere real] [--real 12]
+        [--friction pyramid:20 cone]
 
 For each case (the paper's example, the 4-contact 5 cm sphere holding 1 kg, and the resistible
 grasps among the first ``--real`` of real_grasps(50, seed=12)), designs the circuit as the
@@ -26,8 +27,8 @@ from circuit.problem import ProblemError, paper_example
 FRICTIONS = ("pyramid:20", "cone")
 
 
-def cases(which: list[str], real: int):
-    for friction in FRICTIONS:
+def cases(which: list[str], real: int, frictions=FRICTIONS):
+    for friction in frictions:
         if "paper" in which:
             yield f"paper, {friction}", paper_example(friction)
         if "sphere" in which:
@@ -62,10 +63,11 @@ def main(argv=None) -> int:
     parser.add_argument("--cases", nargs="+", default=["paper", "sphere", "real"], choices=["paper", "sphere", "real"])
     parser.add_argument("--real", type=int, default=12, help="how many of the seeded real grasps to try")
     parser.add_argument("--margin", type=float, default=FRICTION_MARGIN)
+    parser.add_argument("--friction", nargs="+", default=list(FRICTIONS), choices=FRICTIONS)
     args = parser.parse_args(argv)
     print("| case | network | margin | settled | holding | slip margin min | 1 % | force error p99 | CPU s |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for name, grasp in cases(args.cases, args.real):
+    for name, grasp in cases(args.cases, args.real, args.friction):
         print(row(name, grasp, args.samples, args.margin), flush=True)
     return 0
 

@@ -7,6 +7,7 @@ import pytest
 import scipy.sparse as sp
 from support import LONG, PAPER_NORMAL, PAPER_T
 
+from circuit.friction import Cone
 from circuit.grasps import SHAPES, real_grasp
 from circuit.network import kkt_residuals, network_rhs
 from circuit.problem import Contact, GraspProblem, paper_example
@@ -349,3 +350,17 @@ def test_friction_limits_differ_between_models():
     wrench = [-4, 0, -10, 0, 0, 0]
     assert can_resist(single_contact(wrench, friction="cone"))
     assert reference_solve(single_contact(wrench, friction="pyramid:4")).status == "infeasible"
+
+
+def test_the_smoothed_cone_reference_is_the_networks_equilibrium():
+    # a wide smoothing (1 % of the force scale) moves the optimum well away from the exact cone's;
+    # the network's equilibrium equations (circuit.network, a separate implementation of g) are
+    # the oracle: they vanish at the smoothed reference and not at the exact one
+    problem = paper_example().with_friction(Cone(0.01))
+    smoothed = reference_solve(problem, smoothed_cone=True)
+    exact = reference_solve(problem)
+    assert smoothed.status == exact.status == "optimal"
+    scale = problem.force_scale
+    assert np.linalg.norm(network_rhs(problem, smoothed.state)) <= 1e-9 * scale
+    assert np.linalg.norm(network_rhs(problem, exact.state)) > 1e-4 * scale
+    assert np.linalg.norm(smoothed.x - exact.x) > 1e-3 * np.linalg.norm(exact.x)

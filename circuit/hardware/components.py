@@ -143,7 +143,6 @@ PEAK_SAFETY = 2.5
 # example and the real grasps is a few per cent (docs/hardware.md section 4).
 FRICTION_MARGIN = 0.1
 MARGIN_FLOOR = 0.005  # a grasp that cannot hold its load with this margin is designed with none
-OPTIMUM_RESIDUAL = 1e-12  # the natural residual at which the float network's rest is the smoothed cone's optimum
 
 
 @dataclass(frozen=True)
@@ -322,25 +321,17 @@ class Design:
     @cached_property
     def optimum_state(self) -> np.ndarray:
         """The optimum of the circuit's problem (x, y, z), against which its circuits are judged
-        (a check only): the reference solver's, which takes the exact cone for the cone, then for
-        the cone the float network's rest from there, the optimum of the smoothed cone the circuit
-        computes (``idle_smoothing`` makes the difference about 1 %, no longer a rounding error)."""
+        (a check only): the reference solver's, for the cone on the smoothed cone the circuit
+        computes (``idle_smoothing`` widens it into a margin: about 1 % of the forces, no longer
+        the rounding error by which the exact cone's optimum would differ)."""
         from circuit.reference import reference_solve
-        from circuit.simulate import settle
 
-        solution = reference_solve(self.problem)
+        solution = reference_solve(self.problem, smoothed_cone=True)
         if solution.x is None:
             raise ProblemError(
                 f"the grasp problem is {solution.status}: there is no optimum to compare the circuit with"
             )
-        if self.problem.friction.name != "cone":
-            return solution.state
-        rest = settle(self.problem, u0=solution.state, tol=OPTIMUM_RESIDUAL)
-        if not rest.success:
-            raise ProblemError(
-                f"the circuit's smoothed cone: its optimum was not found from the exact cone's ({rest.message})"
-            )
-        return rest.u
+        return solution.state
 
     def optimum_forces(self) -> np.ndarray:
         """The optimum of the circuit's problem (``optimum_state``) in newtons."""
@@ -458,10 +449,10 @@ def circuit_problem_of(problem: GraspProblem, margin: float, friction=None) -> G
 
 def holdable(problem: GraspProblem) -> bool:
     """Whether some contact forces within the friction model balance the load (a check by the
-    reference solver: it sets nothing)."""
+    reference solver, on the smoothed cone for the cone: it sets nothing)."""
     from circuit.reference import reference_solve
 
-    return reference_solve(problem).status == "optimal"
+    return reference_solve(problem, smoothed_cone=True).status == "optimal"
 
 
 class CannotHold(ProblemError):
