@@ -41,11 +41,17 @@ FORMS = ("behavioural", "opamp")
 DEFAULT_SETTLE = 600.0  # time constants: the paper's example is within 1e-9 of its optimum by then
 # Tolerances tight enough that the settled node voltages carry ~1e-9 relative error.
 # The real-part form has nanosecond modes (the op-amps' poles): Gear with ordinary tolerances.
-PART_OPTIONS = ".options reltol=1e-6 abstol=1e-13 vntol=1e-9 method=gear itl4=100"
+# abstol 10 pA: reltol of the signal currents (1 V / R0 is 20 uA), 1/250 of a clamp diode's
+# leakage; a tighter abstol made the small currents of the diodes' charges set ngspice's steps.
+PART_OPTIONS = ".options reltol=1e-6 abstol=1e-11 vntol=1e-9 method=gear itl4=100"
 TIGHT_OPTIONS = ".options reltol=1e-9 abstol=1e-15 vntol=1e-12 chgtol=1e-20 method=gear maxord=2 itl4=100"
 
 
 FIRST_STEP = 1e-5  # time constants, ngspice's first (backward Euler) step
+# The op-amp model's output holding diodes: sharp (N = 0.1), so a saturated output is within
+# 35 mV of its swing from 1 nA to the tail current; ngspice's thermal voltage at its default 27 C.
+SAT_IS, SAT_N = 1e-15, 0.1
+THERMAL_VOLTAGE = 0.025864
 
 
 class SpiceError(RuntimeError):
@@ -214,6 +220,7 @@ def netlist(
         lines += _opamp_core(d, nodes, parts)
     # ngspice's first step is tstep / 100 and of first order: a small tstep keeps its error small
     lines += [
+        ".save " + " ".join(f"v({n})" for n in nodes),  # ngspice keeps only these in memory
         TIGHT_OPTIONS if form == "behavioural" else PART_OPTIONS,
         f".tran {_num(FIRST_STEP * 100 * tau)} {_num(t_end)} 0 {_num(max_step * tau)} uic",
         ".control",
@@ -245,30 +252,34 @@ def _behavioural_core(d: Design) -> list[str]:
 def _part_models(d: Design, opamp: OpAmp) -> list[str]:
     """Macromodels written here from the datasheets (circuit.hardware.parts).
 
-    Op-amp: input offset in series with the + input; a transconductance gm into R1 || C1 sets the
-    DC gain (gm R1), the unity-gain frequency (gm / (2 pi C1)) and, through its current limit
-    I = slew C1, the slew rate; the output follows the internal node within the output swing,
-    and two sharp diodes hold the internal node there too, as a real output stage saturates (a
-    clamp's op-amp runs open loop while its constraint is inactive: unheld, its internal node ran
-    to about A times its input, 1e7 V, and took 0.5 s at the slew rate to come back).
+    Op-amp: input offset in series with the + input; a differential pair's transconductance,
+    I = Imax tanh(gm Vin / Imax), into R1 || C1 sets the DC gain (gm R1), the unity-gain frequency
+    (gm / (2 pi C1)) and, through its tail current Imax = slew C1, the slew rate, reached smoothly
+    as a real input stage does; the output follows the internal node, which two sharp diodes hold
+    within the output swing, as a real output stage saturates (a clamp's op-amp runs open loop
+    while its constraint is inactive: unheld, its internal node ran to about A times its input,
+    1e7 V, and took 0.5 s at the slew rate to come back). Their hold level is the swing less
+    their drop at the tail current, so a fully driven output rests at the swing; smooth, it
+    costs ngspice few steps (a hard clip of the output cost a B source and a kink).
     AD633: (X1 - X2)(Y1 - Y2) / 10 V, clipped at its output swing, through its 1 MHz pole."""
     rail = SUPPLY_VOLTS - opamp.swing
     gm = 1e-3
+    tail = f"slew*{_num(gm)}/(6.283185307179586*gbw)"  # Imax = slew C1
+    hold = f"{_num(rail)}-{SAT_N:g}*{THERMAL_VOLTAGE:g}*ln({tail}/{SAT_IS:g})"
     pole_c = 1.0 / (2 * math.pi * 1e3 * AD633.bandwidth)
     return [
         f"* {opamp.part} ({opamp.maker}) macromodel: vos, aol, gbw, slew per instance; output within {_num(rail)} V",
         f".subckt opamp inp inn out vos=0 aol={_num(opamp.gain_typ)} gbw={_num(opamp.gbw)} slew={_num(opamp.slew)}",
         "Vos ip inp DC {vos}",
-        f"Bgm 0 n1 I=max(min({_num(gm)}*(V(ip)-V(inn)),{{slew*{_num(gm)}/(6.283185307179586*gbw)}}),"
-        f"-{{slew*{_num(gm)}/(6.283185307179586*gbw)}})",
+        f"Bgm 0 n1 I={{{tail}}}*tanh(V(ip,inn)*{{6.283185307179586*gbw/slew}})",
         f"R1 n1 0 {{aol/{_num(gm)}}}",
         f"C1 n1 0 {{{_num(gm)}/(6.283185307179586*gbw)}}",
-        f"Bout out 0 V=max(min(V(n1),{_num(rail)}),-{_num(rail)})",
-        f"Vhigh high 0 DC {_num(rail)}",
-        f"Vlow low 0 DC -{_num(rail)}",
+        "Eout out 0 n1 0 1",
+        f"Vhigh high 0 DC {{{hold}}}",
+        f"Vlow low 0 DC {{-({hold})}}",
         "Dhigh n1 high dsat",
         "Dlow low n1 dsat",
-        ".model dsat D(Is=1e-15 N=0.1)",
+        f".model dsat D(Is={SAT_IS:g} N={SAT_N:g})",
         ".ends opamp",
         f"* {AD633.part} ({AD633.maker}): W = (X1 - X2)(Y1 - Y2) / {AD633.scale:g} V, {AD633.bandwidth:g} Hz",
         ".subckt ad633 x1 x2 y1 y2 w",
