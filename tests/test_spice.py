@@ -181,9 +181,22 @@ def test_a_slow_mode_is_not_taken_for_rest():
     fast = final + 0.5 * np.exp(-t / 0.01)[:, None]  # at rest long before the end
     slow = final + np.outer(np.exp(-t / 2.0), [0.3, 0.0, 0.0])  # moves 1.4 % per window, half of 0.3 still to go
     assert remaining_motion(t, fast) == 0.0
-    left = float(np.linalg.norm(slow[-1] - final) / np.linalg.norm(slow[-1]))
-    assert remaining_motion(t, slow) == pytest.approx(left, rel=0.02) and left > SETTLE_SHARE
+    # the estimate is the way the last tenth's mean has to go: 0.3 * 20 * (exp(-0.45) - exp(-0.5))
+    left = 0.3 * 20 * (np.exp(-0.45) - np.exp(-0.5)) / np.linalg.norm(slow[-1])
+    assert remaining_motion(t, slow) == pytest.approx(left, rel=0.01) and left > SETTLE_SHARE
     assert remaining_motion(t, final + np.outer(t, [0.01, 0, 0])) == np.inf  # a drift that does not slow down
+
+
+def test_a_ripple_about_rest_is_rest_and_a_slow_mode_under_it_is_not():
+    from circuit.hardware.spice import REST, SETTLE_SHARE, remaining_motion
+
+    t = np.sort(np.random.default_rng(3).uniform(0.0, 1.0, 20001))  # uneven steps, as ngspice takes them
+    final = np.array([1.0, 2.0, 2.0])
+    # 5 REST of the forces peak to peak, 26 periods per window (the clamps' limit cycle, measured)
+    ripple = np.outer(np.sin(2 * np.pi * t / 0.0038), [7.5 * REST, 0.0, 0.0])
+    assert remaining_motion(t, final + ripple) == 0.0
+    slow = np.outer(np.exp(-t / 2.0), [0.3, 0.0, 0.0])
+    assert remaining_motion(t, final + slow + ripple) > SETTLE_SHARE
 
 
 def test_a_run_at_rest_far_from_the_optimum_is_not_solved():

@@ -435,7 +435,7 @@ class OptimumComparison:
             )
         if not self.settled:
             return (
-                f"not settled: a slow mode is still moving the forces; extrapolated from the last {2 * WINDOW:.0%} of "
+                f"not settled: a slow mode is still moving the forces; extrapolated from the last {3 * WINDOW:.0%} of "
                 f"the {self.run_seconds * 1e6:.0f} us run they have {self.remaining:.3g} of their size left to go "
                 f"(force error against the optimum at its end {self.force_error:.3e})"
             )
@@ -452,24 +452,38 @@ class OptimumComparison:
         return measured
 
 
-WINDOW = 0.1  # share of the run in each of the two last windows ``remaining_motion`` compares
+WINDOW = 0.1  # share of the run in each of the three last windows ``remaining_motion`` compares
 REST = SETTLE_SHARE / 100  # a move this small over a window is rest, whatever its trend
 
 
 def remaining_motion(t: np.ndarray, x: np.ndarray) -> float:
     """How far the forces x (time points, 3m) still have to go after the run, relative to their
-    size, from the run alone (no optimum): the moves d1 over the last WINDOW of the run and d2
-    over the WINDOW before it. A decaying mode moves by a geometric series, so r = d1 / d2 < 1
-    leaves d1 r / (1 - r) to go; a move that does not shrink (r >= 1) has an unknown way to go
-    (inf). Moves below REST of the forces are rest (ngspice's own tolerance is 1e-6 relative)."""
+    size, from the run alone (no optimum): the moves d1 and d2 of the forces' mean over the last
+    WINDOW of the run and over the two WINDOWs before it. A decaying mode moves the means by a
+    geometric series, so r = d1 / d2 < 1 leaves the last mean d1 r / (1 - r) to go (the end of
+    the run is nearer); a move that does not shrink (r >= 1) has an unknown way to go (inf).
+    Moves below REST of the forces are rest (ngspice's own tolerance is 1e-6 relative). Means,
+    not the forces at three instants: a ripple many times faster than a window moves them
+    little, where sampled at instants it looked like motion that does not shrink (the y clamps of
+    a contact whose optimal force is zero keep a limit cycle: at its apex every facet's clamp sits
+    at its diode's turn-on, which its op-amp crosses at 2 pi GBW times its 1e-5 V input)."""
     size = float(np.linalg.norm(x[-1]))
-    marks = [np.interp(t[-1] * (1 - k * WINDOW), t, np.arange(len(t))) for k in (2, 1, 0)]
-    points = [x[int(round(i))] for i in marks]
-    d2, d1 = float(np.linalg.norm(points[1] - points[0])), float(np.linalg.norm(points[2] - points[1]))
+    edges = [t[-1] * (1 - k * WINDOW) for k in (3, 2, 1, 0)]
+    means = [_window_mean(t, x, start, stop) for start, stop in zip(edges, edges[1:])]
+    d2, d1 = float(np.linalg.norm(means[1] - means[0])), float(np.linalg.norm(means[2] - means[1]))
     if d1 <= REST * size:
         return 0.0
     ratio = d1 / d2 if d2 > 0 else math.inf
     return d1 * ratio / (1 - ratio) / size if ratio < 1 else math.inf
+
+
+def _window_mean(t: np.ndarray, x: np.ndarray, start: float, stop: float) -> np.ndarray:
+    """The time average of x over [start, stop] (trapezoids: ngspice's steps are uneven)."""
+    inside = (t > start) & (t < stop)
+    times = np.concatenate([[start], t[inside], [stop]])
+    ends = np.array([[np.interp(edge, t, column) for column in x.T] for edge in (start, stop)])
+    values = np.concatenate([ends[:1], x[inside], ends[1:]])
+    return np.trapezoid(values, times, axis=0) / (stop - start)
 
 
 def against_optimum(d: Design, result: SpiceResult) -> OptimumComparison:
