@@ -207,3 +207,41 @@ def test_a_run_at_rest_far_from_the_optimum_is_not_solved():
     assert at_rest.text().startswith("not at the optimum:") and "5.000e-01" in at_rest.text()
     close = OptimumComparison(force_error=4e-4, settle_seconds=0.1, run_seconds=4.0)
     assert close.solved and close.text().startswith("force error against the optimum")
+
+
+def opamp_response(d, circuit: str, t_end: float, node: str) -> tuple[np.ndarray, np.ndarray]:
+    """(time, V(node)) of a small test circuit around the op-amp macromodel of the netlists."""
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    from circuit.hardware.parts import OPA4192
+    from circuit.hardware.spice import PART_OPTIONS, _part_models
+
+    text = "\n".join(
+        ["* op-amp model test", *_part_models(d, OPA4192), circuit, PART_OPTIONS, f".tran 1e-9 {t_end:g} 0 1e-9"]
+        + [".control", "run", f"wrdata out.txt v({node})", "quit", ".endc", ".end"]
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        (Path(folder) / "test.cir").write_text(text + "\n")
+        subprocess.run(["ngspice", "-b", "test.cir"], cwd=folder, capture_output=True, timeout=60, check=True)
+        data = np.loadtxt(Path(folder) / "out.txt", ndmin=2)
+    return data[:, 0], data[:, 1]
+
+
+def test_opamp_model_slews_at_its_datasheet_rate_and_saturates_at_its_swing():
+    from circuit.hardware.parts import OPA4192, SUPPLY_VOLTS
+
+    d = design(paper_example())
+    # a follower given a 10 V step: the output ramps at the slew rate between 2 V and 8 V
+    t, out = opamp_response(d, "Vin in 0 PWL(0 0 1u 0 1.001u 10)\nXf in out out opamp", 3e-6, "out")
+    ramp = (out > 2) & (out < 8)
+    slope = np.polyfit(t[ramp], out[ramp], 1)[0]
+    assert slope == pytest.approx(OPA4192.slew, rel=0.01)
+    # open loop with 1 mV to 1 V of overdrive: the output rests within 35 mV inside its swing
+    swing = SUPPLY_VOLTS - OPA4192.swing
+    for overdrive in (1e-3, 1e-2, 1.0):
+        t, out = opamp_response(d, f"Vin in 0 DC {overdrive:g}\nXo in 0 out opamp", 5e-6, "out")
+        assert swing - 0.035 < out[-1] <= swing + 1e-6, overdrive
+        t, out = opamp_response(d, f"Vin in 0 DC {-overdrive:g}\nXo in 0 out opamp", 5e-6, "out")
+        assert -swing - 1e-6 <= out[-1] < -swing + 0.035, overdrive
