@@ -181,9 +181,22 @@ def test_a_slow_mode_is_not_taken_for_rest():
     fast = final + 0.5 * np.exp(-t / 0.01)[:, None]  # at rest long before the end
     slow = final + np.outer(np.exp(-t / 2.0), [0.3, 0.0, 0.0])  # moves 1.4 % per window, half of 0.3 still to go
     assert remaining_motion(t, fast) == 0.0
-    left = float(np.linalg.norm(slow[-1] - final) / np.linalg.norm(slow[-1]))
-    assert remaining_motion(t, slow) == pytest.approx(left, rel=0.02) and left > SETTLE_SHARE
+    # the estimate is the way the last tenth's mean has to go: 0.3 * 20 * (exp(-0.45) - exp(-0.5))
+    left = 0.3 * 20 * (np.exp(-0.45) - np.exp(-0.5)) / np.linalg.norm(slow[-1])
+    assert remaining_motion(t, slow) == pytest.approx(left, rel=0.01) and left > SETTLE_SHARE
     assert remaining_motion(t, final + np.outer(t, [0.01, 0, 0])) == np.inf  # a drift that does not slow down
+
+
+def test_a_ripple_about_rest_is_rest_and_a_slow_mode_under_it_is_not():
+    from circuit.hardware.spice import REST, SETTLE_SHARE, remaining_motion
+
+    t = np.sort(np.random.default_rng(3).uniform(0.0, 1.0, 20001))  # uneven steps, as ngspice takes them
+    final = np.array([1.0, 2.0, 2.0])
+    # 5 REST of the forces peak to peak, 26 periods per window (the clamps' limit cycle, measured)
+    ripple = np.outer(np.sin(2 * np.pi * t / 0.0038), [7.5 * REST, 0.0, 0.0])
+    assert remaining_motion(t, final + ripple) == 0.0
+    slow = np.outer(np.exp(-t / 2.0), [0.3, 0.0, 0.0])
+    assert remaining_motion(t, final + slow + ripple) > SETTLE_SHARE
 
 
 def test_a_run_at_rest_far_from_the_optimum_is_not_solved():
@@ -194,3 +207,41 @@ def test_a_run_at_rest_far_from_the_optimum_is_not_solved():
     assert at_rest.text().startswith("not at the optimum:") and "5.000e-01" in at_rest.text()
     close = OptimumComparison(force_error=4e-4, settle_seconds=0.1, run_seconds=4.0)
     assert close.solved and close.text().startswith("force error against the optimum")
+
+
+def opamp_response(d, circuit: str, t_end: float, node: str) -> tuple[np.ndarray, np.ndarray]:
+    """(time, V(node)) of a small test circuit around the op-amp macromodel of the netlists."""
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    from circuit.hardware.parts import OPA4192
+    from circuit.hardware.spice import PART_OPTIONS, _part_models
+
+    text = "\n".join(
+        ["* op-amp model test", *_part_models(d, OPA4192), circuit, PART_OPTIONS, f".tran 1e-9 {t_end:g} 0 1e-9"]
+        + [".control", "run", f"wrdata out.txt v({node})", "quit", ".endc", ".end"]
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        (Path(folder) / "test.cir").write_text(text + "\n")
+        subprocess.run(["ngspice", "-b", "test.cir"], cwd=folder, capture_output=True, timeout=60, check=True)
+        data = np.loadtxt(Path(folder) / "out.txt", ndmin=2)
+    return data[:, 0], data[:, 1]
+
+
+def test_opamp_model_slews_at_its_datasheet_rate_and_saturates_at_its_swing():
+    from circuit.hardware.parts import OPA4192, SUPPLY_VOLTS
+
+    d = design(paper_example())
+    # a follower given a 10 V step: the output ramps at the slew rate between 2 V and 8 V
+    t, out = opamp_response(d, "Vin in 0 PWL(0 0 1u 0 1.001u 10)\nXf in out out opamp", 3e-6, "out")
+    ramp = (out > 2) & (out < 8)
+    slope = np.polyfit(t[ramp], out[ramp], 1)[0]
+    assert slope == pytest.approx(OPA4192.slew, rel=0.01)
+    # open loop with 1 mV to 1 V of overdrive: the output rests within 35 mV inside its swing
+    swing = SUPPLY_VOLTS - OPA4192.swing
+    for overdrive in (1e-3, 1e-2, 1.0):
+        t, out = opamp_response(d, f"Vin in 0 DC {overdrive:g}\nXo in 0 out opamp", 5e-6, "out")
+        assert swing - 0.035 < out[-1] <= swing + 1e-6, overdrive
+        t, out = opamp_response(d, f"Vin in 0 DC {-overdrive:g}\nXo in 0 out opamp", 5e-6, "out")
+        assert -swing - 1e-6 <= out[-1] < -swing + 0.035, overdrive
