@@ -559,12 +559,12 @@ def idle_smoothing(d: Design) -> Cone | None:
     plus the clamp op-amp's input offset (the parts' figures, ``parts``), volts at the g node,
     i.e. delta_max / b network units, times the force each unit stands for at a contact
     (``offset_newtons``), up to IDLE_SHARE of the force scale."""
-    if d.problem.friction.name != "cone":
+    cone = d.problem.friction
+    if not isinstance(cone, Cone):
         return None
     needed = min(offset_newtons(d) / d.grasp.force_scale, IDLE_SHARE)  # shares of the force scale
-    if d.problem.friction.smoothing * d.problem.force_scale * _newtons_per_unit(d) >= needed * d.grasp.force_scale * (
-        1 - 1e-9
-    ):
+    have = cone.smoothing * d.problem.force_scale * _newtons_per_unit(d)  # newtons
+    if have >= needed * d.grasp.force_scale * (1 - 1e-9):
         return None
     return Cone(needed)
 
