@@ -13,7 +13,7 @@ import sys
 
 from circuit import limits
 from circuit.hardware.components import FRICTION_MARGIN
-from circuit.hardware.parts import AD633, OPA4192
+from circuit.hardware.parts import AD633, DIODE_REVERSE_CURRENT, OPA4192
 from circuit.problem import PAPER_DURATION, ProblemError, load_problem, paper_wrench_at
 from gfonet import output
 
@@ -211,6 +211,7 @@ def cmd_tolerance(args):
         opamp_offset=args.opamp_offset,
         multiplier_gain=args.multiplier_gain,
         multiplier_offset=args.multiplier_offset,
+        diode_leakage=args.diode_leakage,
     )
     progress = (lambda message: print(message, file=sys.stderr, flush=True)) if not args.quiet else None
     result = monte_carlo(d, tol, args.samples, seed=args.seed, progress=progress)
@@ -295,6 +296,12 @@ def add_commands(subparsers) -> None:
         type=_number,
         default=AD633.offset_trimmed,
         help="output offset, uniform +-V (default 5e-3: an AD633 after its trim, what the cone design allows for)",
+    )
+    mc.add_argument(
+        "--diode-leakage",
+        type=_number,
+        default=DIODE_REVERSE_CURRENT,
+        help="the y clamps' diodes' reverse current, A (default 2.5e-9, the SPICE model's)",
     )
     mc.add_argument("--png", help="write the histograms to this PNG file")
     mc.add_argument("--force", action="store_true", help="overwrite an existing --png file")

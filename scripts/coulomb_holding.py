@@ -49,7 +49,7 @@ def row(name: str, grasp, samples: int, margin: float) -> str:
     s = result.summary()
     slip = result.slip_margin[result.settled]
     p99 = s["force_error"]["p99"]
-    low = f"{slip.min():.3g} | {np.percentile(slip, 1):.3g}" if slip.size else "- | -"
+    low = f"{slip.min():.3g} | {np.percentile(slip, 1, method='lower'):.3g}" if slip.size else "- | -"
     return (
         f"| {name} | {d.network_name} | {d.scaling.friction_margin:.3g} | {s['settled_share']:.1%} | "
         f"{s['holding_share']:.2%} | {low} | {'-' if p99 is None else f'{p99:.3g}'} | "

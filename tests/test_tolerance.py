@@ -325,3 +325,20 @@ def test_a_circuit_settled_by_its_forces_while_a_multiplier_drifts_is_counted():
     assert not result.still_moving[~result.settled].any()
     assert result.summary()["still_moving_share"] == pytest.approx(result.still_moving.mean())
     assert "settled by their forces while some multiplier still moves" in result.text()
+
+
+def test_a_clamp_diodes_leakage_holds_its_inactive_multiplier_at_minus_i_rs():
+    # KCL at the clamp node of an inactive constraint (diode off): Y through Rs, int_y's input R0
+    # at virtual ground and the diode's reverse current I give v = k Y + I (Rs || R0); int_y rests
+    # where v = 0, i.e. Y = -I Rs (by hand, the 1 uA here makes it 5 mV)
+    d = design(paper_example("pyramid:20"), Scaling(friction_margin=0.1))
+    leakage = 1e-6
+    parts = replace(nominal_parts(d), diode_leakage=leakage).batch_of_one()
+    u = built_circuit_at_rest(d, parts, 2000.0, 1e-9, 1e-11 * d.problem.force_scale, "LSODA")
+    p, n_x = d.problem, 3 * d.problem.m
+    optimum = reference_solve(p).x
+    inactive = p.constraints.g(optimum.reshape(p.m, 3)).ravel() < -1e-3 * np.abs(optimum).max()
+    assert inactive.sum() >= 20
+    rs = np.array([r.ohms for r in d.resistors if r.amp.kind == "clamp"])
+    y_volts = d.volts_per_multiplier * u[n_x : n_x + p.n_g]
+    np.testing.assert_allclose(y_volts[inactive], -leakage * rs[inactive], rtol=1e-3)

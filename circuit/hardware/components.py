@@ -739,6 +739,8 @@ class Parts:
     offset_clamp       input offset of each y clamp's op-amp (V), (n_g,) or batched
     multiplier_gain    relative gain error of the g and grad_g processors, (m*k + 3m,) or batched
     multiplier_offset  output offset of the processors (V), same shape
+    diode_leakage      reverse current of each y clamp's diode into its clamp node (A), a number or
+                       (n_g,) or batched: an inactive multiplier rests at Y = -I Rs instead of 0
     """
 
     resistors: np.ndarray
@@ -749,6 +751,7 @@ class Parts:
     offset_clamp: object = 0.0
     multiplier_gain: object = 0.0
     multiplier_offset: object = 0.0
+    diode_leakage: object = 0.0
 
     def batch_of_one(self) -> Parts:
         """These parts (of one circuit, no batch axis) as a batch of one circuit."""
@@ -838,7 +841,7 @@ def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, No
         )
         leakage[..., s] = conductance_ratio / (gain_of(s) * own)
         offset[..., s] = drift / (own * (b if node[0] == "y" else a))
-    # the y clamps, in units of -v / b: max(g - (g offset + clamp Vos) / b, -k y - (1 - k) Vos_int / b)
+    # the y clamps, in units of -v / b: max(g - (g offset + clamp Vos) / b, -k y - ((1 - k) Vos_int + I Rs k) / b)
     # (the clamp's finite gain leaves v within 1/A of its 12 V swing, ~10 uV, of gn + Vos: not modelled)
     divider, clamp_offset = np.ones(batch + (n_g,)), np.zeros(batch + (n_g,))
     clamp_vos = np.zeros(batch + (n_g,))
@@ -846,7 +849,9 @@ def opamp_nonideal(d: Design, parts: Parts, rails: bool = False) -> dict[str, No
         rs = R[..., by_amp[Amplifier("clamp", f"y{k + 1}")][0]]
         r_in = R[..., by_amp[Amplifier("int", f"y{k + 1}")][0]]
         divider[..., k] = r_in / (r_in + rs)
-        clamp_offset[..., k] = -(1.0 - divider[..., k]) * element(parts.offset_integrator, n_x + k) / b
+        # the diode's reverse current I into v adds I (Rs || R0) = I Rs k to v on the inactive branch
+        leak = element(parts.diode_leakage, k) * rs * divider[..., k]
+        clamp_offset[..., k] = -((1.0 - divider[..., k]) * element(parts.offset_integrator, n_x + k) + leak) / b
         clamp_vos[..., k] = element(parts.offset_clamp, k)
     mult_gain = np.asarray(parts.multiplier_gain, dtype=float)
     mult_offset = np.asarray(parts.multiplier_offset, dtype=float)

@@ -88,7 +88,10 @@ BULK = Part("GRM31CR61E106KA12L", "Murata", "10 uF 25 V X5R 1206, per rail at th
 # TRACO TMR family, 24 V in, +-15 V out, isolated: (part, current per rail in A), smallest first.
 SUPPLIES = (("TMR 3-2423", 0.100), ("TMR 6-2423", 0.200), ("TMR 10-2423", 0.333))
 SUPPLY_MAKER = "TRACO"
-DIODE_MODEL = "D1N4148 D(Is=2.5n Rs=0.6 N=1.75 Cjo=4p M=0.33 Vj=0.75 tt=5n Bv=75 Ibv=5u)"
+# The clamp diode's reverse current below breakdown: its SPICE model's saturation current (the
+# datasheet allows up to 25 nA at 20 V, 25 C, and it doubles about every 10 C).
+DIODE_REVERSE_CURRENT = 2.5e-9
+DIODE_MODEL = f"D1N4148 D(Is={DIODE_REVERSE_CURRENT:g} Rs=0.6 N=1.75 Cjo=4p M=0.33 Vj=0.75 tt=5n Bv=75 Ibv=5u)"
 SUPPLY_VOLTS = 15.0
 
 

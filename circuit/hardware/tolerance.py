@@ -45,7 +45,9 @@ Measures, each against the ideal problem (the true G, the true load):
                           loaded contact pulls (negative normal force), which no fingertip can
 
 Distributions of the draws: resistors and capacitors uniform within +-tolerance, op-amp DC gain
-log-uniform in [gain_min, gain_max] (each op-amp its own), offsets uniform within +-offset.
+log-uniform in [gain_min, gain_max] (each op-amp its own), offsets uniform within +-offset; the
+clamp diodes' reverse current is one figure for all (it varies more with temperature than between
+parts).
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ import numpy as np
 
 from circuit.hardware.built_circuit import BatchedCircuit, built
 from circuit.hardware.components import IDLE_SHARE, Design, Parts, length_unit, network_line, nominal_parts
-from circuit.hardware.parts import AD633, OPA4192
+from circuit.hardware.parts import AD633, DIODE_REVERSE_CURRENT, OPA4192
 from circuit.hardware.spice import SETTLE_SHARE, WINDOW
 from circuit.network import network_rhs
 from circuit.problem import ProblemError
@@ -96,6 +98,7 @@ class Tolerances:
     opamp_offset             input offset voltage, V
     multiplier_gain          relative gain error of the processors' multipliers
     multiplier_offset        output offset of the processors, V
+    diode_leakage            reverse current of every y clamp's diode, A (not drawn: one figure)
     """
 
     resistor: float = 0.01
@@ -105,9 +108,10 @@ class Tolerances:
     opamp_offset: float = OPA4192.offset_max
     multiplier_gain: float = AD633.gain_error_max
     multiplier_offset: float = AD633.offset_trimmed  # its 50 mV maximum is trimmed out
+    diode_leakage: float = DIODE_REVERSE_CURRENT  # every clamp diode's, as in the SPICE model
 
     def checked(self) -> Tolerances:
-        for name in ("resistor", "capacitor", "opamp_offset", "multiplier_gain", "multiplier_offset"):
+        for name in ("resistor", "capacitor", "opamp_offset", "multiplier_gain", "multiplier_offset", "diode_leakage"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ProblemError(f"{name}: a tolerance must be a finite number >= 0, got {value!r}")
@@ -122,7 +126,7 @@ class Tolerances:
         return self
 
 
-IDEAL_PARTS = Tolerances(0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0)
+IDEAL_PARTS = Tolerances(0.0, 0.0, math.inf, math.inf, 0.0, 0.0, 0.0, 0.0)
 
 
 RESISTOR_GROUPS = ("weights Q, G, G'", "load f_ext, q", "processor inputs", "inverters", "y clamps")
@@ -179,6 +183,7 @@ def sample_parts(
         spread(tol.opamp_offset, (count, p.n_g)),
         spread(processor_gain, (count, n_mult)),
         spread(processor_offset, (count, n_mult)),
+        tol.diode_leakage,
     )
 
 
