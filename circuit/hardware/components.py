@@ -449,10 +449,14 @@ def circuit_problem_of(problem: GraspProblem, margin: float, friction=None) -> G
 
 def holdable(problem: GraspProblem) -> bool:
     """Whether some contact forces within the friction model balance the load (a check by the
-    reference solver, on the smoothed cone for the cone: it sets nothing)."""
-    from circuit.reference import reference_solve
+    reference solver, on the smoothed cone for the cone: it sets nothing). A grasp at the very edge
+    of holding, where Clarabel ends 'almost solved' and cannot tell, counts as not holdable."""
+    from circuit.reference import ReferenceSolverError, reference_solve
 
-    return reference_solve(problem, smoothed_cone=True).status == "optimal"
+    try:
+        return reference_solve(problem, smoothed_cone=True).status == "optimal"
+    except ReferenceSolverError:
+        return False
 
 
 class CannotHold(ProblemError):
