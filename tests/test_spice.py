@@ -120,7 +120,7 @@ def test_opamp_form_error_matches_the_finite_gain_model(gain, rounded):
     model_x = predicted_equilibrium(d, nominal_parts(d, rounded=rounded, opamp_gain=gain))[:9]
     predicted = np.linalg.norm(model_x - x_star)
     assert predicted > 10 / gain * 0.1  # finite gain does cost accuracy, of order 1/A
-    # within 10 % of the prediction, plus the real diodes' leakage the model leaves out (docs/hardware.md)
+    # within 10 % of the prediction, plus the real diodes' leakage, which nominal parts leave out (docs/hardware.md)
     assert np.linalg.norm(spice_x - model_x) <= 0.1 * predicted + DIODE_LEAKAGE * np.linalg.norm(x_star)
 
 
