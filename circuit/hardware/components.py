@@ -508,19 +508,23 @@ def design(
         if wider is None:
             return d
         d = _railed_design(problem, scaling, series, strict, network, wider)
-        capped = wider.smoothing >= IDLE_SHARE
-        d.notes.append(
-            f"cone smoothing: eps = {wider.smoothing * problem.force_scale:.3g} N, "
-            + (
-                f"{IDLE_SHARE:.0%} of the force scale: the g processors' offset stands for more "
-                f"({offset_newtons(d):.3g} N), so an idle contact may slip"
-                if capped
-                else "the largest offset of a g processor (multiplier and clamp) in force units, so that an idle "
-                "contact's force stays inside Coulomb's cone"
-            )
-            + "; every contact presses with at least 2 eps / mu"
-        )
+        d.notes.append(_smoothing_note(d, wider))
     return d
+
+
+def _smoothing_note(d: Design, wider: Cone) -> str:
+    eps = wider.smoothing * d.grasp.force_scale
+    if wider.smoothing >= IDLE_SHARE:
+        why = (
+            f"{IDLE_SHARE:.0%} of the force scale: the g processors' offset stands for more "
+            f"({offset_newtons(d):.3g} N), so an idle contact may slip"
+        )
+    else:
+        why = (
+            "the largest offset of a g processor (multiplier and clamp) in force units, so that an idle "
+            "contact's force stays inside Coulomb's cone"
+        )
+    return f"cone smoothing: eps = {eps:.3g} N, {why}; every contact presses with at least 2 eps / mu"
 
 
 def _railed_design(problem, scaling: Scaling, series: str, strict: bool, network: str, friction) -> Design:
