@@ -206,7 +206,9 @@ class _PyramidModel:
         return np.asarray(w)
 
 
-def _model(problem: GraspProblem, smoothed_cone: bool = False):
+def _model(
+    problem: GraspProblem, smoothed_cone: bool = False
+) -> _ParaboloidModel | _CoulombModel | _SmoothedConeModel | _PyramidModel:
     """The problem's model: for ``cone`` the exact cone, or with ``smoothed_cone`` the network's
     smoothed one (eps = smoothing * force scale)."""
     friction = problem.friction

@@ -280,28 +280,37 @@ def add_commands(subparsers) -> None:
     mc.add_argument("--resistor-tolerance", type=_number, default=0.01, help="relative, uniform (default 0.01)")
     mc.add_argument("--capacitor-tolerance", type=_number, default=0.05, help="relative, uniform (default 0.05)")
     mc.add_argument(
-        "--opamp-gain-min", type=_number, default=OPA4192.gain_min, help="op-amp DC gain, log-uniform from ..."
+        "--opamp-gain-min",
+        type=_number,
+        default=OPA4192.gain_min,
+        help="op-amp DC gain, log-uniform from (default %(default)g) ...",
     )
     mc.add_argument(
-        "--opamp-gain-max", type=_number, default=OPA4192.gain_typ, help="... to (default 1e6..1e7, OPA4192)"
+        "--opamp-gain-max", type=_number, default=OPA4192.gain_typ, help="... to (default %(default)g, OPA4192)"
     )
     mc.add_argument(
-        "--opamp-offset", type=_number, default=OPA4192.offset_max, help="input offset, uniform +-V (default 25e-6)"
+        "--opamp-offset",
+        type=_number,
+        default=OPA4192.offset_max,
+        help="input offset, uniform +-V (default %(default)g)",
     )
     mc.add_argument(
-        "--multiplier-gain", type=_number, default=AD633.gain_error_max, help="relative, uniform (default 0.02, AD633J)"
+        "--multiplier-gain",
+        type=_number,
+        default=AD633.gain_error_max,
+        help="relative, uniform (default %(default)g, AD633J)",
     )
     mc.add_argument(
         "--multiplier-offset",
         type=_number,
         default=AD633.offset_trimmed,
-        help="output offset, uniform +-V (default 5e-3: an AD633 after its trim, what the cone design allows for)",
+        help="output offset, uniform +-V (default %(default)g: an AD633 after its trim, what the cone design allows for)",
     )
     mc.add_argument(
         "--diode-leakage",
         type=_number,
         default=DIODE_REVERSE_CURRENT,
-        help="the y clamps' diodes' reverse current, A (default 2.5e-9, the SPICE model's)",
+        help="the y clamps' diodes' reverse current, A (default %(default)g, the SPICE model's)",
     )
     mc.add_argument("--png", help="write the histograms to this PNG file")
     mc.add_argument("--force", action="store_true", help="overwrite an existing --png file")

@@ -11,7 +11,7 @@ from support import PAPER_MU, PAPER_NORMAL, PAPER_T, built_circuit_at_rest
 
 from circuit.diagram import fig1_diagram
 from circuit.hardware import built_circuit, tolerance
-from circuit.hardware.components import Scaling, design, nominal_parts, opamp_nonideal
+from circuit.hardware.components import Scaling, clamp_resistor, design, nominal_parts, opamp_nonideal
 from circuit.hardware.real_grasps import real_grasps
 from circuit.hardware.tolerance import (
     IDEAL_PARTS,
@@ -336,9 +336,8 @@ def test_a_clamp_diodes_leakage_holds_its_inactive_multiplier_at_minus_i_rs():
     parts = replace(nominal_parts(d), diode_leakage=leakage).batch_of_one()
     u = built_circuit_at_rest(d, parts, 2000.0, 1e-9, 1e-11 * d.problem.force_scale, "LSODA")
     p, n_x = d.problem, 3 * d.problem.m
-    optimum = reference_solve(p).x
+    optimum = d.optimum_state[:n_x]
     inactive = p.constraints.g(optimum.reshape(p.m, 3)).ravel() < -1e-3 * np.abs(optimum).max()
     assert inactive.sum() >= 20
-    rs = np.array([r.ohms for r in d.resistors if r.amp.kind == "clamp"])
     y_volts = d.volts_per_multiplier * u[n_x : n_x + p.n_g]
-    np.testing.assert_allclose(y_volts[inactive], -leakage * rs[inactive], rtol=1e-3)
+    np.testing.assert_allclose(y_volts[inactive], -leakage * clamp_resistor(d), rtol=1e-3)
