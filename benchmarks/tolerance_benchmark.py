@@ -8,6 +8,9 @@ the commands' design (friction margin, automatic components, the network ``desig
 
 Prints one row per case: the network built, the time for ``--samples`` circuits against the
 budget, the share settled, the 99th-percentile force error and the share holding under Coulomb.
+The budget is wall time, what a user waits: the Monte Carlo spreads its circuits over the
+processor's cores (``threads``); the CPU time beside it is the sum over them. The first run after
+an install also compiles the circuit's kernels (about 30 s, cached afterwards): run twice.
 (The generic block diagram, the Monte Carlo's right-hand side before ``built_circuit``, is no
 longer a peer: it has Fig. 1's summer and rectifier where the circuit as built has its clamps.)
 """
@@ -17,6 +20,8 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+
+import numba
 
 from circuit.hardware.components import FRICTION_MARGIN, Scaling, design, holdable
 from circuit.hardware.real_grasps import real_grasps
@@ -50,11 +55,12 @@ def main(argv=None):
         cpu = time.process_time() - start
         s = result.summary()
         budget = BUDGET[name]
-        over |= cpu >= budget
+        over |= result.seconds >= budget
         p99 = s["force_error"]["p99"]
         rows.append(
-            f"| {name} | {d.problem.m} | {d.network_name} | {args.samples} | {result.seconds:.1f} | {cpu:.1f} | "
-            f"{budget:g} | {'yes' if cpu < budget else 'NO'} | {s['settled_share']:.2%} | "
+            f"| {name} | {d.problem.m} | {d.network_name} | {args.samples} | {numba.get_num_threads()} | "
+            f"{result.seconds:.1f} | {cpu:.1f} | {budget:g} | {'yes' if result.seconds < budget else 'NO'} | "
+            f"{s['settled_share']:.2%} | "
             f"{'-' if p99 is None else f'{p99:.3g}'} | {s['holding_share']:.2%} |"
         )
         print(result.text(), file=sys.stderr, flush=True)
@@ -63,10 +69,10 @@ def main(argv=None):
         if args.sensitivity:
             print(sensitivity(d, Tolerances(), samples=args.sensitivity, seed=args.seed).text())
     print(
-        "| case | m | network | circuits | wall s | CPU s | budget s | within | settled | force error p99 "
-        "| holding (Coulomb) |"
+        "| case | m | network | circuits | threads | wall s | CPU s | budget s (wall) | within | settled "
+        "| force error p99 | holding (Coulomb) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     print("\n".join(rows))
     return 1 if over else 0
 

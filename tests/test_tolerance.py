@@ -11,7 +11,7 @@ from support import PAPER_MU, PAPER_NORMAL, PAPER_T, built_circuit_at_rest
 
 from circuit.diagram import fig1_diagram
 from circuit.hardware import built_circuit, tolerance
-from circuit.hardware.components import Scaling, clamp_resistor, design, nominal_parts, opamp_nonideal
+from circuit.hardware.components import Parts, Scaling, clamp_resistor, design, nominal_parts, opamp_nonideal
 from circuit.hardware.real_grasps import real_grasps
 from circuit.hardware.tolerance import (
     IDEAL_PARTS,
@@ -70,8 +70,10 @@ def test_monte_carlo_is_seeded_and_reports_progress(paper_design):
 
 
 def _alone(parts, i):
-    """Circuit i of a batch of parts, as its own parts (a batch of one)."""
-    return tolerance._subset(parts, [i])
+    """Circuit i of a batch of parts, as its own parts (a batch of one; values shared by all
+    circuits stay shared)."""
+    fields = {name: np.asarray(value)[[i]] if np.ndim(value) > 1 else value for name, value in vars(parts).items()}
+    return Parts(**fields)
 
 
 def _reference_rest(d, parts, duration, method="DOP853"):
@@ -162,6 +164,30 @@ def test_pyramid_circuits_end_where_a_fine_step_reference_does():
     assert np.linalg.norm(x - x_star) < 0.5 * np.linalg.norm(x_star)
 
 
+def test_a_node_past_its_rail_is_seen_at_the_integrators_and_the_processors():
+    # the paper's grasp at 1 V/N, rails +-12 V: x in newtons reaches a rail at 12 N, and the g
+    # processor of a contact whose tangential force is 10 N gives 10^2 - mu n ~ 100 units, past
+    # 12 V / b; each state alone, in a batch of one circuit (which takes any number of states)
+    d = design(paper_example(), Scaling(volts_per_newton=1.0))
+    rail_x, rail_y = d.scaling.rail / d.volts_per_newton, d.scaling.rail / d.volts_per_multiplier
+    inside = d.optimum_state.copy()
+    x_past, y_past, processor_past = inside.copy(), inside.copy(), inside.copy()
+    x_past[0] = 1.01 * rail_x
+    y_past[3 * d.problem.m] = 1.01 * rail_y
+    processor_past[0] = 10.0
+    assert abs(processor_past[0]) < rail_x and 10.0**2 > 2 * rail_y
+    states = np.array([inside, x_past, y_past, processor_past])
+    assert saturated(d, nominal_parts(d).batch_of_one(), states).tolist() == [False, True, True, True]
+
+
+def test_the_circuits_rates_refuse_states_of_another_batch(paper_design):
+    circuit = built_circuit.built(paper_design, sample_parts(paper_design, Tolerances(), 3, np.random.default_rng(0)))
+    with pytest.raises(ValueError, match="u: expected 3 states, one per circuit"):
+        circuit.rhs(np.zeros((2, paper_design.problem.state_size)))
+    with pytest.raises(ValueError, match="batch of 3"):
+        circuit.rates(np.array([0, 3]), np.zeros((2, paper_design.problem.state_size)))
+
+
 def test_capacitors_do_not_move_the_equilibrium_but_resistors_do(paper_design):
     # settled to 1e-6 (not 1e-9) to keep the test short: errors below ~1e-5 are settling, not parts
     ranking = {row[0].strip(): row[1] for row in sensitivity(paper_design, samples=4, settle_tol=1e-6).rows}
@@ -244,8 +270,10 @@ def _follow(motion, path, times, every=1):
     for k, t in enumerate(times, start=1):
         state = np.zeros((1, motion.d.problem.state_size))
         state[0, : 3 * motion.d.problem.m] = path(t)
-        if k % every == 0:
-            motion.step(state)
+        if k % every == 0:  # what compiled_circuit.advance does at every step it takes
+            forces = motion.d.forces(state[:, : 3 * motion.d.problem.m])
+            motion.path += np.linalg.norm(forces - motion.forces, axis=1)
+            motion.forces = forces
         if k % 5 == 0:
             motion.check(t, np.array([0]))
             if t >= tolerance.JUDGE_AFTER and motion.settled(np.array([0]))[0]:
@@ -281,7 +309,7 @@ def test_a_slow_circuit_is_settled_by_its_remaining_motion(monkeypatch):
     # slower, at 4000 RC its rate is still above SETTLED_RATE; its forces' decay says it is
     # within 1e-3 of its limit earlier
     d = design(paper_example(), Scaling(friction_margin=0.1))
-    parts = tolerance._subset(sample_parts(d, Tolerances(), 12, np.random.default_rng(7)), [0])
+    parts = _alone(sample_parts(d, Tolerances(), 12, np.random.default_rng(7)), 0)
     parts.capacitors = 10 * parts.capacitors
     u, settled, settle_time, _, _ = run_batch(d, parts)
     assert settled[0] and tolerance.JUDGE_AFTER < settle_time[0] < tolerance.DEFAULT_MAX_TIME

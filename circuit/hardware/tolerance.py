@@ -2,17 +2,18 @@
 
 Each sample is one op-amp circuit of ``circuit.hardware.components.design`` built from parts drawn at
 random (``Tolerances``), turned into non-ideal Fig. 1 blocks by ``components.opamp_nonideal``
-(with the op-amps' rails, so a node that would leave them saturates) and run as ONE batched circuit
-(``BatchedCircuit``: per-circuit weights, gains, leaks and offsets). The batch
-is integrated from zero (every capacitor discharged) in the dimensionless time tau = lam t by the
-Bogacki-Shampine 3(2) pair, each circuit with its own error-controlled steps (error within RTOL
-of the force scale + |u| per step): a fixed step, stable at the optimum, was measured to run
-circuits to the rails where their transients are faster (the smoothed cone's vertex, the
-pyramid's facet switches). Each circuit's step is capped at the stability limit of the ideal
-network at the optimum (``_step_size``), or of its own linearisation where near rest its steps
-are rejected or cycle past that (``_Batch.recap``): at the cap the step map has the circuit's equilibria
-as its fixed points and comes to rest there, without the cap it would jitter at the error
-tolerance. So what is measured is what the circuit does: it settles or it does not. Every
+(with the op-amps' rails, so a node that would leave them saturates) and packed into ONE batch
+(``built_circuit.BatchedCircuit``: per-circuit weights, gains, leaks and offsets). The batch is
+integrated from zero (every capacitor discharged) in the dimensionless time tau = lam t by the
+Bogacki-Shampine 3(2) pair (compiled, ``compiled_circuit.advance``: between two checks each
+circuit takes all its steps at once, the circuits spread over the cores), each circuit with its
+own error-controlled steps (error within RTOL of the force scale + |u| per step): a fixed step,
+stable at the optimum, was measured to run circuits to the rails where their transients are
+faster (the smoothed cone's vertex, the pyramid's facet switches). Each circuit's step is capped
+at the stability limit of the ideal network at the optimum (``_step_size``), or of its own
+linearisation where near rest its steps are rejected or cycle past that (``_Batch.recap``): at
+the cap the step map has the circuit's equilibria as its fixed points and comes to rest there,
+without the cap it would jitter at the error tolerance. So what is measured is what the circuit does: it settles or it does not. Every
 CHECK_EVERY (5) time constants each circuit is checked, all at the same time (each one's last
 step lands on it); it has settled at the first check where
 
@@ -58,7 +59,8 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from circuit.hardware.built_circuit import BatchedCircuit, built
+from circuit.hardware import compiled_circuit
+from circuit.hardware.built_circuit import built
 from circuit.hardware.components import IDLE_SHARE, Design, Parts, length_unit, network_line, nominal_parts
 from circuit.hardware.parts import AD633, DIODE_REVERSE_CURRENT, OPA4192
 from circuit.hardware.spice import SETTLE_SHARE, WINDOW
@@ -74,11 +76,6 @@ RTOL = 1e-6  # the error a step may make, relative to the force scale + |u| (rms
 STEP_CHANGE = (0.2, 5.0)  # the least and most a circuit's step may change by from one step to the next
 CHECK_EVERY = 5.0  # time constants between the checks of every circuit
 NEAR_REST = 1e-3  # a circuit whose rate is below this times the force scale is near rest (``_Batch.recap``)
-# between checks, the circuits still going are compiled apart once they are SUB_BATCH_SHARE of the
-# batch or fewer and the slowest needs SUB_BATCH_STEPS more steps or more (a compilation costs 10 - 50
-# evaluations of the batch's right-hand side, measured)
-SUB_BATCH_SHARE = 0.5
-SUB_BATCH_STEPS = 20
 DIVERGED = 1e3  # a state this many times the optimum's largest value has run away
 STEP_SAFETY = 1.5  # the step cap must stay stable for modes this much faster than the ideal circuit's
 # time constants before the remaining motion is judged: 94 % of the paper grasp's toleranced
@@ -86,7 +83,6 @@ STEP_SAFETY = 1.5  # the step cap must stay stable for modes this much faster th
 # this and keep its finer resolution; the windows (0.1 of the elapsed time, >= 100 RC) then
 # outlast every mode but the slowest
 JUDGE_AFTER = 1000.0
-DROP_SHARE = 0.1  # the batch is recompiled without its finished circuits once they are this share of it
 
 
 @dataclass(frozen=True)
@@ -237,30 +233,21 @@ def _stable_steps(modes: np.ndarray) -> np.ndarray:
     return steps
 
 
-def _own_caps(circuit, v: np.ndarray, longest: float) -> np.ndarray:
-    """Each circuit's own step cap at its state (rows of v): as ``_step_size``, on the
-    linearisation of the circuit as built (a finite-difference Jacobian of ``circuit.rhs``), its
-    decaying modes inflated by STEP_SAFETY; at most ``longest``, at least MIN_STEP."""
+def _own_caps(circuit, rows: np.ndarray, v: np.ndarray, longest: float) -> np.ndarray:
+    """The own step caps of the circuits ``rows`` of the batch at their states v: as
+    ``_step_size``, on the linearisation of the circuit as built (a finite-difference Jacobian of
+    its rates), its decaying modes inflated by STEP_SAFETY; at most ``longest``, at least MIN_STEP."""
     count, n = v.shape
     h = 1e-7 * np.maximum(1.0, np.abs(v).max(axis=1))[:, None]
-    base = circuit.rhs(v)
+    base = circuit.rates(rows, v)
     jac = np.empty((count, n, n))
     for i in range(n):
         shifted = v.copy()
         shifted[:, i] += h[:, 0]
-        jac[:, :, i] = (circuit.rhs(shifted) - base) / h
+        jac[:, :, i] = (circuit.rates(rows, shifted) - base) / h
     modes = np.linalg.eigvals(jac) * STEP_SAFETY
     modes = np.where(modes.real < 0, modes, 0.0)  # a growing mode is the circuit's own: accuracy, not stability
     return np.clip(_stable_steps(modes), MIN_STEP, longest)
-
-
-def _subset(parts: Parts, index) -> Parts:
-    """The parts of the circuits ``index`` of a batch (values shared by all circuits stay shared)."""
-    fields = {}
-    for name, value in vars(parts).items():
-        value = np.asarray(value)
-        fields[name] = value[index] if value.ndim > 1 else value  # one row of parts is shared
-    return Parts(**fields)
 
 
 @dataclass
@@ -402,8 +389,9 @@ class BatchRun:
 
 class _Motion:
     """The path the forces of every circuit of an ``_integrate`` run have travelled (newtons,
-    ``Design.forces``, summed over every Runge-Kutta step, so no oscillation hides between two
-    checks), kept at each check, with the test of the module docstring on it."""
+    ``Design.forces``, summed over every Runge-Kutta step by ``compiled_circuit.advance``, so no
+    oscillation hides between two checks), kept at each check, with the test of the module
+    docstring on it."""
 
     def __init__(self, d: Design, count: int) -> None:
         self.d, self.n_x = d, 3 * d.problem.m
@@ -411,12 +399,7 @@ class _Motion:
         self.forces = np.zeros((count, self.n_x))  # ... and where they are now (zero at the start)
         self.times = [0.0]
         self.paths = [np.zeros(count)]  # the path of every circuit at each check
-
-    def step(self, v: np.ndarray) -> None:
-        """Follow the batch's new states v (its rows as in the last ``keep``)."""
-        forces = self.d.forces(v[:, : self.n_x])
-        self.path += np.linalg.norm(forces - self.forces, axis=1)
-        self.forces = forces
+        self.units = d.forces(np.ones(self.n_x))  # newtons per unit of each x integrator
 
     def keep(self, rows: np.ndarray) -> None:
         """Only the batch's rows ``rows`` are integrated from now on."""
@@ -469,17 +452,17 @@ def _slowing(motion: _Motion, active: np.ndarray, v: np.ndarray, speed: np.ndarr
 
 class _Batch:
     """The circuits of an ``_integrate`` run still integrated (``active``: their rows of the
-    parts), compiled into one ``BatchedCircuit``, with each one's state v, its rates there (the
-    first stage of its next step: the Bogacki-Shampine pair is first-same-as-last), the step it
-    takes next (its own, from its error estimate), the cap on its steps (``longest`` from the
-    ideal network, lowered by ``recap``) and whether it had a step rejected since the last
-    ``recap``."""
+    parts), with each one's state v, its rates there (the first stage of its next step: the
+    Bogacki-Shampine pair is first-same-as-last), the step it takes next (its own, from its error
+    estimate), the cap on its steps (``longest`` from the ideal network, lowered by ``recap``)
+    and whether it had a step rejected since the last ``recap``. ``circuit`` is the whole batch,
+    built once: the kernels take the rows they evaluate."""
 
     def __init__(self, d: Design, parts: Parts, longest: float) -> None:
-        self.d, self.parts, self.longest = d, parts, longest
+        self.d, self.longest = d, longest
+        self.circuit = built(d, parts)
         count = np.asarray(parts.resistors).shape[0]
         self.active = np.arange(count)
-        self.circuit = self._compiled(self.active)
         self.v = np.zeros((count, d.problem.state_size))
         self.rates = self.circuit.rhs(self.v)
         self.step = np.full(count, longest)
@@ -488,22 +471,11 @@ class _Batch:
         self.taken = np.zeros(count)  # steps taken since the last recap ...
         self.reversed = np.zeros(count)  # ... and of those, steps whose rates point against the last's
 
-    def _compiled(self, index: np.ndarray) -> BatchedCircuit:
-        return built(self.d, _subset(self.parts, index))
-
-    def _rows_of(self, rows: np.ndarray):
-        """A circuit for the batch's ``rows``: the batch's own, or, for SUB_BATCH_SHARE of it or
-        fewer, those rows compiled apart; and the rows it evaluates."""
-        if len(rows) <= SUB_BATCH_SHARE * len(self.active):
-            return self._compiled(self.active[rows]), rows
-        return self.circuit, np.arange(len(self.active))
-
     def keep(self, rows: np.ndarray) -> None:
         """Only the batch's rows ``rows`` (a mask) are integrated from now on."""
         self.active, self.v, self.rates = self.active[rows], self.v[rows], self.rates[rows]
         self.step, self.cap, self.rejected = self.step[rows], self.cap[rows], self.rejected[rows]
         self.taken, self.reversed = self.taken[rows], self.reversed[rows]
-        self.circuit = self._compiled(self.active)
 
     def recap(self, rows: np.ndarray) -> None:
         """Cap anew the steps of the batch's ``rows`` that, near rest (rate at most NEAR_REST of
@@ -519,8 +491,7 @@ class _Batch:
         cycling = self.reversed[rows] > 0.5 * np.maximum(self.taken[rows], 4)
         rows, cycling = rows[near & (self.rejected[rows] | cycling)], cycling[near & (self.rejected[rows] | cycling)]
         if rows.size:
-            circuit, evaluated = self._rows_of(rows)
-            own = _own_caps(circuit, self.v[evaluated], self.longest)[np.searchsorted(evaluated, rows)]
+            own = _own_caps(self.circuit, self.active[rows], self.v[rows], self.longest)
             self.cap[rows] = np.where(cycling, np.maximum(np.minimum(own, self.step[rows] / 2), MIN_STEP), own)
             self.step[rows] = np.minimum(self.step[rows], self.cap[rows])
         self.rejected[:] = False
@@ -528,66 +499,21 @@ class _Batch:
         self.reversed[:] = 0
 
     def advance(self, span: float, motion: _Motion) -> None:
-        """Integrate every circuit ``span`` time constants on, each with its own steps, its last
-        one clipped to land at the end (without shortening the step it proposes for later), and
-        ``motion`` following every step. The batch is evaluated whole, a circuit already at the
-        end taking a step of zero, until those still going are SUB_BATCH_SHARE of it or fewer
-        with SUB_BATCH_STEPS or more still to take: they are then compiled into a sub-batch of
-        their own."""
-        left = np.full(len(self.active), float(span))  # the time each circuit still has to go
-        rows, circuit = np.arange(len(self.active)), self.circuit  # the rows ``circuit`` evaluates
-        while True:
-            going = left[rows] > 0
-            if not going.any():
-                return
-            ahead = float(np.max(left[rows[going]] / self.step[rows[going]]))  # steps the slowest still needs
-            if going.mean() <= SUB_BATCH_SHARE and ahead >= SUB_BATCH_STEPS:
-                rows = rows[going]
-                going = going[going]
-                circuit = self._compiled(self.active[rows])
-            self._try(circuit, rows, np.where(going, np.minimum(self.step[rows], left[rows]), 0.0), left)
-            motion.step(self.v)
-
-    def _try(self, circuit: BatchedCircuit, rows: np.ndarray, h: np.ndarray, left: np.ndarray) -> None:
-        """One step of length h (zero: none) on the batch's ``rows``; where its error is within
-        RTOL it is taken, and every row that tried proposes its next step from its error."""
-        v = self.v[rows]
-        new, rates, error = _bs3_step(circuit, v, self.rates[rows], h)
-        scale = RTOL * (self.d.problem.force_scale + np.maximum(np.abs(v), np.abs(new)))
-        norm = np.sqrt(np.mean((error / scale) ** 2, axis=1))
-        tried = h > 0
-        taken = tried & (norm <= 1.0)
-        moved = rows[taken]
-        self.taken[moved] += 1
-        self.reversed[moved] += np.sum(rates[taken] * self.rates[moved], axis=1) < 0
-        self.v[moved], self.rates[moved] = new[taken], rates[taken]
-        left[moved] -= h[taken]
-        self.rejected[rows[tried & ~taken]] = True
-        change = np.clip(0.9 * np.maximum(norm, 1e-10) ** (-1 / 3), *STEP_CHANGE)
-        proposed = np.minimum(h * change, self.cap[rows])
-        clipped = taken & (h < self.step[rows])  # a last step cut short to land at the end
-        proposed = np.where(clipped, np.maximum(proposed, self.step[rows]), proposed)
-        self.step[rows[tried]] = proposed[tried]
-
-
-def _bs3_step(circuit, v: np.ndarray, rates: np.ndarray, h: np.ndarray):
-    """One Bogacki-Shampine 3(2) step of length h (one per row) from the states v whose rates are
-    ``rates``: the third-order states, their rates (the next step's first stage) and the error
-    estimate (the third-order states minus the embedded second-order ones)."""
-    h = h[:, None]
-    k2 = circuit.rhs(v + 0.5 * h * rates)
-    k3 = circuit.rhs(v + 0.75 * h * k2)
-    new = v + h * (2 * rates + 3 * k2 + 4 * k3) / 9
-    k4 = circuit.rhs(new)
-    return new, k4, h * (-5 / 72 * rates + k2 / 12 + k3 / 9 - k4 / 8)
+        """Integrate every circuit ``span`` time constants on, each with its own steps
+        (``compiled_circuit.advance``), ``motion`` following every step."""
+        left = np.full(len(self.active), float(span))
+        track = (motion.path, motion.forces, motion.units, self.taken, self.reversed, self.rejected)
+        control = (RTOL, float(self.d.problem.force_scale), *STEP_CHANGE)
+        compiled_circuit.advance(
+            self.active, self.v, self.rates, self.step, self.cap, left, track, self.circuit.arrays, control
+        )
 
 
 def _integrate(d: Design, parts: Parts, how: Integration, progress=None) -> BatchRun:
     """The batch ``parts`` from zero, each circuit with its own error-controlled steps
     (``_Batch``), looking every CHECK_EVERY time constants at each circuit's rate and remaining
     motion (module docstring). A circuit that settled or ran away is finished: its state is kept
-    from that check on, and once finished circuits are DROP_SHARE of the batch (or one ran away)
-    the rest are recompiled without them."""
+    from that check on, and it leaves the batch."""
     p = d.problem
     count = np.asarray(parts.resistors).shape[0]
     u = np.zeros((count, p.state_size))
@@ -614,7 +540,7 @@ def _integrate(d: Design, parts: Parts, how: Integration, progress=None) -> Batc
         if finished.all():
             break
         done = finished[active]
-        if runaway.any() or done.mean() >= DROP_SHARE:
+        if done.any():
             batch.keep(~done)
             motion.keep(~done)
         batch.recap(np.flatnonzero(~finished[batch.active]))
