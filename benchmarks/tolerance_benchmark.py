@@ -10,7 +10,7 @@ Prints one row per case: the network built, the time for ``--samples`` circuits 
 budget, the share settled, the 99th-percentile force error and the share holding under Coulomb.
 The budget is wall time, what a user waits: the Monte Carlo spreads its circuits over the
 processor's cores (``threads``); the CPU time beside it is the sum over them. The first run after
-an install also compiles the circuit's kernels (about 30 s, cached afterwards): run twice.
+an install also compiles the circuit's kernels (about 15 s, cached afterwards): run twice.
 (The generic block diagram, the Monte Carlo's right-hand side before ``built_circuit``, is no
 longer a peer: it has Fig. 1's summer and rectifier where the circuit as built has its clamps.)
 """
