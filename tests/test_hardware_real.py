@@ -203,3 +203,14 @@ def test_each_opamp_has_its_own_gain():
     np.testing.assert_array_equal(leak[1:], one["int_x"].leakage[1:])
     drawn = sample_parts(d, Tolerances(), 3, np.random.default_rng(0)).opamp_gain
     assert drawn.shape == (3, d.opamp_count) and len(np.unique(drawn)) == drawn.size
+
+
+@pytest.mark.parametrize("friction, index", [("pyramid:20", 0), ("paraboloid", 20)])
+def test_the_design_fits_the_optimum_it_must_settle_at_within_the_rails(friction, index):
+    # on these slow networks 600 RC from zero leave the multipliers short of their optimum, which
+    # lay 1.5 (pyramid, y) and 1.2 (paraboloid, y) times past the rails before the rail check
+    # counted the optimum: the circuit then rested on its rails, away from the optimum
+    d = design(real_grasps(50, seed=12, friction=friction)[index], Scaling(friction_margin=FRICTION_MARGIN))
+    volts = d.state_scale() * np.abs(d.optimum_state)
+    assert volts.max() <= components.HEADROOM * d.scaling.rail
+    assert any(note.startswith("volts per newton") for note in d.notes)

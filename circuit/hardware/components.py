@@ -997,7 +997,11 @@ class RailReport:
 def rail_check(d: Design, wrench=None, t_end: float | None = None, samples: int = 2000) -> RailReport:
     """Simulate the float model from zero under ``wrench`` (None: the problem's; or a function of
     t in seconds, e.g. the paper's moving load) and compare every node's peak voltage with the
-    rails. t_end defaults to 600 time constants."""
+    rails. t_end defaults to 600 time constants. Under the problem's own load the peaks include
+    the state the circuit must settle at (``Design.optimum_state``): on a slow network the
+    multipliers are still growing towards it at t_end (measured: y 1.5 and z 1.1 times the rails at
+    the optimum of pyramid:20 real grasp #0, y 27 times on a paraboloid grasp, where the circuit
+    then rests on its rails, away from the optimum)."""
     from circuit.simulate import simulate
 
     p = d.problem
@@ -1012,6 +1016,8 @@ def rail_check(d: Design, wrench=None, t_end: float | None = None, samples: int 
     u = sol.y.T
     wrench_of_t = (lambda s: p.wrench) if wrench is None else wrench
     loads = np.array([wrench_of_t(s) for s in t])
+    if wrench is None:
+        u = np.vstack([u, d.optimum_state])
     x, y, z = u[:, : 3 * p.m], u[:, 3 * p.m : 3 * p.m + p.n_g], u[:, 3 * p.m + p.n_g :]
     signals = fig1_diagram(p, lam).compile().signals(u)  # the processors read x and y only, not the load
     g, grad_y = signals["g.out"], signals["grad_g.out"]
@@ -1026,7 +1032,7 @@ def rail_check(d: Design, wrench=None, t_end: float | None = None, samples: int 
     }
     products = 0.0
     if p.friction.name in ("paraboloid", "cone"):
-        xt = x.reshape(len(t), p.m, 3)[..., :2]
+        xt = x.reshape(len(u), p.m, 3)[..., :2]
         products = max(a * a * np.abs(xt).max() ** 2 / vm, a * b * (np.abs(xt) * y[..., None]).max() / vm)
     peaks = dict(linear)
     peaks["multiplier products"] = products
