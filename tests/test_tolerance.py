@@ -344,15 +344,26 @@ def test_circuits_that_keep_moving_are_not_settled():
 
 
 def test_a_circuit_settled_by_its_forces_while_a_multiplier_drifts_is_counted():
-    # circuit 3 of these (the paper's pyramid:6 grasp): two facets of its nearly idle contact 2 are
-    # active at 1000 RC; offsets drift their multipliers until one reaches 0 near 3000 RC (its
-    # forces move by 1.5e-3 N then, scipy's DOP853); the Monte Carlo stops it earlier, by its forces
+    # circuit 5 of these (the paper's pyramid:6 grasp) is stopped by its forces (and z) at 2175 RC
+    # while offsets still drift the multipliers of its nearly idle contact; circuit 3, stopped so
+    # at 1000 RC while the Monte Carlo did not look at z, meets the rate test at 1535 RC
     d = design(paper_example("pyramid:6"), Scaling(friction_margin=0.1))
     result = monte_carlo(d, Tolerances(), samples=6, seed=7)
-    assert result.settled[3] and result.still_moving[3]
+    assert result.settled.all() and result.still_moving.tolist() == [False] * 5 + [True]
     assert not result.still_moving[~result.settled].any()
     assert result.summary()["still_moving_share"] == pytest.approx(result.still_moving.mean())
     assert "settled by their forces while some multiplier still moves" in result.text()
+
+
+def test_a_circuit_whose_equilibrium_multipliers_still_creep_has_not_settled():
+    # pyramid:20 real grasp #8 needs 95 N of squeeze for a 1.4 N load; its network's slowest mode
+    # is about 1e-5 per RC. Circuits 0 and 4 of these have forces still to 1e-3 over 200 RC at
+    # 2300 and 3400 RC while z creeps (the object is not balanced), 0.95 of the optimum's size
+    # away from it; by 20,000 RC they are 0.80 away. They counted as settled before z was looked at
+    d = design(real_grasps(50, 12, "pyramid:20")[8], Scaling(friction_margin=0.1))
+    result = monte_carlo(d, Tolerances(), samples=6, seed=0)
+    assert (result.force_error > 0.5).all()
+    assert not result.settled.any()
 
 
 def test_a_clamp_diodes_leakage_holds_its_inactive_multiplier_at_minus_i_rs():

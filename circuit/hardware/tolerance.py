@@ -23,9 +23,10 @@ step lands on it); it has settled at the first check where
   elapsed time (d1) and the WINDOW before (d2) is a geometric decay r = d1 / d2 < 1 that leaves
   d1 r / (1 - r) <= SETTLE_SHARE of the forces' size to go (``spice.remaining_motion``'s rule and
   constants, on the path instead of the displacement, so that no oscillation between two checks
-  looks like rest); d1 itself is at most SETTLE_SHARE of that size; and the whole state's rate
-  now, over one more window, is at most SETTLE_SHARE of the size of x (so no integrator still
-  moves fast where the forces do not). Moves that do not shrink (r >= 1) are never settled.
+  looks like rest); d1 itself is at most SETTLE_SHARE of that size; and the rates now of x and
+  of z, over one more window, are each at most SETTLE_SHARE of their size (z integrates the
+  equilibrium error: while it moves, the forces will). Moves that do not shrink (r >= 1) are
+  never settled.
 
 The windows are shares of the elapsed time (as for ``netlist --run``), so they grow with the run
 and outlast every mode faster than the one being extrapolated. A settled circuit is no longer
@@ -434,20 +435,29 @@ class _Motion:
         return (left <= share) & (d1 <= share)
 
 
-def _slowing(motion: _Motion, active: np.ndarray, v: np.ndarray, speed: np.ndarray) -> np.ndarray:
+def _slowing(motion: _Motion, active: np.ndarray, v: np.ndarray, rates: np.ndarray) -> np.ndarray:
     """The remaining-motion test (module docstring) on the batch's rows: from JUDGE_AFTER on, the
-    forces' path says they are within SETTLE_SHARE of their limit, and their speed |dx/dtau| now,
-    over one more window, is at most SETTLE_SHARE of their size (both in the network's units, as
-    for the rate test). The multipliers may still move (``MonteCarloResult.still_moving``): on a
-    contact with more nearly active constraints than force components (a pyramid's idle contact
-    near its vertex) the offsets drift them along directions that leave the forces as they are,
-    for up to tens of thousands of RC, until one reaches 0; the forces then move a little (measured:
-    3e-5 of their size on pyramid:20 real grasp #3, 1.5e-3 on one paper pyramid:6 circuit)."""
+    forces' path says they are within SETTLE_SHARE of their limit, and the speeds now of the
+    forces |dx/dtau| and of the equilibrium multipliers |dz/dtau|, over one more window, are each
+    at most SETTLE_SHARE of their size (in the network's units, as for the rate test). z
+    integrates the equilibrium error G x + f_ext: while it moves the object is not balanced and
+    the forces will follow (measured: circuits of pyramid:20 real grasp #8, whose network's
+    slowest mode is about 1e-5 per RC, had forces still to within 1e-3 over 200 RC at 2300 RC
+    while z crept, and moved from 0.95 to 0.80 of the optimum's size away by 20,000 RC). The
+    friction multipliers y may still move (``MonteCarloResult.still_moving``): on a contact with
+    more nearly active constraints than force components (a pyramid's idle contact near its
+    vertex) the offsets drift them along directions that leave the forces as they are, for up to
+    tens of thousands of RC, until one reaches 0; the forces then move a little (measured: 3e-5 of
+    their size on pyramid:20 real grasp #3, 1.5e-3 on one paper pyramid:6 circuit)."""
     t = motion.times[-1]
     if t < JUDGE_AFTER:
         return np.zeros(len(active), dtype=bool)
-    ahead = speed * WINDOW * t <= SETTLE_SHARE * np.linalg.norm(v[:, : motion.n_x], axis=1)
-    return ahead & motion.settled(active)
+    x, z = slice(0, motion.n_x), slice(v.shape[1] - 6, v.shape[1])
+
+    def still(part: slice) -> np.ndarray:
+        return np.linalg.norm(rates[:, part], axis=1) * WINDOW * t <= SETTLE_SHARE * np.linalg.norm(v[:, part], axis=1)
+
+    return still(x) & still(z) & motion.settled(active)
 
 
 class _Batch:
@@ -530,7 +540,7 @@ def _integrate(d: Design, parts: Parts, how: Integration, progress=None) -> Batc
         v, active = batch.v, batch.active
         runaway = ~np.all(np.abs(v) <= how.bound, axis=1) & ~finished[active]
         speed = np.linalg.norm(batch.rates, axis=1)  # |du/dtau|
-        slowing = _slowing(motion, active, v, np.linalg.norm(batch.rates[:, : 3 * p.m], axis=1))
+        slowing = _slowing(motion, active, v, batch.rates)
         now = ~finished[active] & ~runaway & ((speed <= how.settle_tol * p.force_scale) | slowing)
         settle_time[active[now]] = t
         settled[active[now]] = True
