@@ -407,8 +407,9 @@ REACHED = 1e-2
 class OptimumComparison:
     """An ngspice run against the optimum of the circuit's problem (from the reference solver,
     a check only): relative force error, the settling time (s) to SETTLE_SHARE of the final
-    forces, the run's length (s), and ``remaining``, the estimated relative distance the forces
-    still have to go after the run (``remaining_motion``). It settled when it was within
+    forces, the run's length (s), and ``remaining``, the estimated relative distance the forces,
+    or the equilibrium multipliers z, still have to go after the run (``remaining_motion``, the
+    larger of the two). It settled when it was within
     SETTLE_SHARE of its final forces before SETTLED_BEFORE of the run and less than SETTLE_SHARE
     remains: a slow mode moves little in the last part of a run but has far to go."""
 
@@ -495,9 +496,10 @@ def against_optimum(d: Design, result: SpiceResult) -> OptimumComparison:
     away = np.linalg.norm(x - final, axis=1) > SETTLE_SHARE * np.linalg.norm(final)
     last_away = int(np.nonzero(away)[0].max()) + 1 if away.any() else 0
     settle = float(result.t[min(last_away, len(result.t) - 1)])
+    z = result.states[:, -6:]  # z integrates the equilibrium error: while it moves, the forces will
     return OptimumComparison(
         float(np.linalg.norm(final - x_star) / np.linalg.norm(x_star)),
         settle,
         float(result.t[-1]),
-        remaining_motion(result.t, x),
+        max(remaining_motion(result.t, x), remaining_motion(result.t, z)),
     )
