@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 from support import PAPER_MU, PAPER_NORMAL, PAPER_T, built_circuit_at_rest
 
@@ -23,6 +24,7 @@ from circuit.hardware.tolerance import (
     saturated,
     sensitivity,
 )
+from circuit.network import network_rhs
 from circuit.problem import Contact, GraspProblem, ProblemError, paper_example
 from circuit.reference import reference_solve
 
@@ -88,9 +90,9 @@ def test_a_step_cap_past_the_stability_edge_is_caught_by_the_error_control(paper
     # rest, and they settle where the circuit does
     d = paper_design
     parts = sample_parts(d, Tolerances(), 3, np.random.default_rng(0))
-    monkeypatch.setattr(tolerance, "_step_size", lambda problem, state: 3.0)
-    u, settled, _, diverged, longest = run_batch(d, parts)
-    assert longest == 3.0 and settled.all() and not diverged.any()
+    monkeypatch.setattr(tolerance, "_step_size", lambda modes: 3.0)
+    u, settled, _, diverged, how = run_batch(d, parts)
+    assert how.longest_step == 3.0 and settled.all() and not diverged.any()
     for i in range(3):
         np.testing.assert_allclose(u[i], _reference_rest(d, _alone(parts, i), 3000.0), rtol=0, atol=1e-6)
 
@@ -131,9 +133,9 @@ def test_a_circuit_faster_than_the_ideal_network_at_rest_still_comes_to_rest(mon
     # scipy's LSODA finds (stiff: the vertex of the smoothed cone, passed through at the start, is fast)
     d = design(paper_example("cone"), Scaling(friction_margin=0.1))
     parts = _alone(sample_parts(d, Tolerances(), 20, np.random.default_rng(0)), 0)
-    monkeypatch.setattr(tolerance, "_step_size", lambda problem, state: 0.89)
-    u, settled, _, _, longest = run_batch(d, parts)
-    assert longest == 0.89 and settled[0]
+    monkeypatch.setattr(tolerance, "_step_size", lambda modes: 0.89)
+    u, settled, _, _, how = run_batch(d, parts)
+    assert how.longest_step == 0.89 and settled[0]
     np.testing.assert_allclose(u[0], _reference_rest(d, parts, 3000.0, "LSODA"), rtol=0, atol=1e-6)
 
 
@@ -153,8 +155,8 @@ def test_pyramid_circuits_end_where_a_fine_step_reference_does():
     # error 3.5); the circuit as built, integrated by DOP853, ends about 0.3 from the optimum
     d = design(real_grasps(50, 12, "pyramid:20")[0], Scaling(friction_margin=0.1))
     parts = sample_parts(d, Tolerances(), 2, np.random.default_rng(0))
-    u, settled, settle_time, _, _ = run_batch(d, _alone(parts, 0))
-    end = settle_time[0] if settled[0] else tolerance.DEFAULT_MAX_TIME  # where the Monte Carlo stopped it
+    u, settled, settle_time, _, how = run_batch(d, _alone(parts, 0))
+    end = settle_time[0] if settled[0] else how.max_time  # where the Monte Carlo stopped it
     rest = _reference_rest(d, _alone(parts, 0), end)
     n_x = 3 * d.problem.m
     x, limit = d.forces(u[0, :n_x]), d.forces(rest[:n_x])
@@ -331,16 +333,33 @@ def test_a_slow_circuit_is_settled_by_its_remaining_motion(monkeypatch):
 
 
 def test_circuits_that_keep_moving_are_not_settled():
-    # pyramid:20 real grasp #0 (its float network does not settle either): some circuits are
-    # still moving at 4000 RC (scipy's Radau on one such draw: its forces drift from 0.234 to
-    # 0.254 of the optimum between 1000 and 4000 RC); each circuit not settled still has a rate
-    # above 1e-5 of the force scale per RC
+    # pyramid:20 real grasp #0 is slow: at 4000 RC most of its circuits still move; each one not
+    # settled then still has a rate above 1e-5 of the force scale per RC
     d = design(real_grasps(50, 12, "pyramid:20")[0], Scaling(friction_margin=0.1))
     parts = sample_parts(d, Tolerances(), 20, np.random.default_rng(0))
-    u, settled, _, diverged, _ = run_batch(d, parts)
+    u, settled, _, diverged, _ = run_batch(d, parts, max_time=tolerance.DEFAULT_MAX_TIME)
     speed = np.linalg.norm(built_circuit.built(d, parts).rhs(u), axis=1)
     assert (~settled).any() and not diverged.any()
     assert np.all(speed[~settled] / d.problem.force_scale > 1e-5)
+
+
+def test_a_slow_network_is_run_until_its_ideal_network_has_settled():
+    # the ideal network of pyramid:20 real grasp #0, by scipy's LSODA from zero, comes within 1e-3
+    # of the optimum only after about 14,000 RC: the Monte Carlo's run (run_length) outlasts that,
+    # and these circuits settle in it
+    d = design(real_grasps(50, 12, "pyramid:20")[0], Scaling(friction_margin=0.1))
+    _, settled, _, _, how = run_batch(d, sample_parts(d, Tolerances(), 4, np.random.default_rng(0)))
+    optimum, n_x = d.optimum_state, 3 * d.problem.m
+    ideal = solve_ivp(
+        lambda t, u: network_rhs(d.problem, u),
+        (0.0, how.max_time),
+        np.zeros_like(optimum),
+        method="LSODA",
+        rtol=1e-9,
+        atol=1e-12 * d.problem.force_scale,
+    )
+    assert np.linalg.norm(ideal.y[:n_x, -1] - optimum[:n_x]) <= 1e-3 * np.linalg.norm(optimum[:n_x])
+    assert how.max_time > 3 * tolerance.DEFAULT_MAX_TIME and settled.all()
 
 
 def test_a_circuit_settled_by_its_forces_while_a_multiplier_drifts_is_counted():
@@ -361,7 +380,7 @@ def test_a_circuit_whose_equilibrium_multipliers_still_creep_has_not_settled():
     # 2300 and 3400 RC while z creeps (the object is not balanced), 0.95 of the optimum's size
     # away from it; by 20,000 RC they are 0.80 away. They counted as settled before z was looked at
     d = design(real_grasps(50, 12, "pyramid:20")[8], Scaling(friction_margin=0.1))
-    result = monte_carlo(d, Tolerances(), samples=6, seed=0)
+    result = monte_carlo(d, Tolerances(), samples=6, seed=0, max_time=tolerance.DEFAULT_MAX_TIME)
     assert (result.force_error > 0.5).all()
     assert not result.settled.any()
 

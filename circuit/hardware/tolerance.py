@@ -36,7 +36,7 @@ limit (force errors resolved to about 1e-3 relative, far below the 1e-2 .. 1e-1 
 cause), one settled by its rate to about its rate times its slowest time constant. Its settling
 time (time constants RC) is that check's time: for the remaining motion an upper bound of when
 it came within SETTLE_SHARE of its limit, never below JUDGE_AFTER. A circuit that meets neither
-test by ``max_time`` has not settled.
+test by ``max_time`` (``run_length``: longer for a slow network) has not settled.
 
 Measures, each against the ideal problem (the true G, the true load):
 
@@ -71,6 +71,11 @@ from circuit.problem import ProblemError
 TARGET_SECONDS = 60.0  # the budget: 10,000 circuits of the paper example in under this
 SETTLED_RATE = 1e-9  # a circuit has settled when |du/dtau| is below this times the force scale
 DEFAULT_MAX_TIME = 4000.0  # time constants: a pyramid's slowest circuits settle in about 3000
+# ... or, for a network whose slowest mode at the optimum is slower, this many times its settling
+# estimate (room for the parts' spread and the transient from zero), up to LONGEST_TIME (the float
+# model's own longest run)
+SETTLE_ROOM = 3.0
+LONGEST_TIME = 2e4
 MAX_STEP = 2.0  # time constants, the longest step cap tried (``_step_size``)
 MIN_STEP = 2e-3  # ... and the shortest: below it the network is refused as too stiff
 RTOL = 1e-6  # the error a step may make, relative to the force scale + |u| (rms over the state)
@@ -184,14 +189,9 @@ def sample_parts(
     )
 
 
-def _step_size(problem, state):
-    """The longest step (tau units) any circuit takes: the longest that keeps every mode of the
-    ideal network's linearisation at ``state`` stable for the Bogacki-Shampine map (stability
-    polynomial 1 + z + z^2/2 + z^3/6) with eigenvalues inflated by STEP_SAFETY (room for the
-    parts' spread). Near its equilibrium a circuit's error estimate lets the step grow to this cap
-    and no further: below the stability edge the step map is a contraction whose fixed points are
-    exactly the circuit's equilibria, so the state comes to rest (at the edge it would jitter at
-    the error tolerance for ever). A network whose cap is below MIN_STEP is refused."""
+def ideal_modes(problem, state) -> np.ndarray:
+    """The eigenvalues (per time constant) of the ideal network's linearisation at ``state`` (a
+    finite-difference Jacobian of ``network_rhs``), without those near zero (degenerate constraints)."""
     n = problem.state_size
     h = 1e-7 * max(1.0, float(np.abs(state).max()))
     base = network_rhs(problem, state)
@@ -200,8 +200,35 @@ def _step_size(problem, state):
         shifted = state.copy()
         shifted[i] += h
         jac[:, i] = (network_rhs(problem, shifted) - base) / h
-    modes = np.linalg.eigvals(jac) * STEP_SAFETY
-    modes = modes[np.abs(modes) > 1e-9]
+    modes = np.linalg.eigvals(jac)
+    return modes[np.abs(modes) > 1e-9]
+
+
+def settling_estimate(modes: np.ndarray) -> float:
+    """About how long (time constants) the ideal network takes to come within 1e-3 of the
+    equilibrium whose ``ideal_modes`` these are: ln(1000) over its slowest decay rate (inf if none
+    decays)."""
+    rates = -modes.real
+    rates = rates[rates > 0]
+    return math.log(1e3) / float(rates.min()) if rates.size else math.inf
+
+
+def run_length(modes: np.ndarray) -> float:
+    """How long (time constants) the Monte Carlo runs its circuits by default: DEFAULT_MAX_TIME, or
+    SETTLE_ROOM times the ideal network's ``settling_estimate`` where that is longer, at most
+    LONGEST_TIME."""
+    return float(min(max(DEFAULT_MAX_TIME, SETTLE_ROOM * settling_estimate(modes)), LONGEST_TIME))
+
+
+def _step_size(modes: np.ndarray) -> float:
+    """The longest step (tau units) any circuit takes: the longest that keeps every mode of the
+    ideal network's linearisation at the optimum (``ideal_modes``) stable for the Bogacki-Shampine
+    map (stability polynomial 1 + z + z^2/2 + z^3/6) with eigenvalues inflated by STEP_SAFETY
+    (room for the parts' spread). Near its equilibrium a circuit's error estimate lets the step
+    grow to this cap and no further: below the stability edge the step map is a contraction whose
+    fixed points are exactly the circuit's equilibria, so the state comes to rest (at the edge it
+    would jitter at the error tolerance for ever). A network whose cap is below MIN_STEP is refused."""
+    modes = modes * STEP_SAFETY
     step = float(_stable_steps(modes[None])[0])
     if step > 0:
         return step
@@ -268,6 +295,7 @@ class MonteCarloResult:
     seconds: float
     tolerances: Tolerances
     longest_step: float  # time constants: no circuit's step was longer (``_step_size``)
+    max_time: float  # time constants: no circuit ran longer (``run_length``)
 
     @property
     def settled_share(self) -> float:
@@ -302,6 +330,7 @@ class MonteCarloResult:
             "holding_share": float(np.mean(self.slip_margin[self.settled] >= 0)) if self.settled.any() else 0.0,
             "pulling_share": float(np.mean(np.isinf(self.slip_margin[self.settled]))) if self.settled.any() else 0.0,
             "seconds": self.seconds,
+            "max_time_rc": self.max_time,
             "tolerances": asdict(self.tolerances),
         }
 
@@ -309,7 +338,8 @@ class MonteCarloResult:
         s = self.summary()
         lines = [
             f"Monte Carlo: {self.samples} circuits in {self.seconds:.1f} s "
-            f"(Bogacki-Shampine 3(2), steps up to {self.longest_step:.3g} RC); {s['settled_share']:.2%} settled, "
+            f"(Bogacki-Shampine 3(2), steps up to {self.longest_step:.3g} RC, runs up to {self.max_time:.4g} RC); "
+            f"{s['settled_share']:.2%} settled, "
             f"{s['diverged_share']:.2%} ran away (unstable), {s['saturated_share']:.2%} end with a node at "
             f"a rail; {s['still_moving_share']:.2%} settled by their forces while some multiplier still moves "
             f"(their forces may still move by about 1e-3)"
@@ -344,9 +374,10 @@ def _slip_margin(problem, x):
     return 1.0 - problem.coulomb_ratio(x, unloaded=IDLE_SHARE).max(axis=-1)
 
 
-def run_batch(d: Design, parts: Parts, tol: float = SETTLED_RATE, max_time: float = DEFAULT_MAX_TIME, progress=None):
-    """Integrate the batch of circuits built from ``parts`` from zero. Returns (u (B, n) at the
-    end, settled (B,), settle time (B,) in time constants, diverged (B,), longest step).
+def run_batch(d: Design, parts: Parts, tol: float = SETTLED_RATE, max_time: float | None = None, progress=None):
+    """Integrate the batch of circuits built from ``parts`` from zero for at most ``max_time`` time
+    constants (None: ``run_length``). Returns (u (B, n) at the end, settled (B,), settle time (B,)
+    in time constants, diverged (B,), the ``Integration`` it used).
 
     Each circuit takes its own error-controlled steps, none longer than ``_step_size`` (see
     ``_integrate``), so what it does is the circuit's doing, not the integrator's: one whose
@@ -354,10 +385,11 @@ def run_batch(d: Design, parts: Parts, tol: float = SETTLED_RATE, max_time: floa
     at a rail is at a rail (its state stays there, as in the circuit)."""
     p = d.problem
     optimum = d.optimum_state
+    modes = ideal_modes(p, optimum)
     bound = DIVERGED * max(float(np.abs(optimum).max()), p.force_scale)
-    how = Integration(_step_size(p, optimum), tol, max_time, bound)
+    how = Integration(_step_size(modes), tol, run_length(modes) if max_time is None else max_time, bound)
     run = _integrate(d, parts, how, progress)
-    return run.u, run.settled, run.settle_time, run.ran_away, how.longest_step
+    return run.u, run.settled, run.settle_time, run.ran_away, how
 
 
 def saturated(d: Design, parts: Parts, u) -> np.ndarray:
@@ -570,19 +602,19 @@ def monte_carlo(
     samples: int = 1000,
     seed: int = 0,
     settle_tol: float = SETTLED_RATE,
-    max_time: float = DEFAULT_MAX_TIME,
+    max_time: float | None = None,
     progress=None,
     resistors_in: str | None = None,
 ) -> MonteCarloResult:
-    """``samples`` random circuits of the design (see the module docstring); ``resistors_in`` as
-    for ``sample_parts``."""
+    """``samples`` random circuits of the design (see the module docstring), each run for at most
+    ``max_time`` time constants (None: ``run_length``); ``resistors_in`` as for ``sample_parts``."""
     tol = (tol or Tolerances()).checked()
     if not (isinstance(samples, (int, np.integer)) and samples >= 1):
         raise ProblemError(f"--samples: must be a whole number >= 1, got {samples!r}")
     start = clock.perf_counter()
     p = d.problem
     parts = sample_parts(d, tol, int(samples), np.random.default_rng(seed), resistors_in)
-    u, settled, settle_time, diverged, longest_step = run_batch(d, parts, settle_tol, max_time, progress)
+    u, settled, settle_time, diverged, how = run_batch(d, parts, settle_tol, max_time, progress)
     x = d.forces(u[:, : 3 * p.m])  # newtons, whichever network the circuit builds
     x_star = d.optimum_forces()
     force_error = np.linalg.norm(x - x_star, axis=1) / np.linalg.norm(x_star)
@@ -605,7 +637,8 @@ def monte_carlo(
         float(_slip_margin(d.grasp, x_star)),
         clock.perf_counter() - start,
         tol,
-        longest_step,
+        how.longest_step,
+        how.max_time,
     )
 
 
@@ -714,11 +747,11 @@ def dropped_weight_effect(d: Design) -> str:
     the only departure from the ideal network is the weights ``design`` dropped, in words."""
     p = d.problem
     try:
-        u, settled, _, _, _ = run_batch(d, nominal_parts(d).batch_of_one())
+        u, settled, _, _, how = run_batch(d, nominal_parts(d).batch_of_one())
     except ProblemError as err:
         return f"could not be simulated ({err})"
     if not settled[0]:
-        return f"unknown: the circuit with exact parts did not settle within {DEFAULT_MAX_TIME:g} RC"
+        return f"unknown: the circuit with exact parts did not settle within {how.max_time:g} RC"
     x, x_star = d.forces(u[0, : 3 * p.m]), d.optimum_forces()
     return f"{np.linalg.norm(x - x_star) / np.linalg.norm(x_star):.3g} (relative, exact parts)"
 
