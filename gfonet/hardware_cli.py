@@ -18,6 +18,9 @@ from circuit.problem import PAPER_DURATION, ProblemError, load_problem, paper_wr
 from gfonet import output
 
 EXIT_OK, EXIT_FAILED = 0, 1
+# tolerance: the share of Monte Carlo circuits that must settle for exit 0 (the yield a build is
+# judged by, the same 99 % as the share that must hold under Coulomb friction)
+MIN_SETTLED = 0.99
 
 
 def _number(text):
@@ -27,6 +30,13 @@ def _number(text):
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def _share(text: str) -> float:
+    value = _number(text)
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"a share must lie in [0, 1], got {text!r}")
     return value
 
 
@@ -224,7 +234,14 @@ def cmd_tolerance(args):
         print(f"wrote {args.png}", file=sys.stderr)
     if args.sensitivity:
         print(sensitivity(d, tol, samples=args.sensitivity, seed=args.seed).text())
-    return EXIT_OK if result.settled_share == 1.0 else EXIT_FAILED
+    if result.settled_share < 1.0:
+        print(
+            f"note: {1 - result.settled_share:.2%} of the circuits had not settled within {result.max_time:.4g} RC "
+            f"(exit {EXIT_OK if result.settled_share >= args.min_settled else EXIT_FAILED}: --min-settled "
+            f"{args.min_settled:g})",
+            file=sys.stderr,
+        )
+    return EXIT_OK if result.settled_share >= args.min_settled else EXIT_FAILED
 
 
 def add_commands(subparsers) -> None:
@@ -277,6 +294,13 @@ def add_commands(subparsers) -> None:
     _add_scaling(mc)
     mc.add_argument("--samples", type=int, default=1000, help="number of circuits (default 1000)")
     mc.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    mc.add_argument(
+        "--min-settled",
+        type=_share,
+        default=MIN_SETTLED,
+        help="exit 0 when at least this share of the circuits settles (default %(default)g: a yield, "
+        "as for holding; 1 for every circuit)",
+    )
     mc.add_argument("--resistor-tolerance", type=_number, default=0.01, help="relative, uniform (default 0.01)")
     mc.add_argument("--capacitor-tolerance", type=_number, default=0.05, help="relative, uniform (default 0.05)")
     mc.add_argument(

@@ -214,3 +214,20 @@ def test_the_design_fits_the_optimum_it_must_settle_at_within_the_rails(friction
     volts = d.state_scale() * np.abs(d.optimum_state)
     assert volts.max() <= components.HEADROOM * d.scaling.rail
     assert any(note.startswith("volts per newton") for note in d.notes)
+
+
+def test_tolerance_exits_by_the_share_of_circuits_that_settle(tmp_path, capsys):
+    # pyramid:20 real grasp #8: its network creeps (slowest mode about 1e-5 per RC), none of these
+    # circuits settles within the Monte Carlo's 20,000 RC; exit 1 by default (at least 99 % must
+    # settle), 0 when the designer accepts any share, 2 for a share outside [0, 1]
+    path = tmp_path / "grasp.json"
+    real_grasps(50, seed=12, friction="pyramid:20")[8].save(path)
+    assert main(["tolerance", str(path), "--samples", "3", "--quiet"]) == 1
+    assert (
+        "100.00% of the circuits had not settled within 2e+04 RC (exit 1: --min-settled 0.99)"
+        in capsys.readouterr().err
+    )
+    assert main(["tolerance", str(path), "--samples", "3", "--quiet", "--min-settled", "0"]) == 0
+    assert "(exit 0: --min-settled 0)" in capsys.readouterr().err
+    assert main(["tolerance", str(path), "--min-settled", "1.5"]) == 2
+    assert "--min-settled" in capsys.readouterr().err
