@@ -250,7 +250,7 @@ def test_tolerance_command(tmp_path, capsys):
     code = run_cli(["tolerance", str(path), "--samples", "4", "--json", "--png", str(png)])
     captured = capsys.readouterr()
     report = json.loads(captured.out)
-    assert code == (0 if report["settled_share"] == 1.0 else 1)
+    assert code == (0 if report["settled_share"] >= 0.99 else 1)
     assert report["samples"] == 4 and report["tolerances"]["resistor"] == 0.01
     assert "tolerance:" in captured.err  # progress on stderr
     assert png.read_bytes()[:4] == b"\x89PNG"

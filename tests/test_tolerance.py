@@ -314,7 +314,7 @@ def test_a_slow_circuit_is_settled_by_its_remaining_motion(monkeypatch):
     parts = _alone(sample_parts(d, Tolerances(), 12, np.random.default_rng(7)), 0)
     parts.capacitors = 10 * parts.capacitors
     u, settled, settle_time, _, _ = run_batch(d, parts)
-    assert settled[0] and tolerance.JUDGE_AFTER < settle_time[0] < tolerance.DEFAULT_MAX_TIME
+    assert settled[0] and tolerance.JUDGE_AFTER < settle_time[0] < 4000.0
     rate = built_circuit.built(d, parts).rhs(u)
     assert np.linalg.norm(rate) / d.problem.force_scale > 1e3 * tolerance.SETTLED_RATE
     # the same circuit alone, run 5 times as long by scipy's DOP853: where it ends is its limit
@@ -327,9 +327,9 @@ def test_a_slow_circuit_is_settled_by_its_remaining_motion(monkeypatch):
     limit = d.forces(rest[:n_x])
     # the remaining motion is an estimate (a geometric decay of the forces' path): measured 1.006e-3
     assert np.linalg.norm(d.forces(u[0, :n_x]) - limit) <= 2 * tolerance.SETTLE_SHARE * np.linalg.norm(limit)
-    # by its rate alone it does not settle within DEFAULT_MAX_TIME
+    # by its rate alone it does not settle within 4000 RC
     monkeypatch.setattr(tolerance, "JUDGE_AFTER", math.inf)
-    assert not run_batch(d, parts)[1][0]
+    assert not run_batch(d, parts, max_time=4000.0)[1][0]
 
 
 def test_circuits_that_keep_moving_are_not_settled():
@@ -337,7 +337,7 @@ def test_circuits_that_keep_moving_are_not_settled():
     # settled then still has a rate above 1e-5 of the force scale per RC
     d = design(real_grasps(50, 12, "pyramid:20")[0], Scaling(friction_margin=0.1))
     parts = sample_parts(d, Tolerances(), 20, np.random.default_rng(0))
-    u, settled, _, diverged, _ = run_batch(d, parts, max_time=tolerance.DEFAULT_MAX_TIME)
+    u, settled, _, diverged, _ = run_batch(d, parts, max_time=4000.0)
     speed = np.linalg.norm(built_circuit.built(d, parts).rhs(u), axis=1)
     assert (~settled).any() and not diverged.any()
     assert np.all(speed[~settled] / d.problem.force_scale > 1e-5)
@@ -345,7 +345,7 @@ def test_circuits_that_keep_moving_are_not_settled():
 
 def test_a_slow_network_is_run_until_its_ideal_network_has_settled():
     # the ideal network of pyramid:20 real grasp #0, by scipy's LSODA from zero, comes within 1e-3
-    # of the optimum only after about 14,000 RC: the Monte Carlo's run (run_length) outlasts that,
+    # of the optimum only after about 14,000 RC: the Monte Carlo's run (DEFAULT_MAX_TIME) outlasts that,
     # and these circuits settle in it
     d = design(real_grasps(50, 12, "pyramid:20")[0], Scaling(friction_margin=0.1))
     _, settled, _, _, how = run_batch(d, sample_parts(d, Tolerances(), 4, np.random.default_rng(0)))
@@ -359,7 +359,7 @@ def test_a_slow_network_is_run_until_its_ideal_network_has_settled():
         atol=1e-12 * d.problem.force_scale,
     )
     assert np.linalg.norm(ideal.y[:n_x, -1] - optimum[:n_x]) <= 1e-3 * np.linalg.norm(optimum[:n_x])
-    assert how.max_time > 3 * tolerance.DEFAULT_MAX_TIME and settled.all()
+    assert settled.all()
 
 
 def test_a_circuit_settled_by_its_forces_while_a_multiplier_drifts_is_counted():
@@ -380,7 +380,7 @@ def test_a_circuit_whose_equilibrium_multipliers_still_creep_has_not_settled():
     # 2300 and 3400 RC while z creeps (the object is not balanced), 0.95 of the optimum's size
     # away from it; by 20,000 RC they are 0.80 away. They counted as settled before z was looked at
     d = design(real_grasps(50, 12, "pyramid:20")[8], Scaling(friction_margin=0.1))
-    result = monte_carlo(d, Tolerances(), samples=6, seed=0, max_time=tolerance.DEFAULT_MAX_TIME)
+    result = monte_carlo(d, Tolerances(), samples=6, seed=0, max_time=4000.0)
     assert (result.force_error > 0.5).all()
     assert not result.settled.any()
 

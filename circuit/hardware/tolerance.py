@@ -36,7 +36,7 @@ limit (force errors resolved to about 1e-3 relative, far below the 1e-2 .. 1e-1 
 cause), one settled by its rate to about its rate times its slowest time constant. Its settling
 time (time constants RC) is that check's time: for the remaining motion an upper bound of when
 it came within SETTLE_SHARE of its limit, never below JUDGE_AFTER. A circuit that meets neither
-test by ``max_time`` (``run_length``: longer for a slow network) has not settled.
+test by ``max_time`` has not settled.
 
 Measures, each against the ideal problem (the true G, the true load):
 
@@ -70,17 +70,19 @@ from circuit.problem import ProblemError
 
 TARGET_SECONDS = 60.0  # the budget: 10,000 circuits of the paper example in under this
 SETTLED_RATE = 1e-9  # a circuit has settled when |du/dtau| is below this times the force scale
-DEFAULT_MAX_TIME = 4000.0  # time constants: a pyramid's slowest circuits settle in about 3000
-# ... or, for a network whose slowest mode at the optimum is slower, this many times its settling
-# estimate (room for the parts' spread and the transient from zero), up to LONGEST_TIME (the float
-# model's own longest run)
-SETTLE_ROOM = 3.0
-LONGEST_TIME = 2e4
+# time constants, the float model's own longest run: an ideal network's slowest settle in about
+# 3000 (the m = 8 pyramid:20 of the benchmark), but the parts make some circuits much slower
+# (pyramid:20 real grasp #42: the ideal network in about 220 RC, 5 % of its circuits after 4000 and
+# up to 17,500 RC), as are networks of nearly unholdable grasps (#0: the ideal one in 14,000 RC).
+# Settled circuits leave the batch, so only the slow ones pay for the length.
+DEFAULT_MAX_TIME = 2e4
 MAX_STEP = 2.0  # time constants, the longest step cap tried (``_step_size``)
 MIN_STEP = 2e-3  # ... and the shortest: below it the network is refused as too stiff
 RTOL = 1e-6  # the error a step may make, relative to the force scale + |u| (rms over the state)
 STEP_CHANGE = (0.2, 5.0)  # the least and most a circuit's step may change by from one step to the next
 CHECK_EVERY = 5.0  # time constants between the checks of every circuit
+# progress reports at 100, 200, 500, 1000, ... time constants (multiples of CHECK_EVERY)
+PROGRESS_AT = [k * 10.0**e for e in range(2, 7) for k in (1, 2, 5)]
 NEAR_REST = 1e-3  # a circuit whose rate is below this times the force scale is near rest (``_Batch.recap``)
 DIVERGED = 1e3  # a state this many times the optimum's largest value has run away
 STEP_SAFETY = 1.5  # the step cap must stay stable for modes this much faster than the ideal circuit's
@@ -189,7 +191,7 @@ def sample_parts(
     )
 
 
-def ideal_modes(problem, state) -> np.ndarray:
+def _ideal_modes(problem, state) -> np.ndarray:
     """The eigenvalues (per time constant) of the ideal network's linearisation at ``state`` (a
     finite-difference Jacobian of ``network_rhs``), without those near zero (degenerate constraints)."""
     n = problem.state_size
@@ -204,25 +206,9 @@ def ideal_modes(problem, state) -> np.ndarray:
     return modes[np.abs(modes) > 1e-9]
 
 
-def settling_estimate(modes: np.ndarray) -> float:
-    """About how long (time constants) the ideal network takes to come within 1e-3 of the
-    equilibrium whose ``ideal_modes`` these are: ln(1000) over its slowest decay rate (inf if none
-    decays)."""
-    rates = -modes.real
-    rates = rates[rates > 0]
-    return math.log(1e3) / float(rates.min()) if rates.size else math.inf
-
-
-def run_length(modes: np.ndarray) -> float:
-    """How long (time constants) the Monte Carlo runs its circuits by default: DEFAULT_MAX_TIME, or
-    SETTLE_ROOM times the ideal network's ``settling_estimate`` where that is longer, at most
-    LONGEST_TIME."""
-    return float(min(max(DEFAULT_MAX_TIME, SETTLE_ROOM * settling_estimate(modes)), LONGEST_TIME))
-
-
 def _step_size(modes: np.ndarray) -> float:
     """The longest step (tau units) any circuit takes: the longest that keeps every mode of the
-    ideal network's linearisation at the optimum (``ideal_modes``) stable for the Bogacki-Shampine
+    ideal network's linearisation at the optimum (``_ideal_modes``) stable for the Bogacki-Shampine
     map (stability polynomial 1 + z + z^2/2 + z^3/6) with eigenvalues inflated by STEP_SAFETY
     (room for the parts' spread). Near its equilibrium a circuit's error estimate lets the step
     grow to this cap and no further: below the stability edge the step map is a contraction whose
@@ -295,7 +281,7 @@ class MonteCarloResult:
     seconds: float
     tolerances: Tolerances
     longest_step: float  # time constants: no circuit's step was longer (``_step_size``)
-    max_time: float  # time constants: no circuit ran longer (``run_length``)
+    max_time: float  # time constants: no circuit ran longer
 
     @property
     def settled_share(self) -> float:
@@ -374,9 +360,9 @@ def _slip_margin(problem, x):
     return 1.0 - problem.coulomb_ratio(x, unloaded=IDLE_SHARE).max(axis=-1)
 
 
-def run_batch(d: Design, parts: Parts, tol: float = SETTLED_RATE, max_time: float | None = None, progress=None):
+def run_batch(d: Design, parts: Parts, tol: float = SETTLED_RATE, max_time: float = DEFAULT_MAX_TIME, progress=None):
     """Integrate the batch of circuits built from ``parts`` from zero for at most ``max_time`` time
-    constants (None: ``run_length``). Returns (u (B, n) at the end, settled (B,), settle time (B,)
+    constants. Returns (u (B, n) at the end, settled (B,), settle time (B,)
     in time constants, diverged (B,), the ``Integration`` it used).
 
     Each circuit takes its own error-controlled steps, none longer than ``_step_size`` (see
@@ -385,9 +371,8 @@ def run_batch(d: Design, parts: Parts, tol: float = SETTLED_RATE, max_time: floa
     at a rail is at a rail (its state stays there, as in the circuit)."""
     p = d.problem
     optimum = d.optimum_state
-    modes = ideal_modes(p, optimum)
     bound = DIVERGED * max(float(np.abs(optimum).max()), p.force_scale)
-    how = Integration(_step_size(modes), tol, run_length(modes) if max_time is None else max_time, bound)
+    how = Integration(_step_size(_ideal_modes(p, optimum)), tol, max_time, bound)
     run = _integrate(d, parts, how, progress)
     return run.u, run.settled, run.settle_time, run.ran_away, how
 
@@ -586,10 +571,10 @@ def _integrate(d: Design, parts: Parts, how: Integration, progress=None) -> Batc
             batch.keep(~done)
             motion.keep(~done)
         batch.recap(np.flatnonzero(~finished[batch.active]))
-        if progress is not None and (k + 1) % max(1, len(checks) // 10) == 0:
+        if progress is not None and t in PROGRESS_AT:
             progress(
-                f"tolerance: {100 * (k + 1) // len(checks)}% of {how.max_time:g} RC (steps up to "
-                f"{how.longest_step:.3g} RC), {int(settled.sum())}/{count} settled"
+                f"tolerance: {t:g} RC of at most {how.max_time:g} (steps up to {how.longest_step:.3g} RC), "
+                f"{int(settled.sum())}/{count} settled"
             )
     still = ~finished[batch.active]
     u[batch.active[still]] = batch.v[still]
@@ -602,12 +587,12 @@ def monte_carlo(
     samples: int = 1000,
     seed: int = 0,
     settle_tol: float = SETTLED_RATE,
-    max_time: float | None = None,
+    max_time: float = DEFAULT_MAX_TIME,
     progress=None,
     resistors_in: str | None = None,
 ) -> MonteCarloResult:
     """``samples`` random circuits of the design (see the module docstring), each run for at most
-    ``max_time`` time constants (None: ``run_length``); ``resistors_in`` as for ``sample_parts``."""
+    ``max_time`` time constants; ``resistors_in`` as for ``sample_parts``."""
     tol = (tol or Tolerances()).checked()
     if not (isinstance(samples, (int, np.integer)) and samples >= 1):
         raise ProblemError(f"--samples: must be a whole number >= 1, got {samples!r}")
