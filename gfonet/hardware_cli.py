@@ -149,18 +149,18 @@ def cmd_netlist(args):
         output.write_file(args.out, kicad_netlist(d), "--out", args.force)
         print(f"wrote {args.out} (KiCad netlist: open it in Pcbnew with File > Import > Netlist)")
         return EXIT_OK
-    t_end = args.t_end if args.t_end is not None else (PAPER_DURATION if args.load == "paper" else None)
     from circuit.hardware.components import nominal_parts
 
     parts = nominal_parts(d, rounded=args.rounded, opamp_gain=args.opamp_gain)
-    text = netlist(d, args.form, t_end=t_end, load=args.load, parts=parts)
+    length = _netlist_length(d, parts, args)
+    text = netlist(d, args.form, t_end=length / d.scaling.lam, load=args.load, parts=parts)
     if args.out is not None:
         output.write_file(args.out, text, "--out", args.force)
         print(f"wrote {args.out} ({args.form} form, {len(text.splitlines())} lines)")
     if not args.run_ngspice:
         return EXIT_OK
     try:
-        result, comparison = _run_until_settled(d, text, args, parts)
+        result, comparison = _run_until_settled(d, text, args, parts, length)
     except SpiceError as err:
         print(f"gfonet: ngspice: {err}", file=sys.stderr)
         return EXIT_FAILED
@@ -173,22 +173,60 @@ def cmd_netlist(args):
     return EXIT_OK if comparison.solved else EXIT_FAILED
 
 
-LONGEST_RUN = 4000.0  # time constants: netlist --run lengthens a run that has not settled up to this
+# The default ngspice run under a constant load lasts PREDICTION_MARGIN times the settling time of
+# the Python model of the same circuit (its parts as in the netlist), at least DEFAULT_SETTLE and
+# at most the model's own longest run; a circuit the model does not see settle runs LONGEST_RUN.
+PREDICTION_MARGIN = 1.5
+LONGEST_RUN = 4000.0  # time constants: netlist --run lengthens a shorter run that has not settled up to this
 SPICE_TIMEOUT = 120.0  # s of ngspice for the default run of 600 time constants, at least
 SPICE_SECONDS_PER_STATE = 2.0  # ... and per integrator (measured: 80 s of CPU for 190 integrators)
 
 
-def _run_until_settled(d, text, args, parts):
-    """Run the netlist; under a constant load with the default length, run it again four times
-    longer (up to LONGEST_RUN time constants) while it has not settled. Returns the last run and
-    its comparison with the optimum (None under the paper's moving load)."""
-    from circuit.hardware.spice import DEFAULT_SETTLE, against_optimum, netlist, run
+def _netlist_length(d, parts, args) -> float:
+    """The transient's length in time constants: --t-end, else one circle of the paper's load, else
+    for --run under a constant load the Python model's prediction, else DEFAULT_SETTLE."""
+    from circuit.hardware.spice import DEFAULT_SETTLE
 
-    result = run(d, text, timeout=_spice_timeout(d, DEFAULT_SETTLE))
+    if args.t_end is not None:
+        return args.t_end * d.scaling.lam
+    if args.load == "paper":
+        return PAPER_DURATION * d.scaling.lam
+    return _run_length(d, parts) if args.run_ngspice else DEFAULT_SETTLE
+
+
+def _run_length(d, parts) -> float:
+    """Time constants for ngspice to run, from the Python model of the same circuit, with a note
+    when the run is longer than DEFAULT_SETTLE."""
+    from circuit.hardware.spice import DEFAULT_SETTLE
+    from circuit.hardware.tolerance import run_batch
+
+    try:
+        _, settled, settle_time, _, how = run_batch(d, parts.batch_of_one())
+    except ProblemError as err:
+        print(f"note: the Python model of this circuit does not run ({err}); ngspice runs {DEFAULT_SETTLE:g} RC")
+        return DEFAULT_SETTLE
+    if not settled[0]:
+        print(
+            f"note: the Python model of this circuit has not settled within {how.max_time:g} RC; "
+            f"ngspice runs {LONGEST_RUN:g} RC"
+        )
+        return LONGEST_RUN
+    length = min(max(PREDICTION_MARGIN * math.ceil(settle_time[0]), DEFAULT_SETTLE), how.max_time)
+    if length > DEFAULT_SETTLE:
+        print(f"note: the Python model of this circuit settles in {settle_time[0]:.0f} RC; ngspice runs {length:g} RC")
+    return length
+
+
+def _run_until_settled(d, text, args, parts, length: float):
+    """Run the netlist of ``length`` time constants; under a constant load with the default length,
+    run it again four times longer (up to LONGEST_RUN time constants) while it has not settled.
+    Returns the last run and its comparison with the optimum (None under the paper's moving load)."""
+    from circuit.hardware.spice import against_optimum, netlist, run
+
+    result = run(d, text, timeout=_spice_timeout(d, length))
     if args.load != "constant":
         return result, None
     comparison = against_optimum(d, result)
-    length = DEFAULT_SETTLE
     while args.t_end is None and not comparison.settled and length < LONGEST_RUN:
         length = min(4 * length, LONGEST_RUN)
         print(f"note: not settled; ngspice again for {length:g} time constants", flush=True)
@@ -274,7 +312,11 @@ def add_commands(subparsers) -> None:
         choices=["constant", "paper"],
         help="the problem's constant f_ext, or the paper's circular motion",
     )
-    net.add_argument("--t-end", type=_number, help="transient length in s (default 600 RC; paper load: one circle)")
+    net.add_argument(
+        "--t-end",
+        type=_number,
+        help="transient length in s (default 600 RC; with --run 1.5 times the Python model's settling time; paper load: one circle)",
+    )
     net.add_argument(
         "--opamp-gain",
         type=_number,

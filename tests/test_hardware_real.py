@@ -81,7 +81,9 @@ def test_the_improved_network_is_built_by_default_and_the_paper_weights_on_reque
     assert design(paper_example()).network_name == "paper"
     refused = design(paper_example(), network="improved")
     assert refused.network_name == "paper"
-    assert refused.notes == ["network: the paper's weights (the improved network's setup was refused: envelope)"]
+    [note] = refused.notes
+    assert note.startswith("network: the paper's weights (the improved network's setup was refused: envelope: ")
+    assert "no squeeze keeps every contact inside its friction limit" in note
     with pytest.raises(ProblemError, match="network: expected one of auto, improved, paper"):
         design(pyramid, network="fast")
 
@@ -231,3 +233,20 @@ def test_tolerance_exits_by_the_share_of_circuits_that_settle(tmp_path, capsys):
     assert "(exit 0: --min-settled 0)" in capsys.readouterr().err
     assert main(["tolerance", str(path), "--min-settled", "1.5"]) == 2
     assert "--min-settled" in capsys.readouterr().err
+
+
+def test_netlist_run_lasts_as_long_as_the_python_model_of_its_circuit_needs(tmp_path, capsys):
+    # paraboloid real grasp #1 of seed 12 (m = 4): its circuit needs about 980 RC, longer than the
+    # 600 RC run, so one ngspice run of 1.5 times the model's settling time settles it
+    grasp = real_grasps(2, seed=12)[1]
+    d = design(grasp, Scaling(friction_margin=FRICTION_MARGIN))  # as the command builds it
+    settled, settle_time = run_batch(d, nominal_parts(d).batch_of_one())[1:3]
+    assert settled[0] and 600 < 1.5 * settle_time[0] < 4000
+    path = tmp_path / "grasp.json"
+    grasp.save(path)
+    code = main(["netlist", str(path), "--run", "--out", str(tmp_path / "run.cir")])
+    out = capsys.readouterr().out
+    assert code == 0 and "ngspice again" not in out, out
+    assert f"settles in {settle_time[0]:.0f} RC; ngspice runs {1.5 * np.ceil(settle_time[0]):g} RC" in out, out
+    transient = next(line for line in (tmp_path / "run.cir").read_text().splitlines() if line.startswith(".tran"))
+    assert float(transient.split()[2]) == pytest.approx(1.5 * np.ceil(settle_time[0]) / d.scaling.lam, rel=1e-6)

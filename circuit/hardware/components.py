@@ -616,9 +616,8 @@ def built_network(circuit_problem: GraspProblem, network: str) -> tuple[NetworkD
         return None, None
     try:
         return network_design(circuit_problem, "improved"), None
-    except ValueError as err:  # the envelope's bounds could not be built (named by field)
-        field_name = getattr(err, "field", "envelope")
-        return None, f"network: the paper's weights (the improved network's setup was refused: {field_name})"
+    except ValueError as err:  # the envelope's bounds could not be built (the message names the field)
+        return None, f"network: the paper's weights (the improved network's setup was refused: {err})"
 
 
 def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool, network: str, friction) -> Design:
