@@ -638,7 +638,8 @@ def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool, 
             circuit_problem = circuit_problem_of(problem, margin, friction)
         notes.append(
             f"friction margin: {scaling.friction_margin:.0%} leaves no forces that hold the load, so the design uses "
-            f"{margin:.2%}: this grasp needs nearly all its friction and the built circuit may slip"
+            f"{margin:.2%}: this grasp needs nearly all its friction, so the built circuit may slip and its "
+            "network settle slowly (the forces that hold the load are few)"
         )
         scaling = replace(scaling, friction_margin=margin)
     made, refused = built_network(circuit_problem, network)
