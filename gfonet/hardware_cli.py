@@ -272,14 +272,14 @@ def cmd_tolerance(args):
         print(f"wrote {args.png}", file=sys.stderr)
     if args.sensitivity:
         print(sensitivity(d, tol, samples=args.sensitivity, seed=args.seed).text())
+    code = EXIT_OK if result.settled_share >= args.min_settled else EXIT_FAILED
     if result.settled_share < 1.0:
         print(
             f"note: {1 - result.settled_share:.2%} of the circuits had not settled within {result.max_time:.4g} RC "
-            f"(exit {EXIT_OK if result.settled_share >= args.min_settled else EXIT_FAILED}: --min-settled "
-            f"{args.min_settled:g})",
+            f"(exit {code}: --min-settled {args.min_settled:g})",
             file=sys.stderr,
         )
-    return EXIT_OK if result.settled_share >= args.min_settled else EXIT_FAILED
+    return code
 
 
 def add_commands(subparsers) -> None:

@@ -36,6 +36,20 @@ def _clip(value, low, high):
 
 
 @numba.njit(cache=True, fastmath=FAST, error_model="numpy")
+def _stage(stage, j, value):
+    """Stage j's output before its rails: gain * value + offset (rows 0 and 1 of ``stage``)."""
+    return stage[0, j] * value + stage[1, j]
+
+
+@numba.njit(cache=True, fastmath=FAST, error_model="numpy")
+def _clamp_node(gs, q, g, y):
+    """The g processor q's output before its rails and its clamp's node before the clamp's rails:
+    max(the processor's output within its rails, clamp gain * -y + clamp offset)."""
+    processor = gs[0, q] * g + gs[1, q]
+    return processor, max(_clip(processor, gs[2, q], gs[3, q]), gs[5, q] - gs[4, q] * y)
+
+
+@numba.njit(cache=True, fastmath=FAST, error_model="numpy")
 def _processors(model, x, y, cos, sin, normal, mu, eps, g, pull):
     """The exact g(x) (n_g,) and grad_g(x)' y (n_x,) of one circuit, before the processors' flaws."""
     m = mu.shape[0]
@@ -79,10 +93,9 @@ def _rates_of(b, u, weights, constant, state, g_stage, pull_stage, slew, geometr
         inputs[r if r < n_x else r + n_g] = s
     _processors(model, o[:n_x], o[n_x : n_x + n_g], cos, sin, normal, mu, eps, g, pull)
     for j in range(n_x):
-        inputs[j] -= _clip(ps[0, j] * pull[j] + ps[1, j], ps[2, j], ps[3, j])
+        inputs[j] -= _clip(_stage(ps, j, pull[j]), ps[2, j], ps[3, j])
     for q in range(n_g):  # the clamp: max(the g processor's output, clamp gain * -y + offset)
-        processor = _clip(gs[0, q] * g[q] + gs[1, q], gs[2, q], gs[3, q])
-        inputs[n_x + q] = _clip(max(processor, gs[5, q] - gs[4, q] * o[n_x + q]), gs[6, q], gs[7, q])
+        inputs[n_x + q] = _clip(_clamp_node(gs, q, g[q], o[n_x + q])[1], gs[6, q], gs[7, q])
     st = state[b]
     for i in range(n):  # an integrator at its rail stays there; every one within its slew rate
         rate = _clip(st[0, i] * (inputs[i] + st[1, i] - st[2, i] * u[i]), -slew[i], slew[i])
@@ -112,14 +125,13 @@ def at_rail(rows, u, weights, constant, state, g_stage, pull_stage, slew, geomet
             o[i] = _clip(u[r, i], state[b, 3, i], state[b, 4, i])
             railed |= u[r, i] <= state[b, 3, i] or u[r, i] >= state[b, 4, i]
         _processors(model, o[:n_x], o[n_x : n_x + n_g], cos, sin, normal, mu, eps, g, pull)
+        ps, gs = pull_stage[b], g_stage[b]
         for j in range(n_x):
-            v = pull_stage[b, 0, j] * pull[j] + pull_stage[b, 1, j]
-            railed |= v <= pull_stage[b, 2, j] or v >= pull_stage[b, 3, j]
+            v = _stage(ps, j, pull[j])
+            railed |= v <= ps[2, j] or v >= ps[3, j]
         for q in range(n_g):
-            v = g_stage[b, 0, q] * g[q] + g_stage[b, 1, q]
-            railed |= v <= g_stage[b, 2, q] or v >= g_stage[b, 3, q]
-            node = max(_clip(v, g_stage[b, 2, q], g_stage[b, 3, q]), g_stage[b, 4, q] * -o[n_x + q] + g_stage[b, 5, q])
-            railed |= node <= g_stage[b, 6, q] or node >= g_stage[b, 7, q]
+            v, node = _clamp_node(gs, q, g[q], o[n_x + q])
+            railed |= v <= gs[2, q] or v >= gs[3, q] or node <= gs[6, q] or node >= gs[7, q]
         out[r] = railed
 
 

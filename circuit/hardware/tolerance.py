@@ -191,9 +191,15 @@ def sample_parts(
     )
 
 
-def _ideal_modes(problem, state) -> np.ndarray:
-    """The eigenvalues (per time constant) of the ideal network's linearisation at ``state`` (a
-    finite-difference Jacobian of ``network_rhs``), without those near zero (degenerate constraints)."""
+def _step_size(problem, state) -> float:
+    """The longest step (tau units) any circuit takes: the longest that keeps every mode of the
+    ideal network's linearisation at ``state`` (a finite-difference Jacobian of ``network_rhs``,
+    without the modes near zero of degenerate constraints) stable for the Bogacki-Shampine map
+    (stability polynomial 1 + z + z^2/2 + z^3/6) with eigenvalues inflated by STEP_SAFETY (room
+    for the parts' spread). Near its equilibrium a circuit's error estimate lets the step grow to
+    this cap and no further: below the stability edge the step map is a contraction whose fixed
+    points are exactly the circuit's equilibria, so the state comes to rest (at the edge it would
+    jitter at the error tolerance for ever). A network whose cap is below MIN_STEP is refused."""
     n = problem.state_size
     h = 1e-7 * max(1.0, float(np.abs(state).max()))
     base = network_rhs(problem, state)
@@ -203,18 +209,7 @@ def _ideal_modes(problem, state) -> np.ndarray:
         shifted[i] += h
         jac[:, i] = (network_rhs(problem, shifted) - base) / h
     modes = np.linalg.eigvals(jac)
-    return modes[np.abs(modes) > 1e-9]
-
-
-def _step_size(modes: np.ndarray) -> float:
-    """The longest step (tau units) any circuit takes: the longest that keeps every mode of the
-    ideal network's linearisation at the optimum (``_ideal_modes``) stable for the Bogacki-Shampine
-    map (stability polynomial 1 + z + z^2/2 + z^3/6) with eigenvalues inflated by STEP_SAFETY
-    (room for the parts' spread). Near its equilibrium a circuit's error estimate lets the step
-    grow to this cap and no further: below the stability edge the step map is a contraction whose
-    fixed points are exactly the circuit's equilibria, so the state comes to rest (at the edge it
-    would jitter at the error tolerance for ever). A network whose cap is below MIN_STEP is refused."""
-    modes = modes * STEP_SAFETY
+    modes = modes[np.abs(modes) > 1e-9] * STEP_SAFETY
     step = float(_stable_steps(modes[None])[0])
     if step > 0:
         return step
@@ -372,7 +367,7 @@ def run_batch(d: Design, parts: Parts, tol: float = SETTLED_RATE, max_time: floa
     p = d.problem
     optimum = d.optimum_state
     bound = DIVERGED * max(float(np.abs(optimum).max()), p.force_scale)
-    how = Integration(_step_size(_ideal_modes(p, optimum)), tol, max_time, bound)
+    how = Integration(_step_size(p, optimum), tol, max_time, bound)
     run = _integrate(d, parts, how, progress)
     return run.u, run.settled, run.settle_time, run.ran_away, how
 
