@@ -144,6 +144,20 @@ def test_the_cone_design_holds_its_idle_contact_inside_coulombs_cone():
     assert result.summary()["holding_share"] == 1.0
 
 
+def test_a_circuit_near_slipping_is_judged_when_its_verdict_is_resolved():
+    # the paper's pyramid:20 build without a friction margin rests 1.2e-2 inside Coulomb's limit:
+    # judged from 300 RC, circuits still 1e-3 from rest slipped in 10 of 500 (98.0 % holding); those
+    # within UNDECIDED_MARGIN of slipping wait for JUDGE_AFTER, as one circuit's prediction does (1 of
+    # 500 slips then)
+    d = design(paper_example("pyramid:20"), Scaling(friction_margin=0.0))
+    result = monte_carlo(d, Tolerances(), samples=500, seed=0)
+    assert result.settled.all()
+    assert result.summary()["holding_share"] >= 0.99
+    late = result.settle_time >= tolerance.JUDGE_AFTER
+    near = np.abs(result.slip_margin) < tolerance.UNDECIDED_MARGIN
+    assert late.any() and not (near & (result.settle_time < tolerance.JUDGE_AFTER) & result.still_moving).any()
+
+
 def test_pyramid_circuits_end_where_a_fine_step_reference_does():
     # pyramid:20 real grasp #0: a fixed RK4 step (1.21 RC) ran every circuit to the rails (force
     # error 3.5); the circuit as built, integrated by DOP853, ends about 0.3 from the optimum

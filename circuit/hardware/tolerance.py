@@ -22,7 +22,8 @@ CHECK_EVERY (5) time constants each circuit is checked, all at the same time (ea
 step lands on it); it has settled at the first check where
 
 - its rate |du/dtau| / force_scale is at most ``tol`` (SETTLED_RATE), or
-- from a judging time on (MONTE_CARLO_JUDGE_AFTER in the Monte Carlo, JUDGE_AFTER for one
+- from a judging time on (MONTE_CARLO_JUDGE_AFTER in the Monte Carlo, JUDGE_AFTER there too for
+  a circuit whose holding under Coulomb friction is undecided, UNDECIDED_MARGIN, and for one
   circuit's prediction), its remaining motion is small: the path its forces x (newtons,
   ``Design.forces``) travelled, followed at every accepted step, over the last WINDOW of the
   elapsed time (d1) and the WINDOW before (d2) is a geometric decay r = d1 / d2 < 1 that leaves
@@ -111,6 +112,11 @@ JUDGE_AFTER = 1000.0
 # forces lay a median 1.9e-3, at most 8.8e-3 from where they are at 8000 RC (1.0e-3 and 6.4e-3
 # judged from 1000 RC: the multipliers' drift, ``_slowing``)
 MONTE_CARLO_JUDGE_AFTER = 300.0
+# ... except a circuit whose Coulomb slip margin is within this of 0 when it would be judged: the
+# motion its forces have left at 300 RC can turn that verdict (measured: the paper's pyramid:20
+# build without a friction margin held on 98.0 % of 500 circuits judged from 300 RC, 99.8 % from
+# 1000, their slip margins moving by up to 1.5e-3), so it waits for JUDGE_AFTER or the rate test
+UNDECIDED_MARGIN = 1e-2
 
 
 @dataclass(frozen=True)
@@ -355,8 +361,8 @@ class MonteCarloResult:
             f"{s['settled_share']:.2%} settled, "
             f"{s['diverged_share']:.2%} ran away (unstable), {s['saturated_share']:.2%} end with a node at "
             f"a rail; {s['still_moving_share']:.2%} settled by their forces while some multiplier still moves "
-            f"(their forces may still move by about 1e-3; judged from {MONTE_CARLO_JUDGE_AFTER:g} RC on, so no "
-            f"settling time below it)"
+            f"(their forces may still move by about 1e-3; judged from {MONTE_CARLO_JUDGE_AFTER:g} RC on, from "
+            f"{JUDGE_AFTER:g} RC where the slip margin is within {UNDECIDED_MARGIN:g} of 0, so no settling time below it)"
         ]
         for key, label in (
             ("force_error", "force error |x - x*|/|x*|"),
@@ -409,11 +415,15 @@ def run_batch(
     return run.u, run.settled, run.settle_time, run.ran_away, how
 
 
-def _integration(d: Design, tol: float, max_time: float, judge_after: float) -> Integration:
-    """How ``run_batch`` integrates the design's circuits (its docstring)."""
+def _integration(
+    d: Design, tol: float, max_time: float, judge_after: float, undecided_after: float | None = None
+) -> Integration:
+    """How ``run_batch`` integrates the design's circuits (its docstring); ``undecided_after``
+    defaults to ``judge_after``."""
     optimum = d.optimum_state
     bound = DIVERGED * max(float(np.abs(optimum).max()), d.problem.force_scale)
-    return Integration(*_step_size(d.problem, optimum), tol, max_time, bound, judge_after)
+    undecided = judge_after if undecided_after is None else undecided_after
+    return Integration(*_step_size(d.problem, optimum), tol, max_time, bound, judge_after, undecided)
 
 
 def saturated(d: Design, parts: Parts, u) -> np.ndarray:
@@ -425,8 +435,9 @@ def saturated(d: Design, parts: Parts, u) -> np.ndarray:
 class Integration:
     """How ``_integrate`` runs: the longest step (time constants) and whether the steps are
     Rosenbrock's (``_step_size``), the settling rate, the longest time (time constants), the
-    state bound past which a circuit has run away (see ``run_batch``) and the time from which the
-    remaining motion is judged."""
+    state bound past which a circuit has run away (see ``run_batch``), the time from which the
+    remaining motion is judged and the time from which it is judged on a circuit whose holding
+    under Coulomb friction is undecided (UNDECIDED_MARGIN)."""
 
     longest_step: float
     implicit: bool
@@ -434,6 +445,7 @@ class Integration:
     max_time: float
     bound: float
     judge_after: float
+    undecided_after: float
 
     @property
     def method(self) -> str:
@@ -499,9 +511,21 @@ class _Motion:
         return (left <= share) & (d1 <= share)
 
 
-def _slowing(motion: _Motion, active: np.ndarray, v: np.ndarray, rates: np.ndarray, judge_after: float) -> np.ndarray:
-    """The remaining-motion test (module docstring) on the batch's rows: from ``judge_after`` on, the
-    forces' path says they are within SETTLE_SHARE of their limit, and the speeds now of the
+def _judging_times(d: Design, how: Integration, v: np.ndarray, t: float) -> np.ndarray:
+    """From when each of the batch's rows (states v) is judged: ``how.undecided_after`` for a
+    circuit whose slip margin is now within UNDECIDED_MARGIN of 0, ``how.judge_after`` else."""
+    times = np.full(len(v), how.judge_after)
+    if how.judge_after <= t < how.undecided_after:
+        margin = _slip_margin(d.grasp, d.forces(v[:, : 3 * d.problem.m]))
+        times[np.abs(margin) < UNDECIDED_MARGIN] = how.undecided_after
+    return times
+
+
+def _slowing(
+    motion: _Motion, active: np.ndarray, v: np.ndarray, rates: np.ndarray, judge_after: np.ndarray
+) -> np.ndarray:
+    """The remaining-motion test (module docstring) on the batch's rows: from each one's
+    ``judge_after`` on, the forces' path says they are within SETTLE_SHARE of their limit, and the speeds now of the
     forces |dx/dtau| and of the equilibrium multipliers |dz/dtau|, over one more window, are each
     at most SETTLE_SHARE of their size (in the network's units, as for the rate test). z
     integrates the equilibrium error G x + f_ext: while it moves the object is not balanced and
@@ -514,14 +538,14 @@ def _slowing(motion: _Motion, active: np.ndarray, v: np.ndarray, rates: np.ndarr
     tens of thousands of RC, until one reaches 0; the forces then move a little (measured: 3e-5 of
     their size on pyramid:20 real grasp #3, 1.5e-3 on one paper pyramid:6 circuit)."""
     t = motion.times[-1]
-    if t < judge_after:
+    if t < judge_after.min():
         return np.zeros(len(active), dtype=bool)
     x, z = slice(0, motion.n_x), slice(v.shape[1] - 6, v.shape[1])
 
     def still(part: slice) -> np.ndarray:
         return np.linalg.norm(rates[:, part], axis=1) * WINDOW * t <= SETTLE_SHARE * np.linalg.norm(v[:, part], axis=1)
 
-    return still(x) & still(z) & motion.settled(active)
+    return still(x) & still(z) & motion.settled(active) & (t >= judge_after)
 
 
 class _Batch:
@@ -622,7 +646,7 @@ def _integrate(d: Design, parts: Parts, how: Integration, progress=None) -> Batc
         v, active = batch.v, batch.active
         runaway = ~np.all(np.abs(v) <= how.bound, axis=1) & ~finished[active]
         speed = np.linalg.norm(batch.rates, axis=1)  # |du/dtau|
-        slowing = _slowing(motion, active, v, batch.rates, how.judge_after)
+        slowing = _slowing(motion, active, v, batch.rates, _judging_times(d, how, v, t))
         now = ~finished[active] & ~runaway & ((speed <= how.settle_tol * p.force_scale) | slowing)
         settle_time[active[now]] = t
         settled[active[now]] = True
@@ -664,7 +688,7 @@ def monte_carlo(
     start = clock.perf_counter()
     p = d.problem
     parts = sample_parts(d, tol, int(samples), np.random.default_rng(seed), resistors_in)
-    how = _integration(d, settle_tol, max_time, MONTE_CARLO_JUDGE_AFTER)
+    how = _integration(d, settle_tol, max_time, MONTE_CARLO_JUDGE_AFTER, JUDGE_AFTER)
     run = _integrate(d, parts, how, progress)
     u, settled, diverged = run.u, run.settled, run.ran_away
     x = d.forces(u[:, : 3 * p.m])  # newtons, whichever network the circuit builds
