@@ -43,12 +43,13 @@ def test_real_part_netlist_settles_at_the_optimum(grasp):
     d = design(grasp, Scaling(friction_margin=0.1))  # no other flags: every value chosen for the grasp
     assert d.network_name == ("paper" if grasp.friction.name == "paraboloid" else "improved")
     text = netlist(d, "opamp")
-    assert "opamp vos=" in text and "ad633" in text.lower() and "D1N4148" in text
+    assert "opamp vos=" in text and "ad633" in text.lower() and "DBAS116" in text
     comparison = against_optimum(d, run(d, text))
     # the real parts' own error (diode leakage, finite gain) is far inside the Monte Carlo's budget
     # (a few per cent); a pyramid:20 grasp has the leakage of 20 clamp diodes per contact (measured:
-    # 1.4e-6 to 2.1e-5 for these paraboloids, 2.8e-7 to 4.2e-4 for the pyramids)
-    assert comparison.force_error < (2e-4 if grasp.friction.name == "paraboloid" else 5e-3), comparison.text()
+    # 6.7e-7 to 2.9e-6 for these paraboloids, 4.8e-7 to 9.5e-6 for the pyramids; with 1N4148s, whose
+    # model leaks 2.5 nA, the pyramids' were up to 4.2e-4)
+    assert comparison.force_error < (2e-5 if grasp.friction.name == "paraboloid" else 1e-4), comparison.text()
     assert comparison.settled and comparison.settle_seconds > 0, comparison.text()  # within 80 % of the run
 
 
@@ -147,10 +148,26 @@ def test_kicad_netlist_has_every_part_and_connects_every_pin_once(tmp_path):
     nodes = [node for line in pins for node in line.split("(node ")[1:]]
     assert len(nodes) == len(set(nodes))  # no pin on two nets
     assert 2 * len(d.resistors) <= len(nodes)
+    nets = {line.split('(name "')[1].split('"')[0]: line for line in pins}
+    for k in range(1, d.problem.n_g + 1):  # BAS116 SOT-23: anode 1 at v, cathode 3 at the op-amp
+        assert f'(node (ref "D{k}") (pin "1"))' in nets[f"v{k}"] and f'(node (ref "D{k}") (pin "3"))' in nets[f"oc{k}"]
+        assert f'(ref "CD{k}")' in nets[f"v{k}"] and f'(ref "CD{k}")' in nets[f"oc{k}"]
 
 
 # --- causes of the failures found by scripts/hardware_sweep.py on real_grasps(50, seed=12) -------
 SWEEP_GRASPS = real_grasps(11, seed=12)  # the sweep's first grasps (the same generator and seed)
+
+
+def test_millivolt_signals_rest_at_the_optimum_with_low_leakage_clamps():
+    # pyramid:20 real grasp #4 (m = 7, 140 clamps, x nodes at most 11 mV): 1N4148W diodes (2.5 nA)
+    # held its 113 inactive multipliers at -11 uV and the forces 2.07e-2 from the optimum; BAS116s
+    # alone (2 pF) let the nearly-off clamps' op-amps relax between their rails, and 600 RC took
+    # minutes of ngspice; with 10 pF across each diode it rests 1.5e-4 away in about 10 s
+    d = design(real_grasps(5, seed=12, friction="pyramid:20")[4], Scaling(friction_margin=0.1))
+    text = netlist(d, "opamp")
+    assert text.count(" DBAS116\n") == text.count("\nCD") == d.problem.n_g == 140
+    comparison = against_optimum(d, run(d, text))
+    assert comparison.force_error < 1e-3, comparison.text()
 
 
 def test_automatic_volts_per_newton_is_lowered_until_every_node_fits():

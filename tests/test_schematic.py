@@ -74,5 +74,5 @@ def test_every_stage_is_drawn_with_its_parts_and_values(tmp_path):
     r0 = _si(d.r0, "ohm")
     assert all(r0 in t and "OPA4192" in t for t in texts.values())
     assert _si(d.capacitor, "F") in texts["stage_integrator"]
-    assert "1N4148W" in texts["stage_clamp"] and "Rs" in texts["stage_clamp"]
+    assert "BAS116" in texts["stage_clamp"] and "Rs" in texts["stage_clamp"]
     assert "AD633JRZ" in texts["stage_multiplier"]

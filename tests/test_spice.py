@@ -41,9 +41,6 @@ def generated_grasp(seed, m, friction):
     return problem.with_wrench(-problem.G @ np.concatenate(forces))
 
 
-DIODE_LEAKAGE = 5e-4  # relative force error from the 1N4148s' reverse current (measured: 3.2e-4)
-
-
 def test_behavioural_paper_example_settles_to_the_optimum():
     p = paper_example()
     result = simulate_spice(design(p))
@@ -116,12 +113,16 @@ def test_opamp_form_error_matches_the_finite_gain_model(gain, rounded):
     p = paper_example()
     d = design(p)
     x_star = reference_solve(p).x
-    spice_x = simulate_spice(d, "opamp", parts=nominal_parts(d, rounded=rounded, opamp_gain=gain)).final[:9]
-    model_x = predicted_equilibrium(d, nominal_parts(d, rounded=rounded, opamp_gain=gain))[:9]
+    parts = nominal_parts(d, rounded=rounded, opamp_gain=gain)
+    # the clamps' own finite gain (v within (v + Vd) / A of gn) is not in the model: at A = 1e4 it
+    # is 0.18 of the prediction; at a real OPA4192's A >= 1e6 it is below 1 uV, 1/25 of its offset
+    parts.opamp_gain = np.r_[np.full(d.opamp_count - p.n_g, gain), np.full(p.n_g, 1e8)]
+    spice_x = simulate_spice(d, "opamp", parts=parts).final[:9]
+    model_x = predicted_equilibrium(d, parts)[:9]
     predicted = np.linalg.norm(model_x - x_star)
     assert predicted > 10 / gain * 0.1  # finite gain does cost accuracy, of order 1/A
-    # within 10 % of the prediction, plus the real diodes' leakage, which nominal parts leave out (docs/hardware.md)
-    assert np.linalg.norm(spice_x - model_x) <= 0.1 * predicted + DIODE_LEAKAGE * np.linalg.norm(x_star)
+    # within 1 % of the prediction: the diodes' 3 pA leakage, which nominal parts leave out, is far below it
+    assert np.linalg.norm(spice_x - model_x) <= 0.01 * predicted
 
 
 def test_opamp_form_with_toleranced_resistors_matches_the_tolerance_model():
@@ -138,7 +139,7 @@ def test_opamp_form_with_toleranced_resistors_matches_the_tolerance_model():
     model_x = predicted_equilibrium(d, one)[:9]
     x_star = reference_solve(p).x
     assert np.linalg.norm(model_x - x_star) > 1e-3  # the resistors matter
-    assert np.linalg.norm(spice_x - model_x) <= 0.2 * np.linalg.norm(model_x - x_star)  # the diodes' leakage
+    assert np.linalg.norm(spice_x - model_x) <= 0.2 * np.linalg.norm(model_x - x_star)  # the clamps' finite gain
 
 
 def test_ngspice_failure_quotes_the_explaining_log_line():

@@ -1141,6 +1141,18 @@ def bill_of_materials(d: Design) -> list[BomLine]:
             )
         )
     lines.append(BomLine("diode", catalogue.DIODE.part, "", "-", n_g, "1 per y clamp", catalogue.DIODE.maker))
+    clamp_c = catalogue.CLAMP_CAPACITOR
+    lines.append(
+        BomLine(
+            "capacitor",
+            clamp_c.part,
+            _si(catalogue.CLAMP_CAPACITANCE, "F"),
+            "5%",
+            n_g,
+            "1 across each clamp diode",
+            clamp_c.maker,
+        )
+    )
     n_sources = 6 + int(np.count_nonzero(p.q))
     lines += [
         BomLine(

@@ -3,7 +3,7 @@ Pcbnew's "Update PCB from netlist" / "Import netlist" reads), written here witho
 
 Parts and nets are those of the ngspice ``opamp`` form (``circuit.hardware.spice``): every
 resistor and integrator capacitor, the OPA4192 stages packed four to a package (SOIC-14), the
-clamps' diodes, the paraboloid's AD633s (SOIC-8), decoupling on every package. The load
+clamps' diodes with their capacitors, the paraboloid's AD633s (SOIC-8), decoupling on every package. The load
 inputs f<r>, q<j> (DAC outputs), the forces x<j> (ADC inputs) and the processors' outputs gn<k>,
 p<j> are nets ending at connectors J1.. , where the DAC/ADC and the processor sheet attach.
 """
@@ -11,7 +11,7 @@ p<j> are nets ending at connectors J1.. , where the DAC/ADC and the processor sh
 from __future__ import annotations
 
 from circuit.hardware.components import Design, far_end, state_nodes
-from circuit.hardware.parts import AD633, DIODE, OPA4192, resistor_part
+from circuit.hardware.parts import AD633, CLAMP_CAPACITOR, DIODE, OPA4192, resistor_part
 
 # OPA4192 SOIC-14: (out, in-, in+) of units A-D, V+ on 4, V- on 11.
 QUAD_PINS = (("1", "2", "3"), ("7", "6", "5"), ("8", "9", "10"), ("14", "13", "12"))
@@ -76,9 +76,13 @@ def kicad_netlist(d: Design) -> str:
             connect("GND", cref, "2")
     for k in range(d.problem.n_g):  # the clamp's diode: anode at v, cathode at its op-amp's output
         ref = f"D{k + 1}"
-        comps.append(_component(ref, "1N4148W", "Diode_SMD:D_SOD-123", DIODE.part))
-        connect(f"oc{k + 1}", ref, "1")  # KiCad diodes: pin 1 is the cathode
-        connect(f"v{k + 1}", ref, "2")
+        comps.append(_component(ref, "BAS116", "Package_TO_SOT_SMD:SOT-23", DIODE.part))
+        connect(f"v{k + 1}", ref, "1")  # BAS116 SOT-23: 1 anode, 3 cathode, 2 not connected
+        connect(f"oc{k + 1}", ref, "3")
+        cref = f"CD{k + 1}"  # and the capacitor across it
+        comps.append(_component(cref, "10p", "Capacitor_SMD:C_0603_1608Metric", CLAMP_CAPACITOR.part))
+        connect(f"v{k + 1}", cref, "1")
+        connect(f"oc{k + 1}", cref, "2")
     if d.problem.friction.name == "paraboloid":
         for i in range(d.problem.m):
             x1, x2, y = f"x{3 * i + 1}", f"x{3 * i + 2}", f"y{i + 1}"

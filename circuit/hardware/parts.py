@@ -75,7 +75,9 @@ AD633 = Multiplier(
     output_swing=11.0,
     supply_current=6e-3,
 )
-DIODE = Part("1N4148W-7-F", "Diodes Inc.", "small-signal switching diode, 75 V, 4 ns (the y clamps)")
+# Low leakage (3 pA typ, 5 nA max at 75 V, 25 C), so an inactive clamp node stays at 0 even when the
+# node signals are millivolts; its 0.8 us recovery is far below the circuit's RC (BAS116, Nexperia).
+DIODE = Part("BAS116,215", "Nexperia", "low-leakage diode, 75 V, 3 pA typ, SOT-23 (the y clamps)")
 # 16-bit, 4 channels, +-10 V outputs (AD5764BSUZ); two give the 6 load channels and a q.
 DAC = Part("AD5764BSUZ", "Analog Devices", "quad 16-bit bipolar +-10 V DAC, SPI")
 DAC_CHANNELS = 4
@@ -88,10 +90,17 @@ BULK = Part("GRM31CR61E106KA12L", "Murata", "10 uF 25 V X5R 1206, per rail at th
 # TRACO TMR family, 24 V in, +-15 V out, isolated: (part, current per rail in A), smallest first.
 SUPPLIES = (("TMR 3-2423", 0.100), ("TMR 6-2423", 0.200), ("TMR 10-2423", 0.333))
 SUPPLY_MAKER = "TRACO"
-# The clamp diode's reverse current below breakdown: its SPICE model's saturation current (the
-# datasheet allows up to 25 nA at 20 V, 25 C, and it doubles about every 10 C).
-DIODE_REVERSE_CURRENT = 2.5e-9
-DIODE_MODEL = f"D1N4148 D(Is={DIODE_REVERSE_CURRENT:g} Rs=0.6 N=1.75 Cjo=4p M=0.33 Vj=0.75 tt=5n Bv=75 Ibv=5u)"
+# The clamp diode's reverse current below breakdown: the datasheet's typical 3 pA, its SPICE model's
+# saturation current (the limit is 5 nA, and it doubles about every 10 C). N and Rs keep the model's
+# forward voltage within the datasheet's maxima (0.9 V at 1 mA to 1.25 V at 150 mA); tt gives its
+# 0.8 us recovery, Cjo its 2 pF.
+DIODE_REVERSE_CURRENT = 3e-12
+# Across each clamp diode: it closes the clamp op-amp's loop at high frequency while its diode
+# is nearly off (a constraint with g and y both near 0), where the diode's own 2 pF let the
+# op-amp relax between its rails (docs/hardware.md section 3).
+CLAMP_CAPACITOR = Part("GRM1885C1H100JA01D", "Murata", "10 pF 50 V C0G 0603, across each clamp diode")
+CLAMP_CAPACITANCE = 10e-12
+DIODE_MODEL = f"DBAS116 D(Is={DIODE_REVERSE_CURRENT:g} Rs=0.5 N=1.75 Cjo=2p M=0.33 Vj=0.75 tt=1.1u Bv=85 Ibv=100u)"
 SUPPLY_VOLTS = 15.0
 
 

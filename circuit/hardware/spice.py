@@ -34,15 +34,15 @@ import numpy as np
 
 from circuit.friction import Cone, Paraboloid, Pyramid
 from circuit.hardware.components import Design, Parts, far_end, integrator_inputs, nominal_parts, state_nodes
-from circuit.hardware.parts import AD633, DIODE_MODEL, OPA4192, SUPPLY_VOLTS, OpAmp
+from circuit.hardware.parts import AD633, CLAMP_CAPACITANCE, DIODE_MODEL, OPA4192, SUPPLY_VOLTS, OpAmp
 from circuit.problem import PAPER_ANGULAR_RATE, PAPER_CENTRIPETAL_FORCE, PAPER_GRAVITY, PAPER_MASS, ProblemError
 
 FORMS = ("behavioural", "opamp")
 DEFAULT_SETTLE = 600.0  # time constants: the paper's example is within 1e-9 of its optimum by then
 # Tolerances tight enough that the settled node voltages carry ~1e-9 relative error.
 # The real-part form has nanosecond modes (the op-amps' poles): Gear with ordinary tolerances.
-# abstol 10 pA: reltol of the signal currents (1 V / R0 is 20 uA), 1/250 of a clamp diode's
-# leakage; a tighter abstol made the small currents of the diodes' charges set ngspice's steps.
+# abstol 10 pA: reltol of the signal currents (1 V / R0 is 20 uA); a tighter abstol made the small
+# currents of the diodes' charges set ngspice's steps.
 PART_OPTIONS = ".options reltol=1e-6 abstol=1e-11 vntol=1e-9 method=gear itl4=100"
 TIGHT_OPTIONS = ".options reltol=1e-9 abstol=1e-15 vntol=1e-12 chgtol=1e-20 method=gear maxord=2 itl4=100"
 
@@ -319,12 +319,15 @@ def _opamp_core(d: Design, nodes, parts: Parts) -> list[str]:
         lines.append(f"C{node} n_{node} {node} {_num(capacitors[s])} IC=0")
     for i, node in enumerate(d.inverted):
         lines.append(f"Xinv_{node} 0 ni_{node} {node[0]}n{node[1:]} opamp vos={_num(off_inv[i])} aol={aol[n_s + i]}")
-    lines.append("* y clamps: v = min(gn, k Y), the follower of gn pulls v down through D when k Y is above gn")
+    lines.append(
+        "* y clamps: v = min(gn, k Y), the follower of gn pulls v down through D when k Y is above gn; CD across D"
+    )
     for k in range(n_g):
         lines.append(
             f"Xclamp{k + 1} gn{k + 1} v{k + 1} oc{k + 1} opamp vos={_num(off_clamp[k])} aol={aol[n_s + n_i + k]}"
         )
-        lines.append(f"D{k + 1} v{k + 1} oc{k + 1} D1N4148")
+        lines.append(f"D{k + 1} v{k + 1} oc{k + 1} DBAS116")
+        lines.append(f"CD{k + 1} v{k + 1} oc{k + 1} {_num(CLAMP_CAPACITANCE)}")
     return lines
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from circuit.hardware.components import Design, _si, clamp_resistor, processor_scales
-from circuit.hardware.parts import AD633, DIODE, OPA4192
+from circuit.hardware.parts import AD633, CLAMP_CAPACITANCE, DIODE, OPA4192
 
 STAGES = ("integrator", "inverter", "clamp", "multiplier", "summer")
 
@@ -79,16 +79,21 @@ def draw_stage(design: Design, stage: str):
 
 
 def _draw_clamp(d, elm, op, design: Design) -> None:
-    """The y clamp: + input gn = -b g, - input and the diode's anode at v, cathode at the output;
-    Rs from Y and int_y's R0 meet at v."""
+    """The y clamp: + input gn = -b g, - input and the diode's anode at v, cathode at the output,
+    the capacitor across the diode; Rs from Y and int_y's R0 meet at v."""
     d.add(elm.Line().left(0.75).at(op.in2))
     d.add(elm.Dot(open=True).label("gn = -b g", loc="left"))
     d.add(elm.Line().left(0.3).at(op.in1))
     d.add(elm.Line().up(1.5))
     clamp_node = d.here
-    d.add(elm.Diode().right().tox(op.out).label(f"D {DIODE.part[:7]}"))
+    diode = d.add(elm.Diode().right().tox(op.out).label(f"D {DIODE.part.split(',')[0]}", loc="bottom"))
     d.add(elm.Line().toy(op.out))
-    d.add(elm.Line().up(1.5).at(clamp_node))
+    d.add(elm.Line().up(1.25).at(clamp_node))
+    d.add(elm.Dot())
+    across = d.here
+    d.add(elm.Capacitor().right().tox(op.out).label(f"CD {_si(CLAMP_CAPACITANCE, 'F')} C0G", loc="bottom"))
+    d.add(elm.Line().toy(diode.end))
+    d.add(elm.Line().up(1.25).at(across))
     d.add(elm.Dot().label("v = min(gn, k Y)", loc="top", ofst=0.45))
     top = d.here
     d.add(elm.Resistor().left().label(f"Rs {_si(clamp_resistor(design), 'ohm')}", loc="bottom"))
