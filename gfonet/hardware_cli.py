@@ -177,7 +177,9 @@ def cmd_netlist(args):
 # the Python model of the same circuit (its parts as in the netlist), at least DEFAULT_SETTLE and
 # at most the model's own longest run; a circuit the model does not see settle runs LONGEST_RUN.
 PREDICTION_MARGIN = 1.5
-LONGEST_RUN = 4000.0  # time constants: netlist --run lengthens a shorter run that has not settled up to this
+# time constants: netlist --run lengthens a shorter run that has not settled up to this (4000 left
+# pyramid:20 real grasp #26 unsettled: its model settles in 1290 RC, its ngspice circuit at 3900)
+LONGEST_RUN = 16000.0
 SPICE_TIMEOUT = 120.0  # s of ngspice for the default run of 600 time constants, at least
 SPICE_SECONDS_PER_STATE = 2.0  # ... and per integrator (measured: 80 s of CPU for 190 integrators)
 

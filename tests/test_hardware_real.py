@@ -170,6 +170,17 @@ def test_millivolt_signals_rest_at_the_optimum_with_low_leakage_clamps():
     assert comparison.force_error < 1e-3, comparison.text()
 
 
+def test_netlist_run_lengthens_a_run_past_where_the_model_predicted_rest(tmp_path, capsys):
+    # pyramid:20 real grasp #26: the Python model settles in 1290 RC, the ngspice circuit, a
+    # multiplier drifting until its clamp switches, at about 3900 RC; runs of 1935 and (capped)
+    # 4000 RC ended "not settled", the 7740 RC rerun rests 1.04e-5 from the optimum
+    path = tmp_path / "grasp.json"
+    real_grasps(27, seed=12, friction="pyramid:20")[26].save(path)
+    code = main(["netlist", str(path), "--form", "opamp", "--run"])
+    out = capsys.readouterr().out
+    assert code == 0 and "ngspice again for 7740 time constants" in out, out[-600:]
+
+
 def test_automatic_volts_per_newton_is_lowered_until_every_node_fits():
     # m = 7, 15 N: the load envelope's estimate (forces) chose 0.2 V/N, and the paraboloid's y reached 10.4 V
     d = design(SWEEP_GRASPS[10], Scaling(friction_margin=FRICTION_MARGIN))
