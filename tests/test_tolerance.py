@@ -44,7 +44,7 @@ def test_ideal_parts_settle_at_the_reference_optimum(paper_design):
     assert result.ideal_slip_margin == pytest.approx(1 - PAPER_T / (PAPER_MU * PAPER_NORMAL["paraboloid"]), rel=1e-6)
 
 
-def test_batch_equals_each_circuitalone(paper_design):
+def test_batch_equals_each_circuit_alone(paper_design):
     d = paper_design
     tol = Tolerances(resistor=0.02, capacitor=0.1, opamp_gain_min=1e4, opamp_gain_max=1e5)
     parts = sample_parts(d, tol, 3, np.random.default_rng(4))

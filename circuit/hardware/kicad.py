@@ -11,7 +11,7 @@ p<j> are nets ending at connectors J1.. , where the DAC/ADC and the processor sh
 from __future__ import annotations
 
 from circuit.hardware.components import Design, far_end, state_nodes
-from circuit.hardware.parts import AD633, CLAMP_CAPACITOR, DIODE, OPA4192, resistor_part
+from circuit.hardware.parts import AD633, CLAMP_CAPACITANCE, CLAMP_CAPACITOR, DIODE, OPA4192, resistor_part
 
 # OPA4192 SOIC-14: (out, in-, in+) of units A-D, V+ on 4, V- on 11.
 QUAD_PINS = (("1", "2", "3"), ("7", "6", "5"), ("8", "9", "10"), ("14", "13", "12"))
@@ -80,7 +80,9 @@ def kicad_netlist(d: Design) -> str:
         connect(f"v{k + 1}", ref, "1")  # BAS116 SOT-23: 1 anode, 3 cathode, 2 not connected
         connect(f"oc{k + 1}", ref, "3")
         cref = f"CD{k + 1}"  # and the capacitor across it
-        comps.append(_component(cref, "10p", "Capacitor_SMD:C_0603_1608Metric", CLAMP_CAPACITOR.part))
+        comps.append(
+            _component(cref, f"{CLAMP_CAPACITANCE * 1e12:g}p", "Capacitor_SMD:C_0603_1608Metric", CLAMP_CAPACITOR.part)
+        )
         connect(f"v{k + 1}", cref, "1")
         connect(f"oc{k + 1}", cref, "2")
     if d.problem.friction.name == "paraboloid":

@@ -511,21 +511,20 @@ class _Motion:
         return (left <= share) & (d1 <= share)
 
 
-def _judging_times(d: Design, how: Integration, v: np.ndarray, t: float) -> np.ndarray:
-    """From when each of the batch's rows (states v) is judged: ``how.undecided_after`` for a
-    circuit whose slip margin is now within UNDECIDED_MARGIN of 0, ``how.judge_after`` else."""
-    times = np.full(len(v), how.judge_after)
+def _judged(d: Design, how: Integration, v: np.ndarray, t: float) -> np.ndarray:
+    """Which of the batch's rows (states v) have their remaining motion judged at time t: from
+    ``how.judge_after`` on, but from ``how.undecided_after`` on for a circuit whose slip margin is
+    now within UNDECIDED_MARGIN of 0."""
+    judged = np.full(len(v), t >= how.judge_after)
     if how.judge_after <= t < how.undecided_after:
         margin = _slip_margin(d.grasp, d.forces(v[:, : 3 * d.problem.m]))
-        times[np.abs(margin) < UNDECIDED_MARGIN] = how.undecided_after
-    return times
+        judged &= np.abs(margin) >= UNDECIDED_MARGIN
+    return judged
 
 
-def _slowing(
-    motion: _Motion, active: np.ndarray, v: np.ndarray, rates: np.ndarray, judge_after: np.ndarray
-) -> np.ndarray:
-    """The remaining-motion test (module docstring) on the batch's rows: from each one's
-    ``judge_after`` on, the forces' path says they are within SETTLE_SHARE of their limit, and the speeds now of the
+def _slowing(motion: _Motion, active: np.ndarray, v: np.ndarray, rates: np.ndarray, judged: np.ndarray) -> np.ndarray:
+    """The remaining-motion test (module docstring) on the batch's rows that are ``judged`` now
+    (``_judged``): the forces' path says they are within SETTLE_SHARE of their limit, and the speeds now of the
     forces |dx/dtau| and of the equilibrium multipliers |dz/dtau|, over one more window, are each
     at most SETTLE_SHARE of their size (in the network's units, as for the rate test). z
     integrates the equilibrium error G x + f_ext: while it moves the object is not balanced and
@@ -537,15 +536,15 @@ def _slowing(
     vertex) the offsets drift them along directions that leave the forces as they are, for up to
     tens of thousands of RC, until one reaches 0; the forces then move a little (measured: 3e-5 of
     their size on pyramid:20 real grasp #3, 1.5e-3 on one paper pyramid:6 circuit)."""
+    if not judged.any():
+        return judged
     t = motion.times[-1]
-    if t < judge_after.min():
-        return np.zeros(len(active), dtype=bool)
     x, z = slice(0, motion.n_x), slice(v.shape[1] - 6, v.shape[1])
 
     def still(part: slice) -> np.ndarray:
         return np.linalg.norm(rates[:, part], axis=1) * WINDOW * t <= SETTLE_SHARE * np.linalg.norm(v[:, part], axis=1)
 
-    return still(x) & still(z) & motion.settled(active) & (t >= judge_after)
+    return still(x) & still(z) & motion.settled(active) & judged
 
 
 class _Batch:
@@ -646,7 +645,7 @@ def _integrate(d: Design, parts: Parts, how: Integration, progress=None) -> Batc
         v, active = batch.v, batch.active
         runaway = ~np.all(np.abs(v) <= how.bound, axis=1) & ~finished[active]
         speed = np.linalg.norm(batch.rates, axis=1)  # |du/dtau|
-        slowing = _slowing(motion, active, v, batch.rates, _judging_times(d, how, v, t))
+        slowing = _slowing(motion, active, v, batch.rates, _judged(d, how, v, t))
         now = ~finished[active] & ~runaway & ((speed <= how.settle_tol * p.force_scale) | slowing)
         settle_time[active[now]] = t
         settled[active[now]] = True
