@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from support import alone, built_circuit_at_rest
 
+from circuit.friction import Cone
 from circuit.hardware import components, tolerance
 from circuit.hardware.components import (
     DROP_RATIO,
@@ -217,13 +218,16 @@ def test_ideal_parts_of_a_stiff_network_come_to_rest_at_the_optimum():
     assert result.equilibrium_residual.max() <= SETTLE_SHARE
 
 
-def test_circuits_stiff_near_rest_switch_to_rosenbrock_and_follow_radau():
-    # cone real grasp #43 (m = 4, the paper's weights, 5 % margin): the ideal network's cap is
+def test_circuits_stiff_near_rest_switch_to_rosenbrock_and_follow_radau(monkeypatch):
+    # cone real grasp #43 (m = 4, the paper's weights, 5 % margin), its smoothing capped at 2 % of
+    # the force scale (with the design's 10 % every circuit takes Rosenbrock's steps from the
+    # start, so nothing would switch): the ideal network's cap is
     # 0.69 RC, but near rest some circuits' own caps fall to the 2e-3 RC floor, where the explicit
     # pair jittered (none of 20 Monte Carlo circuits settled in 20,000 RC, 730 s of CPU; with the
     # switch all 20 settle, at a median 3025 RC). Circuit 0 here switches to Rosenbrock's steps, circuit 1
     # keeps the explicit pair; at 4000 RC both are where scipy's Radau has them (measured: 2.3e-10
     # and 3.1e-6 of the forces' size)
+    monkeypatch.setattr(components, "SMOOTHING_CAP", 0.02)
     d = design(real_grasps(50, seed=12, friction="cone")[43], Scaling(friction_margin=FRICTION_MARGIN))
     parts = sample_parts(d, Tolerances(), 2, np.random.default_rng(0))
     how = tolerance._integration(d, 0.0, 4000.0, math.inf)
@@ -339,3 +343,29 @@ def test_netlist_run_lasts_as_long_as_the_python_model_of_its_circuit_needs(tmp_
     assert f"settles in {settle_time[0]:.0f} RC; ngspice runs {1.5 * np.ceil(settle_time[0]):g} RC" in out, out
     transient = next(line for line in (tmp_path / "run.cir").read_text().splitlines() if line.startswith(".tran"))
     assert float(transient.split()[2]) == pytest.approx(1.5 * np.ceil(settle_time[0]) / d.scaling.lam, rel=1e-6)
+
+
+def test_a_cone_whose_offsets_stand_for_more_than_the_idle_share_is_widened_to_them_and_holds():
+    # cone real grasp #19 (m = 4): its g processors' offsets stand for 0.57 N, 3.9 % of its force
+    # scale. Capped at 2 %, the smoothing left an active contact near the cone's tip slipping in
+    # 12 % of the circuits; widened to the offset, every settled circuit of 100 holds
+    d = design(real_grasps(20, seed=12, friction="cone")[19], Scaling(friction_margin=FRICTION_MARGIN))
+    assert components.smoothing_newtons(d) > components.IDLE_SHARE * d.grasp.force_scale
+    assert any("the largest offset of a g processor" in note for note in d.notes)
+    result = monte_carlo(d, Tolerances(), samples=100, seed=1)
+    assert result.settled_share >= 0.99
+    assert result.summary()["holding_share"] >= 0.99
+
+
+def test_the_cone_smoothing_leaves_the_grasp_room_to_hold_its_load():
+    # cone real grasp #38 (m = 5): its offsets (0.5 N, 3.1 % of its force scale) would need a
+    # smoothing with which the grasp barely holds its load (it holds up to 3.2 %), so the design
+    # narrows it until the grasp would hold with ROOM times it
+    grasp = real_grasps(39, seed=12, friction="cone")[38]
+    d = design(grasp, Scaling(friction_margin=FRICTION_MARGIN))
+    share = components.smoothing_newtons(d) / d.grasp.force_scale
+    assert any("keeps room to hold its load" in note for note in d.notes)
+    margin = d.scaling.friction_margin
+    assert components.holdable(components.circuit_problem_of(grasp, margin, Cone(components.ROOM * share)))
+    wider = Cone(components.ROOM * share / components.SHRINK)  # the step before
+    assert not components.holdable(components.circuit_problem_of(grasp, margin, wider))

@@ -519,17 +519,22 @@ def design(
 
 
 def _smoothing_note(d: Design, wider: Cone) -> str:
-    eps = wider.smoothing * d.grasp.force_scale
-    if wider.smoothing >= IDLE_SHARE:
-        why = (
-            f"{IDLE_SHARE:.0%} of the force scale: the g processors' offset stands for more "
-            f"({offset_newtons(d):.3g} N), so an idle contact may slip"
-        )
-    else:
+    eps, offset = smoothing_newtons(d), offset_newtons(d)
+    if eps >= offset * (1 - SMOOTHING_SLACK):
         why = (
             "the largest offset of a g processor (multiplier and clamp) in force units, so that an idle "
             "contact's force stays inside Coulomb's cone"
         )
+    else:
+        if wider.smoothing >= SMOOTHING_CAP * (1 - 1e-9):
+            cause = f"{SMOOTHING_CAP:.0%} of the force scale"
+        elif not holdable(
+            circuit_problem_of(d.grasp, d.scaling.friction_margin, Cone(ROOM * wider.smoothing / SHRINK))
+        ):
+            cause = "the widest with which the grasp keeps room to hold its load"
+        else:
+            cause = "the widest the design reached (its volts per newton change with it)"
+        why = f"{cause}: the g processors' offset stands for more ({offset:.3g} N), so an idle contact may slip"
     return f"cone smoothing: eps = {eps:.3g} N, {why}; every contact presses with at least 2 eps / mu"
 
 
@@ -553,10 +558,16 @@ def _railed_design(problem, scaling: Scaling, series: str, strict: bool, network
 
 
 IDLE_SMOOTHING_TRIES = 3  # the widened smoothing can change the volts per unit it depends on: check again
-# A contact with less force than this share of the force scale carries nothing (idle). The cone's
-# smoothing is widened up to it and no further: a design whose g offsets stand for more (a volt
-# standing for far more force than the grasp needs) would move every loaded contact by more.
+SMOOTHING_SLACK = 0.01  # a smoothing this near the offsets covers them (the last widening moved the unit a little)
+# A contact with less force than this share of the force scale carries nothing (idle).
 IDLE_SHARE = 0.02
+# The cone's smoothing is widened up to this share of the force scale and no further: a design whose
+# g offsets stand for more (a volt standing for far more force than the grasp needs) would move
+# every loaded contact by more, and its network slows (10 %: up to 30 times, docs/hardware.md).
+SMOOTHING_CAP = 0.05
+# A widened smoothing leaves the grasp room to hold its load: it would still hold with ROOM times it
+# (real grasp #38 holds up to 3.2 % of its force scale and its offsets need 3.1 %), tried in steps of SHRINK
+ROOM, SHRINK = 1.5, 0.8
 
 
 def idle_smoothing(d: Design) -> Cone | None:
@@ -572,15 +583,30 @@ def idle_smoothing(d: Design) -> Cone | None:
     eps inside the cone, so eps = delta_max covers it. delta_max is the trimmed multiplier offset
     plus the clamp op-amp's input offset (the parts' figures, ``parts``), volts at the g node,
     i.e. delta_max / b network units, times the force each unit stands for at a contact
-    (``offset_newtons``), up to IDLE_SHARE of the force scale."""
+    (``offset_newtons``), up to SMOOTHING_CAP of the force scale.
+
+    Every contact must then press with at least 2 eps / mu, which thins the forces that hold the
+    load; eps shrinks by SHRINK until the grasp would still hold with ROOM times it, so that the
+    network keeps room to settle (a grasp that needs nearly all its friction cannot take a wide
+    smoothing)."""
     cone = d.problem.friction
     if not isinstance(cone, Cone):
         return None
-    needed = min(offset_newtons(d) / d.grasp.force_scale, IDLE_SHARE)  # shares of the force scale
-    have = cone.smoothing * d.problem.force_scale * _newtons_per_unit(d)  # newtons
-    if have >= needed * d.grasp.force_scale * (1 - 1e-9):
+    have = smoothing_newtons(d) / d.grasp.force_scale  # shares of the force scale
+    needed = min(offset_newtons(d) / d.grasp.force_scale, SMOOTHING_CAP)  # shares of the force scale
+    while needed > have and not holdable(circuit_problem_of(d.grasp, d.scaling.friction_margin, Cone(ROOM * needed))):
+        needed *= SHRINK
+    if have >= needed * (1 - 1e-9):
         return None
     return Cone(needed)
+
+
+def smoothing_newtons(d: Design) -> float:
+    """A cone design's smoothing eps in newtons (the circuit's problem has it in network units)."""
+    cone = d.problem.friction
+    if not isinstance(cone, Cone):
+        raise ProblemError(f"friction: the {cone.name} model has no smoothing (only the cone has)")
+    return cone.smoothing * d.problem.force_scale * _newtons_per_unit(d)
 
 
 def offset_newtons(d: Design) -> float:
