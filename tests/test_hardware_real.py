@@ -350,7 +350,7 @@ def test_a_cone_whose_offsets_stand_for_more_than_the_idle_share_is_widened_to_t
     # scale. Capped at 2 %, the smoothing left an active contact near the cone's tip slipping in
     # 12 % of the circuits; widened to the offset, every settled circuit of 100 holds
     d = design(real_grasps(20, seed=12, friction="cone")[19], Scaling(friction_margin=FRICTION_MARGIN))
-    assert components.smoothing_newtons(d) > components.IDLE_SHARE * d.grasp.force_scale
+    assert components.smoothing_newtons(d) > 0.02 * d.grasp.force_scale  # the cap before
     assert any("the largest offset of a g processor" in note for note in d.notes)
     result = monte_carlo(d, Tolerances(), samples=100, seed=1)
     assert result.settled_share >= 0.99

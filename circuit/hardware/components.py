@@ -510,30 +510,27 @@ def design(
     check_hardware_network(network)
     d = _railed_design(problem, scaling, series, strict, network, problem.friction)
     for _ in range(IDLE_SMOOTHING_TRIES):
-        wider = idle_smoothing(d)
-        if wider is None:
+        widening = idle_smoothing(d)
+        if widening is None:
             return d
-        d = _railed_design(problem, scaling, series, strict, network, wider)
-        d.notes.append(_smoothing_note(d, wider))
+        d = _railed_design(problem, scaling, series, strict, network, widening.cone)
+        d.notes.append(_smoothing_note(d, widening.limit))
     return d
 
 
-def _smoothing_note(d: Design, wider: Cone) -> str:
+def _smoothing_note(d: Design, limit: str) -> str:
     eps, offset = smoothing_newtons(d), offset_newtons(d)
     if eps >= offset * (1 - SMOOTHING_SLACK):
         why = (
             "the largest offset of a g processor (multiplier and clamp) in force units, so that an idle "
             "contact's force stays inside Coulomb's cone"
         )
-    else:
-        if wider.smoothing >= SMOOTHING_CAP * (1 - 1e-9):
-            cause = f"{SMOOTHING_CAP:.0%} of the force scale"
-        elif not holdable(
-            circuit_problem_of(d.grasp, d.scaling.friction_margin, Cone(ROOM * wider.smoothing / SHRINK))
-        ):
-            cause = "the widest with which the grasp keeps room to hold its load"
-        else:
-            cause = "the widest the design reached (its volts per newton change with it)"
+    else:  # what held the widening (``Widening.limit``); 'offset': the volts per newton then moved
+        cause = {
+            "offset": "the widest the design reached (its volts per newton change with it)",
+            "cap": f"{SMOOTHING_CAP:.0%} of the force scale",
+            "room": "the widest with which the grasp keeps room to hold its load",
+        }[limit]
         why = f"{cause}: the g processors' offset stands for more ({offset:.3g} N), so an idle contact may slip"
     return f"cone smoothing: eps = {eps:.3g} N, {why}; every contact presses with at least 2 eps / mu"
 
@@ -570,7 +567,16 @@ SMOOTHING_CAP = 0.05
 ROOM, SHRINK = 1.5, 0.8
 
 
-def idle_smoothing(d: Design) -> Cone | None:
+@dataclass(frozen=True)
+class Widening:
+    """A wider smoothing for a cone design and what held it: 'offset' (none: it covers the g
+    offsets), 'cap' (SMOOTHING_CAP) or 'room' (narrowed so that the grasp keeps room to hold)."""
+
+    cone: Cone
+    limit: str
+
+
+def idle_smoothing(d: Design) -> Widening | None:
     """For a cone design, the wider smoothing its g processors' offsets need, or None if its own
     is wide enough (or the model is not a cone).
 
@@ -593,12 +599,13 @@ def idle_smoothing(d: Design) -> Cone | None:
     if not isinstance(cone, Cone):
         return None
     have = smoothing_newtons(d) / d.grasp.force_scale  # shares of the force scale
-    needed = min(offset_newtons(d) / d.grasp.force_scale, SMOOTHING_CAP)  # shares of the force scale
+    offsets = offset_newtons(d) / d.grasp.force_scale  # shares of the force scale
+    needed, limit = (offsets, "offset") if offsets <= SMOOTHING_CAP else (SMOOTHING_CAP, "cap")
     while needed > have and not holdable(circuit_problem_of(d.grasp, d.scaling.friction_margin, Cone(ROOM * needed))):
-        needed *= SHRINK
+        needed, limit = needed * SHRINK, "room"
     if have >= needed * (1 - 1e-9):
         return None
-    return Cone(needed)
+    return Widening(Cone(needed), limit)
 
 
 def smoothing_newtons(d: Design) -> float:
