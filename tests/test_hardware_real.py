@@ -220,30 +220,31 @@ def test_ideal_parts_of_a_stiff_network_come_to_rest_at_the_optimum():
 
 def test_circuits_stiff_near_rest_switch_to_rosenbrock_and_follow_radau(monkeypatch):
     # cone real grasp #43 (m = 4, the paper's weights, 5 % margin), its smoothing capped at 2 % of
-    # the force scale (with the design's 10 % every circuit takes Rosenbrock's steps from the
+    # the force scale (with the design's 5 % every circuit takes Rosenbrock's steps from the
     # start, so nothing would switch): the ideal network's cap is
     # 0.69 RC, but near rest some circuits' own caps fall to the 2e-3 RC floor, where the explicit
     # pair jittered (none of 20 Monte Carlo circuits settled in 20,000 RC, 730 s of CPU; with the
-    # switch all 20 settle, at a median 3025 RC). Circuit 0 here switches to Rosenbrock's steps, circuit 1
-    # keeps the explicit pair; at 4000 RC both are where scipy's Radau has them (measured: 2.3e-10
+    # switch all 20 settle, at a median 3025 RC). Which circuits switch hangs on a step rejected
+    # near rest, so on rounding: where this test was written circuit 1 kept the explicit pair, on an AMD
+    # EPYC both switch. Either way, at 4000 RC each is where scipy's Radau has it (measured: 2.3e-10
     # and 3.1e-6 of the forces' size)
     monkeypatch.setattr(components, "SMOOTHING_CAP", 0.02)
     d = design(real_grasps(50, seed=12, friction="cone")[43], Scaling(friction_margin=FRICTION_MARGIN))
     parts = sample_parts(d, Tolerances(), 2, np.random.default_rng(0))
     how = tolerance._integration(d, 0.0, 4000.0, math.inf)
     run = tolerance._integrate(d, parts, how)
-    assert not how.implicit and run.rosenbrock.tolist() == [True, False]
+    assert not how.implicit and run.rosenbrock[0]
     n_x = 3 * d.problem.m
     for b in range(2):
         x = built_circuit_at_rest(d, alone(parts, b), 4000.0, 1e-8, 1e-10 * d.problem.force_scale, "Radau")[:n_x]
         assert np.linalg.norm(run.u[b, :n_x] - x) <= 1e-4 * np.linalg.norm(x)
     result = monte_carlo(d, Tolerances(), samples=2, seed=0, max_time=4000.0)  # the same two circuits
-    assert result.rosenbrock.tolist() == [True, False]
-    assert "; 1 circuit stiff near rest took modified Rosenbrock 2(3) steps up to 2 RC" in result.text()
-    assert result.summary()["rosenbrock_share"] == 0.5
-    # had both switched, the text would still say so (it said nothing when all circuits switched)
-    both = dataclasses.replace(result, rosenbrock=np.array([True, True]))
-    assert "; 2 circuits stiff near rest took modified Rosenbrock 2(3) steps up to 2 RC" in both.text()
+    assert result.rosenbrock.tolist() == run.rosenbrock.tolist()
+    assert result.summary()["rosenbrock_share"] == np.mean(run.rosenbrock)
+    # the text counts the circuits that switched (it said nothing when all of them had)
+    for count, circuits in ((1, "1 circuit"), (2, "2 circuits")):
+        switched = dataclasses.replace(result, rosenbrock=np.arange(2) < count)
+        assert f"; {circuits} stiff near rest took modified Rosenbrock 2(3) steps up to 2 RC" in switched.text()
 
 
 def test_a_circuit_problem_the_reference_cannot_solve_is_refused_with_the_reason(tmp_path, capsys):
