@@ -242,29 +242,34 @@ def _squeeze_margin(w: np.ndarray, mu: np.ndarray) -> np.ndarray:
     return mu * w[:, 2] - np.hypot(w[:, 0], w[:, 1])
 
 
-def _ball_vertices() -> tuple[np.ndarray, float]:
-    """32 unit vectors (an icosahedron's vertices and face centres) and the factor by which they
-    must be stretched for their convex hull to contain the unit ball (1 / its inradius)."""
+def _ball_vertices() -> tuple[np.ndarray, float, float]:
+    """32 unit vectors (an icosahedron's 12 vertices, first, and its 20 face centres) and the
+    factors by which the 32 and the 12 must be stretched for their convex hull to contain the unit
+    ball (1 / the hull's inradius)."""
     g = (1 + np.sqrt(5)) / 2
     ico = np.array([[0, a, b * g] for a in (-1, 1) for b in (-1, 1)], dtype=float)
     ico = np.vstack([ico, np.roll(ico, 1, axis=1), np.roll(ico, 2, axis=1)])
     ico /= np.linalg.norm(ico, axis=1, keepdims=True)
     faces = ico[ConvexHull(ico).simplices].sum(axis=1)
     points = np.vstack([ico, faces / np.linalg.norm(faces, axis=1, keepdims=True)])
-    inradius = float(-ConvexHull(points).equations[:, 3].max())
-    return points, 1.0 / inradius
+
+    def stretch(vertices: np.ndarray) -> float:
+        return 1.0 / float(-ConvexHull(vertices).equations[:, 3].max())
+
+    return points, stretch(points), stretch(ico)
 
 
-BALL_VERTICES, BALL_STRETCH = _ball_vertices()
+BALL_VERTICES, BALL_STRETCH, ICOSAHEDRON_STRETCH = _ball_vertices()
 
 
-def envelope_vertices(envelope: LoadEnvelope) -> np.ndarray:
+def envelope_vertices(envelope: LoadEnvelope, coarse: bool = False) -> np.ndarray:
     """The vertices (k, 6) of a polytope containing the envelope: every pair of a force vertex and
-    a torque vertex, each ball replaced by the stretched 32-vertex polytope around it (a ball of
-    radius 0 by its centre)."""
+    a torque vertex, each ball replaced by the stretched 32-vertex polytope around it (``coarse``:
+    the stretched icosahedron, 12 vertices) or, for a ball of radius 0, by its centre."""
+    vertices, factor = (BALL_VERTICES[:12], ICOSAHEDRON_STRETCH) if coarse else (BALL_VERTICES, BALL_STRETCH)
 
     def ball(radius: float) -> np.ndarray:
-        return BALL_STRETCH * radius * BALL_VERTICES if radius > 0 else np.zeros((1, 3))
+        return factor * radius * vertices if radius > 0 else np.zeros((1, 3))
 
     forces, torques = ball(envelope.max_force), ball(envelope.max_torque)
     return np.hstack([np.repeat(forces, len(torques), axis=0), np.tile(torques, (len(forces), 1))])
@@ -400,7 +405,73 @@ def _particular_maps(problem: GraspProblem) -> list[np.ndarray]:
     return maps
 
 
-def envelope_bounds(problem: GraspProblem, envelope: LoadEnvelope | None = None) -> EnvelopeBounds:
+BALANCED = 1e-6  # a solver's forces for a load miss it by at most this share of its force scale, or are not used
+
+
+def _pushed_inside(problem: GraspProblem, x: np.ndarray, w: np.ndarray) -> np.ndarray | None:
+    """A solver's forces x for the problem's load (meeting it to the solver's tolerance) made to
+    balance it exactly (the least change) and then moved along the internal force w until every
+    contact is inside its friction limit; None when x misses the load by more than BALANCED.
+    Along w a contact's g falls at least at the rate r_i: -max_j g_ij(w) for the pyramid (g is
+    linear), mu_i w_in - |w_it| for the smoothed cone (|(t + a w_t, eps)| <= |(t, eps)| + a |w_t|);
+    both positive for ``internal_force``'s w, and G w = 0 keeps the balance."""
+    miss = problem.G @ x + problem.wrench
+    if np.abs(miss).max() > BALANCED * problem.force_scale:
+        return None
+    x = x - problem.G.T @ np.linalg.solve(problem.G @ problem.G.T, miss)
+    xc, wc = x.reshape(-1, 3), w.reshape(-1, 3)
+    if isinstance(problem.friction, Pyramid):
+        rate = -problem.constraints.g(wc).max(axis=1)
+    else:
+        rate = problem.mu * wc[:, 2] - np.hypot(wc[:, 0], wc[:, 1])
+    over = np.maximum(problem.constraints.g(xc).max(axis=1), 0.0)
+    pushed = x + 2 * float(np.max(over / rate)) * w  # twice the push: rounding does not leave it on the limit
+    return pushed if np.all(problem.constraints.g(pushed.reshape(-1, 3)) <= 0) else None
+
+
+def _solved_objectives(problem: GraspProblem, margins: _Margins, loads, top: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The vertices' objectives ``top`` (from constructed feasible forces), each lowered to the
+    objective of the reference solver's forces for that vertex (``_pushed_inside``) where those
+    hold its load, the largest first, until the largest left is below one already lowered (only
+    the largest counts). A cone vertex is solved with the envelope's largest smoothing
+    (``margins.offset``), whose feasible set lies inside every envelope load's, so the convex
+    combinations still hold."""
+    from circuit.reference import approximate_forces
+
+    top = top.copy()
+    best = -np.inf
+    for v in np.argsort(-top):
+        if top[v] <= best:
+            break
+        vertex = problem.with_wrench(loads[v])
+        if margins.offset > 0:
+            vertex = vertex.with_friction(Cone(margins.offset / 2 / vertex.force_scale))
+        x = approximate_forces(vertex)
+        held = None if x is None else _pushed_inside(vertex, x, w)
+        if held is not None:
+            top[v] = min(top[v], float(0.5 * held @ problem.Q @ held + problem.q @ held))
+        best = max(best, top[v])
+    return top
+
+
+def _solved_largest(problem: GraspProblem, margins: _Margins, envelope: LoadEnvelope, w, squeeze) -> float:
+    """The largest objective over the vertices of the coarse polytope around the envelope
+    (``envelope_vertices(coarse=True)``, 144 vertices instead of 1,024), each vertex's the
+    reference solver's where it holds the load (``_solved_objectives``), else the construction's."""
+    loads = envelope_vertices(envelope, coarse=True)
+    top = np.min(
+        [
+            _Candidates(problem, margins, loads, particular, w, squeeze).value
+            for particular in _particular_maps(problem)
+        ],
+        axis=0,
+    )
+    return float(_solved_objectives(problem, margins, loads, top, w).max())
+
+
+def envelope_bounds(
+    problem: GraspProblem, envelope: LoadEnvelope | None = None, solve_vertices: bool = False
+) -> EnvelopeBounds:
     """Bounds for every load of ``envelope`` (default the problem's design envelope), without a
     solver (docs/float_model.md, "Bounds from the envelope"):
 
@@ -442,7 +513,10 @@ def envelope_bounds(problem: GraspProblem, envelope: LoadEnvelope | None = None)
         )
     eig = np.linalg.eigvalsh(problem.Q)
     lam_min, norm_q = float(eig[0]), float(np.linalg.norm(problem.q))
-    force = (norm_q + np.sqrt(norm_q**2 + 2 * lam_min * float(top.max()))) / lam_min
+    largest = float(top.max())
+    if solve_vertices:
+        largest = min(largest, _solved_largest(problem, margins, envelope, w, squeeze))
+    force = (norm_q + np.sqrt(norm_q**2 + 2 * lam_min * largest)) / lam_min
     mu = problem.mu
     if margins.paraboloid:  # |t|^2 <= mu n and |t|^2 + n^2 <= force^2
         tangential = np.sqrt((np.sqrt(mu**4 + 4 * mu**2 * force**2) - mu**2) / 2)

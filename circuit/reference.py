@@ -1,14 +1,16 @@
 """Independent reference solvers for the grasping-force problem (docs/mathematics.md section 1).
 
 Nothing here runs the network (only its KKT measure ``circuit.network.kkt_residuals`` is reused,
-for the paraboloid and the pyramid). Three entry points:
+for the paraboloid and the pyramid). Four entry points:
 
 - ``reference_solve``: Clarabel's conic interior-point method on the problem's model, then a
   Newton refinement on the KKT system of the identified active set, checked before it is kept;
 - ``general_solve``: scipy's SLSQP on the same model, the "general-purpose solver" of the paper's
   Fig. 7 (it stands in for the Matlab optimisation toolbox);
 - ``can_resist``: whether any admissible contact forces balance the wrench (a Clarabel feasibility
-  problem).
+  problem);
+- ``approximate_forces``: Clarabel's forces as they are, solved or almost (the envelope's bounds
+  push them inside the friction model themselves).
 
 Models, written here from docs/mathematics.md rather than taken from ``circuit.friction``, so that the tests
 that compare the two catch a drift:
@@ -312,6 +314,16 @@ def _infeasible_or_raise(status, what):
     if status == clarabel.SolverStatus.PrimalInfeasible:
         return True
     raise ReferenceSolverError(f"{what}: Clarabel stopped with status {status}; no reference answer")
+
+
+def approximate_forces(problem: GraspProblem) -> np.ndarray | None:
+    """Clarabel's forces (3m,) for the network's model (the smoothed cone for ``cone``), solved or
+    almost solved: they meet the constraints to its tolerance only. None when it ends otherwise."""
+    scale = problem.force_scale
+    solution = _clarabel(problem, _model(problem, smoothed_cone=True), scale, with_objective=True)
+    if solution.status not in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
+        return None
+    return scale * np.asarray(solution.x)
 
 
 def can_resist(problem: GraspProblem) -> bool:

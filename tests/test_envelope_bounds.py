@@ -15,9 +15,17 @@ import pytest
 from circuit.envelope import LoadEnvelope
 from circuit.grasps import SHAPES, real_grasp
 from circuit.network import split_state
-from circuit.preconditioning import BALL_STRETCH, BALL_VERTICES, design, envelope_bounds, internal_force
+from circuit.preconditioning import (
+    BALL_STRETCH,
+    BALL_VERTICES,
+    _pushed_inside,
+    design,
+    envelope_bounds,
+    envelope_vertices,
+    internal_force,
+)
 from circuit.problem import Contact, GraspProblem, ProblemError
-from circuit.reference import ReferenceSolverError, can_resist, reference_solve
+from circuit.reference import ReferenceSolverError, approximate_forces, can_resist, reference_solve
 
 MODELS = ("paraboloid", "cone", "pyramid:20")
 BOUND_SLACK = 1e-9  # relative: the reference's own rounding
@@ -162,12 +170,60 @@ def test_the_paraboloid_squeeze_is_at_least_as_flat_as_the_least_norm_one():
         assert flatness <= (np.hypot(other[:, 0], other[:, 1]) / np.sqrt(problem.mu)).max() / np.cos(np.pi / 16)
 
 
-def test_the_polytope_around_a_ball_contains_it():
+@pytest.mark.parametrize("coarse", [False, True])
+def test_the_polytope_around_a_ball_contains_it(coarse):
     rng = np.random.default_rng(2)
     directions = rng.normal(size=(20_000, 3))
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    directions = np.vstack([directions, np.eye(3), -np.eye(3)])
+    # ... and the icosahedron's face normals (the face centres), where its support is smallest
+    directions = np.vstack([directions, np.eye(3), -np.eye(3), BALL_VERTICES[12:]])
+    vertices = envelope_vertices(LoadEnvelope(1.0, 0.0), coarse=coarse)[:, :3]
+    assert len(vertices) == (12 if coarse else 32)
     # a polytope contains the unit ball exactly when its support function is >= 1 in every direction
-    support = (directions @ (BALL_STRETCH * BALL_VERTICES).T).max(axis=1)
+    support = (directions @ vertices.T).max(axis=1)
     assert support.min() >= 1 - 1e-12
-    assert BALL_STRETCH < 1.1  # and it is not much larger
+    assert support.min() <= 1 + 1e-9 if coarse else BALL_STRETCH < 1.1  # and it is not much larger
+
+
+@pytest.mark.parametrize("friction", ["cone", "pyramid:20"])
+def test_bounds_solved_at_the_vertices_hold_and_are_tighter(friction):
+    # the optimum's objective at each vertex of the coarse polytope (the reference's forces, pushed
+    # inside the friction limit) instead of the constructed forces': measured 0.35, 0.56 and 0.81
+    # times the constructed force bound on these grasps (3x-nominal envelopes), cone and pyramid:20
+    rng = np.random.default_rng(5)
+    checked = tighter = 0
+    for problem, constructed in _grasps(friction, 3, seed=17):
+        solved = envelope_bounds(problem, solve_vertices=True)
+        assert solved.force <= constructed.force
+        tighter += solved.force <= 0.7 * constructed.force
+        for wrench in _envelope_loads(problem.design_envelope, rng, 8):
+            try:
+                ref = reference_solve(problem.with_wrench(wrench))
+            except ReferenceSolverError:  # Clarabel short of its tolerance: no oracle for this load
+                continue
+            x = ref.x.reshape(problem.m, 3)
+            y = split_state(problem, ref.state)[1].reshape(problem.m, -1).max(axis=1)
+            assert np.linalg.norm(ref.x) <= solved.force * (1 + BOUND_SLACK)
+            assert np.all(y <= solved.multiplier * (1 + BOUND_SLACK))
+            assert np.all(np.hypot(x[:, 0], x[:, 1]) <= solved.tangential * (1 + BOUND_SLACK))
+            checked += 1
+    assert checked >= 20 and tighter >= 2
+
+
+@pytest.mark.parametrize("friction", ["cone", "pyramid:20"])
+def test_a_solvers_forces_pushed_inside_balance_the_load_within_friction(friction):
+    # forces that balance the load but stand a little outside some contact's friction limit (as a
+    # solver's may, to its tolerance): moved back along the squeeze they balance the load exactly
+    # and lie inside every contact's limit, moved by a small share of the forces (measured: 1e-8)
+    problem, _ = _grasps(friction, 1, seed=29)[0]
+    w = internal_force(problem)
+    x = approximate_forces(problem)
+    step = 1e-9 * problem.force_scale / np.linalg.norm(w)
+    while problem.constraints.g((x - step * w).reshape(-1, 3)).max() <= 0:
+        step *= 2
+    outside = x - step * w
+    pushed = _pushed_inside(problem, outside, w)
+    assert np.abs(problem.G @ pushed + problem.wrench).max() <= 1e-12 * problem.force_scale
+    assert np.all(problem.constraints.g(pushed.reshape(-1, 3)) <= 0)
+    assert np.linalg.norm(pushed - outside) <= 1e-6 * np.linalg.norm(x)
+    assert _pushed_inside(problem, x + 1e-3 * problem.force_scale, w) is None  # a load it does not balance

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from support import alone, built_circuit_at_rest
 
+from circuit import reference
 from circuit.friction import Cone
 from circuit.hardware import components, tolerance
 from circuit.hardware.components import (
@@ -26,8 +27,9 @@ from circuit.hardware.components import (
 from circuit.hardware.real_grasps import real_grasps, sphere_1kg_4_contacts
 from circuit.hardware.spice import SETTLE_SHARE, against_optimum, netlist, run
 from circuit.hardware.tolerance import IDEAL_PARTS, MAX_STEP, Tolerances, monte_carlo, run_batch, sample_parts
+from circuit.preconditioning import EquivalentProblem
 from circuit.problem import Contact, GraspProblem, ProblemError, paper_example
-from circuit.reference import reference_solve
+from circuit.reference import ReferenceSolverError, reference_solve
 from gfonet.cli import main
 
 GRASPS = [g for g in real_grasps(12, seed=3) if reference_solve(g).status == "optimal"][:3]
@@ -183,10 +185,11 @@ def test_netlist_run_lengthens_a_run_past_where_the_model_predicted_rest(tmp_pat
 
 
 def test_automatic_volts_per_newton_is_lowered_until_every_node_fits():
-    # m = 7, 15 N: the load envelope's estimate (forces) chose 0.2 V/N, and the paraboloid's y reached 10.4 V
+    # m = 7, 15 N: the load envelope's estimate (forces) chose 0.2 V/N, and the paraboloid's y reached
+    # 10.4 V; the largest that fits is 0.177 V/N, so the design takes 0.15 (E12, rounded down)
     d = design(SWEEP_GRASPS[10], Scaling(friction_margin=FRICTION_MARGIN))
     assert any(note.startswith("volts per newton:") for note in d.notes)
-    assert d.volts_per_newton == 0.1
+    assert d.volts_per_newton == 0.15
     report = rail_check(d)
     assert report.ok, report.text()
     assert report.peaks == pytest.approx(d.rail_report.peaks, rel=1e-9)  # the kept report is this design's
@@ -247,16 +250,26 @@ def test_circuits_stiff_near_rest_switch_to_rosenbrock_and_follow_radau(monkeypa
         assert f"; {circuits} stiff near rest took modified Rosenbrock 2(3) steps up to 2 RC" in switched.text()
 
 
-def test_a_circuit_problem_the_reference_cannot_solve_is_refused_with_the_reason(tmp_path, capsys):
-    # cone real grasp #43 with no friction margin: Clarabel ends 'almost solved' on the improved
-    # network's problem, so there is no optimum to choose the scaling by (it was an internal error,
-    # exit 3); with the default margin the same grasp is designed (5 %, the paper's weights)
+def test_a_circuit_problem_the_reference_cannot_solve_is_refused_with_the_reason(tmp_path, capsys, monkeypatch):
+    # Clarabel can end 'almost solved' on a circuit's problem near the edge of holding (cone real
+    # grasp #43 with no friction margin did, before the envelope's bounds were solved at its
+    # vertices): there is then no optimum to choose the scaling by. That was an internal error
+    # (exit 3); it is a refusal with the reason. Here the reference fails so on the improved
+    # network's problem of the sphere's cone (the grasp's own problem, checked first, solves)
+    solve = reference.reference_solve
+
+    def almost_solved(problem, refine=True, smoothed_cone=False):
+        if isinstance(problem, EquivalentProblem):
+            raise ReferenceSolverError("optimisation: Clarabel stopped with status AlmostSolved; no reference answer")
+        return solve(problem, refine, smoothed_cone)
+
     path = tmp_path / "grasp.json"
-    real_grasps(50, seed=12, friction="cone")[43].save(path)
-    assert main(["bom", str(path), "--friction-margin", "0"]) == 2
+    sphere_1kg_4_contacts("cone").save(path)
+    monkeypatch.setattr(reference, "reference_solve", almost_solved)
+    assert main(["bom", str(path)]) == 2
     err = capsys.readouterr().err
     assert "no reliable optimum to scale the circuit by" in err and "AlmostSolved" in err, err
-    assert main(["bom", str(path)]) == 0
+    assert "--friction-margin" in err  # what the designer can change
 
 
 def test_the_circuit_commands_take_a_grasp_past_the_network_limit(tmp_path, monkeypatch, capsys):

@@ -385,11 +385,10 @@ def test_a_slow_network_is_run_until_its_ideal_network_has_settled():
 
 
 def test_a_circuit_settled_by_its_forces_while_a_multiplier_drifts_is_counted():
-    # circuit 5 of these (the paper's pyramid:6 grasp) is stopped by its forces (and z) at 2175 RC
-    # while offsets still drift the multipliers of its nearly idle contact; circuit 3, stopped so
-    # at 1000 RC while the Monte Carlo did not look at z, meets the rate test at 1535 RC
+    # circuit 5 of these (the paper's pyramid:6 grasp) is stopped by its forces (and z) at 300 RC
+    # while offsets still drift some multiplier; the other five meet the rate test (915 - 3030 RC)
     d = design(paper_example("pyramid:6"), Scaling(friction_margin=0.1))
-    result = monte_carlo(d, Tolerances(), samples=6, seed=7)
+    result = monte_carlo(d, Tolerances(), samples=6, seed=0)
     assert result.settled.all() and result.still_moving.tolist() == [False] * 5 + [True]
     assert not result.still_moving[~result.settled].any()
     assert result.summary()["still_moving_share"] == pytest.approx(result.still_moving.mean())

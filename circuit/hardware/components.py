@@ -65,7 +65,7 @@ from circuit.envelope import LoadEnvelope
 from circuit.friction import Cone
 from circuit.preconditioning import Design as NetworkDesign
 from circuit.preconditioning import design as network_design
-from circuit.preconditioning import envelope_vertices
+from circuit.preconditioning import envelope_bounds, envelope_vertices
 from circuit.problem import GraspProblem, ProblemError
 
 # --- E-series ----------------------------------------------------------------------------------
@@ -394,7 +394,7 @@ def automatic_volts_per_newton(problem: GraspProblem, rail: float, network: Netw
         peak = PEAK_SAFETY * peak_estimate(problem)
     else:  # bounds, not an estimate: no safety factor (the rail check lowers a for a transient)
         peak = improved_peak_estimate(network, problem.design_envelope)
-    return _round_down_125(HEADROOM * rail / peak)
+    return _round_down(HEADROOM * rail / peak)
 
 
 def improved_peak_estimate(network: NetworkDesign, envelope: LoadEnvelope) -> float:
@@ -495,7 +495,7 @@ def design(
 
     Volts per newton and C are chosen for the grasp and its load envelope unless ``scaling`` sets
     them; an automatic volts per newton is then checked by ``rail_check`` (the float circuit from
-    zero under the problem's load) and lowered to the 1-2-5 value below the largest that fits when
+    zero under the problem's load) and lowered to the E12 value below the largest that fits when
     a node would leave the rails: ``peak_estimate`` bounds the forces, not the paraboloid's y,
     which can be 50 times larger. A weight below DROP_RATIO of the circuit's largest gets no resistor (listed in
     ``dropped``). A weight whose resistor R0 / |c| still falls outside R_MIN..R_MAX (a designer's
@@ -508,6 +508,8 @@ def design(
         raise ProblemError(f"problem: expected a GraspProblem, got {type(problem).__name__}")
     scaling = (scaling or Scaling()).checked()
     check_hardware_network(network)
+    if series not in E_SERIES:
+        raise ProblemError(f"series: expected one of {', '.join(E_SERIES)}, got {series!r}")
     d = _railed_design(problem, scaling, series, strict, network, problem.friction)
     for _ in range(IDLE_SMOOTHING_TRIES):
         widening = idle_smoothing(d)
@@ -538,14 +540,15 @@ def _smoothing_note(d: Design, limit: str) -> str:
 def _railed_design(problem, scaling: Scaling, series: str, strict: bool, network: str, friction) -> Design:
     """``design`` for the circuit's friction model ``friction``, its volts per newton lowered to fit
     the rails where it is automatic."""
-    d = _design(problem, scaling, series, strict, network, friction)
+    circuit = _circuit_of(problem, scaling, network, friction)
+    d = _design(problem, circuit, circuit.scaling, series, strict)
     if scaling.volts_per_newton is not None or scaling.volts_per_multiplier is not None:
         return d
     d.rail_report = report = rail_check(d)
     if report.ok:
         return d
-    fitting = _round_down_125(report.best_volts_per_newton)
-    lowered = _design(problem, replace(scaling, volts_per_newton=fitting), series, strict, network, friction)
+    fitting = _round_down(report.best_volts_per_newton, E12)  # measured: fits closer than the estimate's steps
+    lowered = _design(problem, circuit, replace(circuit.scaling, volts_per_newton=fitting), series, strict)
     lowered.rail_report = report.rescaled(fitting)
     lowered.notes.append(
         f"volts per newton: {d.volts_per_newton:g} V/N (from the load envelope) would put nodes near the rails "
@@ -629,10 +632,14 @@ def _newtons_per_unit(d: Design) -> float:
     return 1.0 if d.network is None else float(np.max(d.network.preconditioner.contact_scale))
 
 
-def _round_down_125(value: float) -> float:
-    """The largest 1, 2 or 5 times a power of ten that is at most ``value``."""
+ROUND_STEPS = (1.0, 2.0, 5.0)  # an estimated volts per newton is rounded down to one of these per decade
+
+
+def _round_down(value: float, steps=ROUND_STEPS) -> float:
+    """The largest of ``steps`` times a power of ten that is at most ``value``."""
     decade = 10.0 ** math.floor(math.log10(value))
-    return max(step * decade for step in (1.0, 2.0, 5.0) if step * decade <= value * (1 + 1e-12))
+    largest = max(step * decade for step in steps if step * decade <= value * (1 + 1e-12))
+    return float(f"{largest:.6g}")  # 0.15, not 1.5 * 0.1 = 0.15000000000000002
 
 
 # What ``design`` builds by default: 'auto' is the improved network for the pyramid and the cone and
@@ -654,16 +661,28 @@ def built_network(circuit_problem: GraspProblem, network: str) -> tuple[NetworkD
     if network == "paper" or (network == "auto" and circuit_problem.friction.name == "paraboloid"):
         return None, None
     try:
-        return network_design(circuit_problem, "improved"), None
+        bounds = envelope_bounds(circuit_problem, solve_vertices=True)
+        return network_design(circuit_problem, "improved", bounds=bounds), None
     except ValueError as err:  # the envelope's bounds could not be built (the message names the field)
         return None, f"network: the paper's weights (the improved network's setup was refused: {err})"
 
 
-def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool, network: str, friction) -> Design:
-    """``design`` with the volts per newton from the load envelope (or the designer's), the circuit
-    computing with the friction model ``friction``."""
-    if series not in E_SERIES:
-        raise ProblemError(f"series: expected one of {', '.join(E_SERIES)}, got {series!r}")
+@dataclass
+class _Circuit:
+    """What a design's circuit computes, before its parts: the problem (the improved network's
+    equivalent one where it is built), the envelope it must hold, the network's design, the
+    scaling with the friction margin used, and the notes so far."""
+
+    problem: GraspProblem
+    envelope: LoadEnvelope
+    network: NetworkDesign | None
+    scaling: Scaling
+    notes: list[str]
+
+
+def _circuit_of(problem: GraspProblem, scaling: Scaling, network: str, friction) -> _Circuit:
+    """The circuit's problem for the friction model ``friction``: the grasp with the friction
+    margin (halved while it leaves no forces that hold the load) and the network ``network``."""
     check_holdable(problem)
     notes: list[str] = []
     margin = scaling.friction_margin
@@ -687,6 +706,14 @@ def _design(problem: GraspProblem, scaling: Scaling, series: str, strict: bool, 
     envelope = circuit_problem.design_envelope
     if made is not None:  # the same circuit with the improved network's weights
         circuit_problem = made.problem
+    return _Circuit(circuit_problem, envelope, made, scaling, notes)
+
+
+def _design(problem: GraspProblem, circuit: _Circuit, scaling: Scaling, series: str, strict: bool) -> Design:
+    """``design`` of the circuit ``circuit`` with the volts per newton from the load envelope (or
+    ``scaling``'s)."""
+    notes = list(circuit.notes)
+    circuit_problem, envelope, made = circuit.problem, circuit.envelope, circuit.network
     if scaling.volts_per_newton is None:
         scaling = replace(scaling, volts_per_newton=automatic_volts_per_newton(circuit_problem, scaling.rail, made))
     capacitor = _choose_capacitor(scaling, circuit_problem)
