@@ -473,7 +473,7 @@ def envelope_bounds(
     problem: GraspProblem, envelope: LoadEnvelope | None = None, solve_vertices: bool = False
 ) -> EnvelopeBounds:
     """Bounds for every load of ``envelope`` (default the problem's design envelope), without a
-    solver (docs/float_model.md, "Bounds from the envelope"):
+    solver (docs/float_model.md, "Bounds from the envelope") unless ``solve_vertices``:
 
     - the envelope lies in a polytope whose vertices f_v pair vertices around the force ball with
       vertices around the torque ball; at each, x_v = p_v + alpha_v w is feasible (p_v a solution of
@@ -489,7 +489,10 @@ def envelope_bounds(
       coefficient is positive (always for the cone and the pyramid, whose w has a positive
       margin); else Slater's bound y*_ij <= max_v (f(x_v) - min f) / margin_i(x_v) (per vertex
       the candidate of smallest ratio);
-    - the tangential forces from the force bound and the friction limit.
+    - the tangential forces from the force bound and the friction limit;
+    - with ``solve_vertices`` (cone and pyramid), the force bound is the smaller of that and the
+      one from the reference solver's forces at the vertices of a coarser polytope
+      (``_solved_largest``): a feasible x_v serves as well as a constructed one.
 
     Raises ProblemError when the grasp cannot squeeze the object, or when at some vertex no
     candidate keeps every contact inside its friction limit (the envelope is not shown to be held)."""
@@ -514,7 +517,7 @@ def envelope_bounds(
     eig = np.linalg.eigvalsh(problem.Q)
     lam_min, norm_q = float(eig[0]), float(np.linalg.norm(problem.q))
     largest = float(top.max())
-    if solve_vertices:
+    if solve_vertices and not margins.paraboloid:  # (the push inside, ``_pushed_inside``, needs a cone or facets)
         largest = min(largest, _solved_largest(problem, margins, envelope, w, squeeze))
     force = (norm_q + np.sqrt(norm_q**2 + 2 * lam_min * largest)) / lam_min
     mu = problem.mu
