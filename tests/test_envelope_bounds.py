@@ -62,23 +62,29 @@ def _probes(envelope):
     return [np.r_[envelope.max_force * f, envelope.max_torque * t] for f in FACES for t in FACES]
 
 
+def _checked_against_reference(problem, bounds, rng) -> int:
+    """Check ``bounds`` against the reference optimum at 8 loads of the problem's envelope (on its
+    boundary and inside); returns how many loads had an oracle."""
+    checked = 0
+    for wrench in _envelope_loads(problem.design_envelope, rng, 8):
+        try:
+            ref = reference_solve(problem.with_wrench(wrench))
+        except ReferenceSolverError:  # Clarabel short of its tolerance: no oracle for this load
+            continue
+        assert ref.success  # the construction showed every envelope load feasible
+        x = ref.x.reshape(problem.m, 3)
+        y = split_state(problem, ref.state)[1].reshape(problem.m, -1).max(axis=1)
+        assert np.linalg.norm(ref.x) <= bounds.force * (1 + BOUND_SLACK)
+        assert np.all(y <= bounds.multiplier * (1 + BOUND_SLACK))
+        assert np.all(np.hypot(x[:, 0], x[:, 1]) <= bounds.tangential * (1 + BOUND_SLACK))
+        checked += 1
+    return checked
+
+
 @pytest.mark.parametrize("friction", MODELS)
 def test_bounds_hold_at_loads_sampled_in_the_envelope(friction):
     rng = np.random.default_rng(5)
-    checked = 0
-    for problem, bounds in _grasps(friction, 3, seed=17):
-        for wrench in _envelope_loads(problem.design_envelope, rng, 8):
-            try:
-                ref = reference_solve(problem.with_wrench(wrench))
-            except ReferenceSolverError:  # Clarabel short of its tolerance: no oracle for this load
-                continue
-            assert ref.success  # the construction showed every envelope load feasible
-            x = ref.x.reshape(problem.m, 3)
-            y = split_state(problem, ref.state)[1].reshape(problem.m, -1).max(axis=1)
-            assert np.linalg.norm(ref.x) <= bounds.force * (1 + BOUND_SLACK)
-            assert np.all(y <= bounds.multiplier * (1 + BOUND_SLACK))
-            assert np.all(np.hypot(x[:, 0], x[:, 1]) <= bounds.tangential * (1 + BOUND_SLACK))
-            checked += 1
+    checked = sum(_checked_against_reference(problem, bounds, rng) for problem, bounds in _grasps(friction, 3, seed=17))
     assert checked >= 20
 
 
@@ -196,17 +202,7 @@ def test_bounds_solved_at_the_vertices_hold_and_are_tighter(friction):
         solved = envelope_bounds(problem, solve_vertices=True)
         assert solved.force <= constructed.force
         tighter += solved.force <= 0.7 * constructed.force
-        for wrench in _envelope_loads(problem.design_envelope, rng, 8):
-            try:
-                ref = reference_solve(problem.with_wrench(wrench))
-            except ReferenceSolverError:  # Clarabel short of its tolerance: no oracle for this load
-                continue
-            x = ref.x.reshape(problem.m, 3)
-            y = split_state(problem, ref.state)[1].reshape(problem.m, -1).max(axis=1)
-            assert np.linalg.norm(ref.x) <= solved.force * (1 + BOUND_SLACK)
-            assert np.all(y <= solved.multiplier * (1 + BOUND_SLACK))
-            assert np.all(np.hypot(x[:, 0], x[:, 1]) <= solved.tangential * (1 + BOUND_SLACK))
-            checked += 1
+        checked += _checked_against_reference(problem, solved, rng)
     assert checked >= 20 and tighter >= 2
 
 
