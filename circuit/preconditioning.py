@@ -420,10 +420,11 @@ def _pushed_inside(problem: GraspProblem, x: np.ndarray, w: np.ndarray) -> np.nd
         return None
     x = x - problem.G.T @ np.linalg.solve(problem.G @ problem.G.T, miss)
     xc, wc = x.reshape(-1, 3), w.reshape(-1, 3)
-    if isinstance(problem.friction, Pyramid):
-        rate = -problem.constraints.g(wc).max(axis=1)
-    else:
-        rate = problem.mu * wc[:, 2] - np.hypot(wc[:, 0], wc[:, 1])
+    rate = (
+        -problem.constraints.g(wc).max(axis=1)
+        if isinstance(problem.friction, Pyramid)
+        else _squeeze_margin(wc, problem.mu)
+    )
     over = np.maximum(problem.constraints.g(xc).max(axis=1), 0.0)
     pushed = x + 2 * float(np.max(over / rate)) * w  # twice the push: rounding does not leave it on the limit
     return pushed if np.all(problem.constraints.g(pushed.reshape(-1, 3)) <= 0) else None
@@ -454,18 +455,19 @@ def _solved_objectives(problem: GraspProblem, margins: _Margins, loads, top: np.
     return top
 
 
-def _solved_largest(problem: GraspProblem, margins: _Margins, envelope: LoadEnvelope, w, squeeze) -> float:
+def _candidates(problem: GraspProblem, margins: _Margins, loads: np.ndarray, w: np.ndarray) -> list[_Candidates]:
+    """The constructed feasible forces p_v + alpha_v w at the vertices ``loads``, one set per
+    particular map (``_particular_maps``)."""
+    squeeze = np.ascontiguousarray(w.reshape(-1, 3).T)  # (3, m): components first, as the margins take them
+    return [_Candidates(problem, margins, loads, particular, w, squeeze) for particular in _particular_maps(problem)]
+
+
+def _solved_largest(problem: GraspProblem, margins: _Margins, envelope: LoadEnvelope, w: np.ndarray) -> float:
     """The largest objective over the vertices of the coarse polytope around the envelope
     (``envelope_vertices(coarse=True)``, 144 vertices instead of 1,024), each vertex's the
     reference solver's where it holds the load (``_solved_objectives``), else the construction's."""
     loads = envelope_vertices(envelope, coarse=True)
-    top = np.min(
-        [
-            _Candidates(problem, margins, loads, particular, w, squeeze).value
-            for particular in _particular_maps(problem)
-        ],
-        axis=0,
-    )
+    top = np.min([c.value for c in _candidates(problem, margins, loads, w)], axis=0)
     return float(_solved_objectives(problem, margins, loads, top, w).max())
 
 
@@ -501,10 +503,7 @@ def envelope_bounds(
     loads = envelope_vertices(envelope)
     margins = _model_margins(problem, envelope)
     wc = w.reshape(-1, 3)
-    squeeze = np.ascontiguousarray(wc.T)  # (3, m): components first, as the margins take them
-    candidates = [
-        _Candidates(problem, margins, loads, particular, w, squeeze) for particular in _particular_maps(problem)
-    ]
+    candidates = _candidates(problem, margins, loads, w)
     top = np.min([c.value for c in candidates], axis=0)
     if not np.all(np.isfinite(top)):
         worst = loads[int(np.argmax(~np.isfinite(top)))]
@@ -518,7 +517,7 @@ def envelope_bounds(
     lam_min, norm_q = float(eig[0]), float(np.linalg.norm(problem.q))
     largest = float(top.max())
     if solve_vertices and not margins.paraboloid:  # (the push inside, ``_pushed_inside``, needs a cone or facets)
-        largest = min(largest, _solved_largest(problem, margins, envelope, w, squeeze))
+        largest = min(largest, _solved_largest(problem, margins, envelope, w))
     force = (norm_q + np.sqrt(norm_q**2 + 2 * lam_min * largest)) / lam_min
     mu = problem.mu
     if margins.paraboloid:  # |t|^2 <= mu n and |t|^2 + n^2 <= force^2
